@@ -1,0 +1,1 @@
+"""firmopt: dexterous grasp synthesis and certification under friction uncertainty."""
