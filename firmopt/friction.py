@@ -1,0 +1,630 @@
+"""Friction priors and their lower-tail risk measures.
+
+A friction prior is a small immutable object describing the distribution of the Coulomb
+coefficient ``mu >= 0``. Every prior offers the same interface:
+
+``cdf(x)``, ``ppf(u)``, ``sample(n, rng)``, ``mean``, ``ess_inf``, ``var(beta)``, ``cvar(beta)``.
+
+Conventions (DESIGN.md section 3; paper eq. ``eq:cvardef``):
+
+- ``ppf(u) = inf{x : F(x) >= u}`` (the left-continuous generalized inverse).
+- ``var(beta)`` is the *lower* (1 - beta)-quantile, ``VaR_beta(mu) = F^-1(1 - beta)``.
+- ``cvar(beta)`` is the lower-tail Conditional Value-at-Risk,
+  ``CVaR_beta(mu) = 1/(1-beta) * int_0^{1-beta} F^-1(u) du``: the mean of the worst (lowest)
+  (1 - beta)-fraction of friction outcomes. The paper calls it the *risk-adjusted friction*
+  ``v_beta``; ``cvar(beta) <= var(beta)`` and both decrease as ``beta`` grows.
+
+Closed forms are used for the truncated normal, the uniform, point masses, empirical samples and
+mixtures of these: given the quantile ``q = var(beta)`` the CVaR is
+``(E[mu; mu < q] + q * (1 - beta - P[mu < q])) / (1 - beta)``, which is exact for atoms too.
+Only :class:`FromScipy` (an arbitrary continuous distribution) integrates its quantile function
+numerically.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+from scipy import integrate, special
+
+__all__ = [
+    "Prior",
+    "Normal",
+    "Uniform",
+    "PointMass",
+    "Empirical",
+    "Mixture",
+    "FromScipy",
+    "NOMINAL",
+    "ADVERSE",
+    "PRESETS",
+    "parse_prior",
+    "prior_from_dict",
+    "check_beta",
+]
+
+
+def check_beta(beta: float, name: str = "beta") -> float:
+    """Return ``beta`` as a float after checking ``0 < beta < 1``.
+
+    Raises
+    ------
+    ValueError
+        If ``beta`` is not a finite number strictly between 0 and 1.
+    """
+    try:
+        b = float(beta)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number in the open interval (0, 1), got {beta!r}") from None
+    if not (0.0 < b < 1.0):
+        raise ValueError(f"{name} must be in the open interval (0, 1), got {beta!r}")
+    return b
+
+
+def _check_unit_interval(u: Any) -> np.ndarray:
+    arr = np.asarray(u, dtype=float)
+    if np.any(~np.isfinite(arr)) or np.any(arr < 0.0) or np.any(arr > 1.0):
+        raise ValueError(f"u must lie in [0, 1], got {u!r}")
+    return arr
+
+
+def _nonneg_finite(value: Any, name: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}") from None
+    if not math.isfinite(v) or v < 0.0:
+        raise ValueError(f"{name} must be a finite number >= 0 (friction is non-negative), got {value!r}")
+    return v
+
+
+def _rng(rng: Any) -> np.random.Generator:
+    if isinstance(rng, np.random.Generator):
+        return rng
+    return np.random.default_rng(rng)
+
+
+def _scalar_or_array(x: np.ndarray) -> float | np.ndarray:
+    return float(x) if np.ndim(x) == 0 else x
+
+
+class Prior:
+    """Base class of friction priors (a distribution of the friction coefficient ``mu >= 0``).
+
+    Subclasses implement ``_cdf``, ``_ppf``, ``mean``, ``ess_inf`` and ``_tail``; the base class
+    provides validation, sampling by inversion and the VaR/CVaR formulas.
+    """
+
+    # -- to be provided by subclasses -------------------------------------------------------
+    def _cdf(self, x: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _ppf(self, u: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _tail(self, q: float) -> tuple[float, float]:
+        """Return ``(P[mu < q], E[mu; mu < q])`` (strict inequality, so atoms at ``q`` excluded)."""
+        raise NotImplementedError  # pragma: no cover - abstract
+
+    @property
+    def mean(self) -> float:  # pragma: no cover - abstract
+        """Expected friction ``E[mu]``."""
+        raise NotImplementedError
+
+    @property
+    def ess_inf(self) -> float:  # pragma: no cover - abstract
+        """Essential infimum of ``mu`` (the limit of ``cvar(beta)`` as ``beta -> 1``)."""
+        raise NotImplementedError
+
+    def to_dict(self) -> dict:  # pragma: no cover - abstract
+        """JSON-serializable description (inverse of :func:`prior_from_dict`)."""
+        raise NotImplementedError
+
+    # -- shared interface --------------------------------------------------------------------
+    def cdf(self, x: Any) -> float | np.ndarray:
+        """Cumulative distribution ``F(x) = P[mu <= x]``."""
+        arr = np.asarray(x, dtype=float)
+        if np.any(np.isnan(arr)):
+            raise ValueError("x must not contain NaN")
+        return _scalar_or_array(self._cdf(arr))
+
+    def ppf(self, u: Any) -> float | np.ndarray:
+        """Quantile function ``F^-1(u) = inf{x : F(x) >= u}`` for ``u`` in [0, 1]."""
+        return _scalar_or_array(self._ppf(_check_unit_interval(u)))
+
+    def sample(self, n: int, rng: Any = None) -> np.ndarray:
+        """Draw ``n`` independent friction samples (by inversion of uniform variates).
+
+        Parameters
+        ----------
+        n : int
+            Number of samples (>= 0).
+        rng : numpy.random.Generator or int or None
+            Random generator or seed.
+        """
+        if int(n) != n or n < 0:
+            raise ValueError(f"n must be a non-negative integer, got {n!r}")
+        return np.asarray(self._ppf(_rng(rng).random(int(n))), dtype=float)
+
+    def var(self, beta: float) -> float:
+        """Lower Value-at-Risk: the (1 - beta)-quantile ``F^-1(1 - beta)``."""
+        b = check_beta(beta)
+        return float(self._ppf(np.asarray(1.0 - b)))
+
+    def cvar(self, beta: float) -> float:
+        """Lower-tail CVaR at confidence ``beta``: the risk-adjusted friction ``v_beta``.
+
+        ``v_beta = 1/(1-beta) int_0^{1-beta} F^-1(u) du``, evaluated in closed form from the
+        quantile ``q = var(beta)`` as ``(E[mu; mu < q] + q (1 - beta - P[mu < q])) / (1 - beta)``.
+        """
+        b = check_beta(beta)
+        alpha = 1.0 - b
+        q = self.var(b)
+        p_below, pe_below = self._tail(q)
+        value = (pe_below + q * (alpha - p_below)) / alpha
+        # The tail mean lies between the infimum and the quantile; clip round-off only.
+        return float(min(max(value, self.ess_inf), q))
+
+    def describe(self) -> str:
+        """Short human-readable description, e.g. ``N(0.7, 0.1^2)``."""
+        return repr(self)
+
+    def __str__(self) -> str:
+        return self.describe()
+
+
+@dataclass(frozen=True)
+class Normal(Prior):
+    """Normal prior ``N(mean, std^2)`` truncated to ``mu >= 0`` (exact, not clipped).
+
+    Parameters
+    ----------
+    mean : float
+        Location of the untruncated normal (>= 0).
+    std : float
+        Scale of the untruncated normal (> 0).
+
+    Notes
+    -----
+    With ``a = -mean/std`` and ``Z = 1 - Phi(a)`` the truncated CDF is
+    ``(Phi((x - mean)/std) - Phi(a)) / Z`` and ``E[mu; mu < q] = (mean (Phi(b) - Phi(a)) -
+    std (phi(b) - phi(a))) / Z`` with ``b = (q - mean)/std``. The attributes ``mean``/``std``
+    are the parameters; the truncated distribution's own mean is :attr:`mean_value`.
+    """
+
+    loc: float
+    scale: float
+
+    def __init__(self, mean: float, std: float):
+        object.__setattr__(self, "loc", _nonneg_finite(mean, "mean"))
+        s = _nonneg_finite(std, "std")
+        if s == 0.0:
+            raise ValueError("std must be > 0 (use PointMass(mean) for a degenerate prior), got 0")
+        object.__setattr__(self, "scale", s)
+
+    @property
+    def _a(self) -> float:
+        return -self.loc / self.scale
+
+    @property
+    def _z(self) -> float:
+        return float(special.ndtr(-self._a))  # P[N >= 0] >= 0.5 since mean >= 0
+
+    def _cdf(self, x: np.ndarray) -> np.ndarray:
+        b = (np.maximum(x, 0.0) - self.loc) / self.scale
+        # 1 - F(x) = (1 - Phi(b)) / Z is the well-conditioned form in the upper tail.
+        return np.where(x < 0.0, 0.0, 1.0 - special.ndtr(-b) / self._z)
+
+    def _ppf(self, u: np.ndarray) -> np.ndarray:
+        z, pa = self._z, float(special.ndtr(self._a))
+        lower = self.loc + self.scale * special.ndtri(np.minimum(pa + u * z, 1.0))
+        upper = self.loc - self.scale * special.ndtri(np.maximum((1.0 - u) * z, 0.0))
+        x = np.where(u <= 0.5, lower, upper)
+        return np.maximum(x, 0.0)
+
+    def _tail(self, q: float) -> tuple[float, float]:
+        if q <= 0.0:
+            return 0.0, 0.0
+        a, b, z = self._a, (q - self.loc) / self.scale, self._z
+        mass = float(special.ndtr(b) - special.ndtr(a))
+        pdf = lambda t: math.exp(-0.5 * t * t) / math.sqrt(2.0 * math.pi)  # noqa: E731
+        pe = self.loc * mass - self.scale * (pdf(b) - pdf(a))
+        return mass / z, pe / z
+
+    @property
+    def mean(self) -> float:
+        """Mean of the truncated normal ``E[mu]``."""
+        a = self._a
+        return float(self.loc + self.scale * math.exp(-0.5 * a * a) / math.sqrt(2 * math.pi) / self._z)
+
+    @property
+    def std(self) -> float:
+        """The ``std`` parameter (scale of the untruncated normal)."""
+        return self.scale
+
+    @property
+    def ess_inf(self) -> float:
+        return 0.0
+
+    def describe(self) -> str:
+        return f"N({self.loc:g}, {self.scale:g}^2)"
+
+    def __repr__(self) -> str:
+        return f"Normal(mean={self.loc!r}, std={self.scale!r})"
+
+    def to_dict(self) -> dict:
+        return {"type": "normal", "mean": self.loc, "std": self.scale}
+
+
+@dataclass(frozen=True)
+class Uniform(Prior):
+    """Uniform prior on ``[low, high]`` with ``0 <= low < high``."""
+
+    low: float
+    high: float
+
+    def __post_init__(self):
+        low = _nonneg_finite(self.low, "low")
+        high = _nonneg_finite(self.high, "high")
+        if not high > low:
+            raise ValueError(f"high must be > low (use PointMass for a degenerate prior), got low={low}, high={high}")
+        object.__setattr__(self, "low", low)
+        object.__setattr__(self, "high", high)
+
+    def _cdf(self, x: np.ndarray) -> np.ndarray:
+        return np.clip((x - self.low) / (self.high - self.low), 0.0, 1.0)
+
+    def _ppf(self, u: np.ndarray) -> np.ndarray:
+        return self.low + u * (self.high - self.low)
+
+    def _tail(self, q: float) -> tuple[float, float]:
+        t = min(max(q, self.low), self.high)
+        p = (t - self.low) / (self.high - self.low)
+        return p, p * 0.5 * (self.low + t)
+
+    @property
+    def mean(self) -> float:
+        return 0.5 * (self.low + self.high)
+
+    @property
+    def ess_inf(self) -> float:
+        return self.low
+
+    def describe(self) -> str:
+        return f"U({self.low:g}, {self.high:g})"
+
+    def to_dict(self) -> dict:
+        return {"type": "uniform", "low": self.low, "high": self.high}
+
+
+@dataclass(frozen=True)
+class PointMass(Prior):
+    """Degenerate prior: friction known exactly (``mu = value``). Reduces every risk margin to
+    the nominal one (``v_beta = value`` for every beta)."""
+
+    value: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "value", _nonneg_finite(self.value, "value"))
+
+    def _cdf(self, x: np.ndarray) -> np.ndarray:
+        return (x >= self.value).astype(float)
+
+    def _ppf(self, u: np.ndarray) -> np.ndarray:
+        return np.full_like(u, self.value, dtype=float)
+
+    def _tail(self, q: float) -> tuple[float, float]:
+        return (1.0, self.value) if self.value < q else (0.0, 0.0)
+
+    @property
+    def mean(self) -> float:
+        return self.value
+
+    @property
+    def ess_inf(self) -> float:
+        return self.value
+
+    def describe(self) -> str:
+        return f"delta({self.value:g})"
+
+    def to_dict(self) -> dict:
+        return {"type": "point", "value": self.value}
+
+
+@dataclass(frozen=True)
+class Empirical(Prior):
+    """Empirical prior: the uniform distribution over measured friction ``samples``.
+
+    Every risk measure is exact for the empirical distribution (no smoothing).
+    """
+
+    samples: tuple[float, ...]
+    _sorted: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __init__(self, samples: Sequence[float] | np.ndarray):
+        arr = np.asarray(samples, dtype=float).ravel()
+        if arr.size == 0:
+            raise ValueError("samples must contain at least one value")
+        if np.any(~np.isfinite(arr)) or np.any(arr < 0.0):
+            raise ValueError("samples must be finite and >= 0 (friction is non-negative)")
+        srt = np.sort(arr)
+        srt.setflags(write=False)
+        object.__setattr__(self, "samples", tuple(float(v) for v in arr))
+        object.__setattr__(self, "_sorted", srt)
+
+    def _cdf(self, x: np.ndarray) -> np.ndarray:
+        return np.searchsorted(self._sorted, x, side="right") / self._sorted.size
+
+    def _ppf(self, u: np.ndarray) -> np.ndarray:
+        n = self._sorted.size
+        idx = np.clip(np.ceil(u * n - 1e-12).astype(int) - 1, 0, n - 1)
+        return self._sorted[idx]
+
+    def _tail(self, q: float) -> tuple[float, float]:
+        k = int(np.searchsorted(self._sorted, q, side="left"))
+        n = self._sorted.size
+        return k / n, float(self._sorted[:k].sum()) / n
+
+    @property
+    def mean(self) -> float:
+        return float(self._sorted.mean())
+
+    @property
+    def ess_inf(self) -> float:
+        return float(self._sorted[0])
+
+    def describe(self) -> str:
+        return f"Empirical(n={self._sorted.size})"
+
+    def __repr__(self) -> str:
+        return f"Empirical(n={self._sorted.size}, min={self._sorted[0]:g}, max={self._sorted[-1]:g})"
+
+    def to_dict(self) -> dict:
+        return {"type": "empirical", "samples": list(self.samples)}
+
+
+@dataclass(frozen=True)
+class Mixture(Prior):
+    """Finite mixture ``sum_k w_k p_k`` of priors.
+
+    Parameters
+    ----------
+    components : sequence of (weight, Prior)
+        Weights must be positive and sum to 1 (within 1e-9).
+
+    Notes
+    -----
+    The CDF, mean and tail expectations are weighted sums of the components' closed forms. The
+    quantile is inverted exactly: piecewise linearly when every component is uniform or a point
+    mass (the CDF is then piecewise linear), and otherwise by bisection on the closed-form CDF to
+    machine precision.
+    """
+
+    components: tuple[tuple[float, Prior], ...]
+
+    def __init__(self, components: Sequence[tuple[float, Prior]]):
+        comps = []
+        try:
+            items = list(components)
+        except TypeError:
+            raise ValueError("components must be a sequence of (weight, prior) pairs") from None
+        if not items:
+            raise ValueError("components must contain at least one (weight, prior) pair")
+        for item in items:
+            try:
+                w, p = item
+            except (TypeError, ValueError):
+                raise ValueError(f"each component must be a (weight, prior) pair, got {item!r}") from None
+            if not isinstance(p, Prior):
+                raise ValueError(f"mixture component must be a Prior, got {type(p).__name__}")
+            w = float(w)
+            if not math.isfinite(w) or w <= 0.0:
+                raise ValueError(f"mixture weights must be > 0, got {w!r}")
+            comps.append((w, p))
+        total = sum(w for w, _ in comps)
+        if abs(total - 1.0) > 1e-9:
+            raise ValueError(f"mixture weights must sum to 1, got {total!r}")
+        object.__setattr__(self, "components", tuple((w / total, p) for w, p in comps))
+
+    def _cdf(self, x: np.ndarray) -> np.ndarray:
+        return sum(w * p._cdf(x) for w, p in self.components)
+
+    def _piecewise_linear(self) -> bool:
+        return all(isinstance(p, (Uniform, PointMass)) for _, p in self.components)
+
+    def _ppf(self, u: np.ndarray) -> np.ndarray:
+        if self._piecewise_linear():
+            return self._ppf_piecewise_linear(u)
+        return self._ppf_bisect(u)
+
+    def _breakpoints(self) -> np.ndarray:
+        pts = []
+        for _, p in self.components:
+            pts.extend([p.low, p.high] if isinstance(p, Uniform) else [p.value])
+        return np.unique(pts)
+
+    def _ppf_piecewise_linear(self, u: np.ndarray) -> np.ndarray:
+        xs = self._breakpoints()
+        f_right = self._cdf(xs)  # F at each breakpoint (right-continuous)
+        f_left = np.array([self._tail(x)[0] for x in xs])  # F just below each breakpoint
+        out = np.empty_like(u, dtype=float)
+        flat = out.reshape(-1)
+        for k, uk in enumerate(u.reshape(-1)):
+            # smallest breakpoint whose right value reaches uk
+            j = int(np.searchsorted(f_right, uk - 1e-15, side="left"))
+            j = min(j, xs.size - 1)
+            if j == 0 or uk <= f_left[j]:
+                if j == 0:
+                    flat[k] = xs[0]
+                    continue
+                # uk is reached strictly inside (xs[j-1], xs[j]) on a linear piece, or exactly at
+                # the left limit of xs[j].
+                lo, hi = xs[j - 1], xs[j]
+                f_lo, f_hi = f_right[j - 1], f_left[j]
+                if f_hi - f_lo <= 0.0:
+                    flat[k] = lo
+                else:
+                    flat[k] = lo + (uk - f_lo) / (f_hi - f_lo) * (hi - lo)
+            else:
+                flat[k] = xs[j]  # an atom at xs[j] jumps over uk
+        return out
+
+    def _ppf_bisect(self, u: np.ndarray) -> np.ndarray:
+        lo_b = min(p.ess_inf for _, p in self.components)
+        hi_b = max(float(p._ppf(np.asarray(1.0))) for _, p in self.components)
+        hi_b = hi_b if math.isfinite(hi_b) else max(
+            float(p._ppf(np.asarray(1.0 - 1e-16))) for _, p in self.components
+        )
+        lo = np.full(u.shape, lo_b, dtype=float)
+        hi = np.full(u.shape, hi_b, dtype=float)
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            reach = self._cdf(mid) >= u
+            hi = np.where(reach, mid, hi)
+            lo = np.where(reach, lo, mid)
+            if np.all(np.nextafter(lo, np.inf) >= hi):
+                break
+        return np.where(u <= 0.0, lo_b, hi)
+
+    def _tail(self, q: float) -> tuple[float, float]:
+        p_sum, e_sum = 0.0, 0.0
+        for w, p in self.components:
+            pk, ek = p._tail(q)
+            p_sum += w * pk
+            e_sum += w * ek
+        return p_sum, e_sum
+
+    @property
+    def mean(self) -> float:
+        return float(sum(w * p.mean for w, p in self.components))
+
+    @property
+    def ess_inf(self) -> float:
+        return float(min(p.ess_inf for _, p in self.components))
+
+    def describe(self) -> str:
+        return " + ".join(f"{w:g} {p.describe()}" for w, p in self.components)
+
+    def to_dict(self) -> dict:
+        return {"type": "mixture", "components": [[w, p.to_dict()] for w, p in self.components]}
+
+
+@dataclass(frozen=True)
+class FromScipy(Prior):
+    """Wrap any frozen continuous ``scipy.stats`` distribution whose support is ``mu >= 0``.
+
+    The CVaR has no closed form in general; it is computed as ``1/(1-beta) int_0^{1-beta} ppf``
+    with adaptive quadrature (absolute tolerance 1e-12), i.e. numerically exact.
+
+    Examples
+    --------
+    >>> from scipy import stats
+    >>> prior = FromScipy(stats.gamma(a=20.0, scale=0.035))
+    """
+
+    dist: Any
+
+    def __post_init__(self):
+        d = self.dist
+        if not all(hasattr(d, a) for a in ("cdf", "ppf", "mean", "support")):
+            raise ValueError("dist must be a frozen scipy.stats continuous distribution")
+        if not hasattr(d.dist, "_pdf") and not hasattr(d, "pdf"):
+            raise ValueError("dist must be a continuous scipy.stats distribution (with a pdf)")
+        lower, _ = d.support()
+        if not (lower >= 0.0):
+            raise ValueError(
+                f"dist support must start at >= 0 (friction is non-negative), got lower bound {lower}; "
+                "truncate it first, e.g. scipy.stats.truncnorm"
+            )
+
+    def _cdf(self, x: np.ndarray) -> np.ndarray:
+        return np.asarray(self.dist.cdf(x), dtype=float)
+
+    def _ppf(self, u: np.ndarray) -> np.ndarray:
+        return np.asarray(self.dist.ppf(u), dtype=float)
+
+    def _tail(self, q: float) -> tuple[float, float]:  # continuous: P[mu < q] = F(q)
+        p = float(self.dist.cdf(q))
+        if p <= 0.0:
+            return 0.0, 0.0
+        val, _ = integrate.quad(lambda u: float(self.dist.ppf(u)), 0.0, p, epsabs=1e-13, epsrel=1e-12, limit=200)
+        return p, val
+
+    @property
+    def mean(self) -> float:
+        return float(self.dist.mean())
+
+    @property
+    def ess_inf(self) -> float:
+        return float(self.dist.support()[0])
+
+    def describe(self) -> str:
+        args = ", ".join(f"{a:g}" for a in self.dist.args)
+        kw = ", ".join(f"{k}={v:g}" for k, v in self.dist.kwds.items())
+        return f"{self.dist.dist.name}({', '.join(s for s in (args, kw) if s)})"
+
+    def to_dict(self) -> dict:
+        return {"type": "scipy", "name": self.dist.dist.name, "args": list(self.dist.args), "kwds": dict(self.dist.kwds)}
+
+
+#: The paper's nominal prior: a tight Gaussian around rubber-on-plastic friction.
+NOMINAL = Normal(0.7, 0.1)
+#: The paper's adverse prior: half the mass in a slippery tail.
+ADVERSE = Mixture([(0.5, Uniform(0.7, 1.0)), (0.5, Uniform(0.1, 0.3))])
+#: Named presets accepted by :func:`parse_prior` and the CLI.
+PRESETS: dict[str, Prior] = {"nominal": NOMINAL, "adverse": ADVERSE}
+
+
+def prior_from_dict(d: dict) -> Prior:
+    """Rebuild a prior from :meth:`Prior.to_dict` output."""
+    if not isinstance(d, dict) or "type" not in d:
+        raise ValueError(f"a prior description must be a dict with a 'type' key, got {d!r}")
+    kind = d["type"]
+    if kind == "normal":
+        return Normal(d["mean"], d["std"])
+    if kind == "uniform":
+        return Uniform(d["low"], d["high"])
+    if kind == "point":
+        return PointMass(d["value"])
+    if kind == "empirical":
+        return Empirical(d["samples"])
+    if kind == "mixture":
+        return Mixture([(w, prior_from_dict(p)) for w, p in d["components"]])
+    if kind == "scipy":
+        from scipy import stats
+
+        return FromScipy(getattr(stats, d["name"])(*d.get("args", []), **d.get("kwds", {})))
+    raise ValueError(f"unknown prior type {kind!r}; expected normal, uniform, point, empirical, mixture or scipy")
+
+
+def parse_prior(spec: str | Prior | dict) -> Prior:
+    """Parse a prior from a preset name, a compact string or a JSON description.
+
+    Accepted forms: ``"nominal"``, ``"adverse"``, ``"normal:0.7,0.1"``, ``"uniform:0.2,0.5"``,
+    ``"point:0.5"``, and a JSON object as written by :meth:`Prior.to_dict`.
+    """
+    if isinstance(spec, Prior):
+        return spec
+    if isinstance(spec, dict):
+        return prior_from_dict(spec)
+    text = str(spec).strip()
+    if text.lower() in PRESETS:
+        return PRESETS[text.lower()]
+    if text.startswith("{"):
+        return prior_from_dict(json.loads(text))
+    kind, _, args = text.partition(":")
+    try:
+        vals = [float(a) for a in args.split(",")] if args else []
+    except ValueError:
+        vals = None
+    makers = {"normal": (Normal, 2), "uniform": (Uniform, 2), "point": (PointMass, 1)}
+    if kind.lower() in makers and vals is not None and len(vals) == makers[kind.lower()][1]:
+        return makers[kind.lower()][0](*vals)
+    raise ValueError(
+        f"cannot parse prior {spec!r}; use one of {sorted(PRESETS)}, 'normal:MEAN,STD', "
+        "'uniform:LOW,HIGH', 'point:VALUE' or a JSON description"
+    )

@@ -1,0 +1,161 @@
+"""Durable record files: atomic writes, append-only JSONL logs and plain tables.
+
+Long runs (pools, sweeps, studies) append one JSON object per line and flush it to disk, so an
+interrupted run loses at most the line being written; :func:`read_jsonl` skips a torn last line.
+Whole files (tables, summaries, figures) are written to a temporary file and renamed into place.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Iterable, Iterator, Mapping, Sequence
+
+import numpy as np
+
+__all__ = [
+    "atomic_write_text",
+    "atomic_write_bytes",
+    "append_jsonl",
+    "read_jsonl",
+    "to_jsonable",
+    "markdown_table",
+    "csv_table",
+    "write_table",
+]
+
+
+def to_jsonable(value: Any) -> Any:
+    """Convert numpy scalars/arrays (and nested containers) to JSON-serializable Python values.
+
+    Non-finite floats become the strings ``"inf"``, ``"-inf"`` and ``"nan"`` so files stay valid JSON.
+    """
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        if math.isfinite(v):
+            return v
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
+    return value
+
+
+def from_json_float(value: Any) -> float:
+    """Inverse of :func:`to_jsonable` for one float (accepts the strings inf/-inf/nan)."""
+    if value is None:
+        return math.nan
+    return float(value)
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (temporary file in the same folder, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def append_jsonl(path: str | os.PathLike, records: Mapping | Iterable[Mapping]) -> None:
+    """Append one record (a mapping) or several to a JSONL file and flush them to disk."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rows = [records] if isinstance(records, Mapping) else list(records)
+    payload = "".join(json.dumps(to_jsonable(dict(r)), separators=(",", ":")) + "\n" for r in rows)
+    with open(path, "a", encoding="utf-8") as fh:
+        fh.write(payload)
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def read_jsonl(path: str | os.PathLike, *, tolerate_torn_tail: bool = True) -> Iterator[dict]:
+    """Yield the records of a JSONL file.
+
+    A malformed *last* line (a write interrupted by a kill) is skipped when ``tolerate_torn_tail``;
+    a malformed line elsewhere raises ``ValueError`` naming the file and line number.
+    """
+    path = Path(path)
+    with open(path, encoding="utf-8") as fh:
+        lines = fh.readlines()
+    for k, line in enumerate(lines):
+        if not line.strip():
+            continue
+        try:
+            yield json.loads(line)
+        except json.JSONDecodeError as exc:
+            if tolerate_torn_tail and k == len(lines) - 1 and not line.endswith("\n"):
+                return
+            raise ValueError(f"{path}: line {k + 1} is not valid JSON ({exc.msg})") from None
+
+
+def _fmt(value: Any, floatfmt: str) -> str:
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return format(v, floatfmt)
+    if isinstance(value, (bool, np.bool_)):
+        return "yes" if value else "no"
+    return "" if value is None else str(value)
+
+
+def markdown_table(rows: Sequence[Mapping], columns: Sequence[str] | None = None, floatfmt: str = ".4g") -> str:
+    """Render rows (mappings) as a GitHub-flavoured Markdown table."""
+    cols = list(columns) if columns is not None else (list(rows[0].keys()) if rows else [])
+    out = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    for r in rows:
+        out.append("| " + " | ".join(_fmt(r.get(c), floatfmt) for c in cols) + " |")
+    return "\n".join(out) + "\n"
+
+
+def csv_table(rows: Sequence[Mapping], columns: Sequence[str] | None = None) -> str:
+    """Render rows (mappings) as CSV text (full float precision)."""
+    cols = list(columns) if columns is not None else (list(rows[0].keys()) if rows else [])
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(cols)
+    for r in rows:
+        writer.writerow(["" if r.get(c) is None else to_jsonable(r.get(c)) for c in cols])
+    return buf.getvalue()
+
+
+def write_table(path_stem: str | os.PathLike, rows: Sequence[Mapping], columns: Sequence[str] | None = None,
+                floatfmt: str = ".4g", title: str | None = None) -> tuple[Path, Path]:
+    """Write ``<stem>.md`` and ``<stem>.csv`` atomically; return both paths."""
+    stem = Path(path_stem)
+    md = markdown_table(rows, columns, floatfmt)
+    if title:
+        md = f"**{title}**\n\n{md}"
+    return (
+        atomic_write_text(stem.with_suffix(".md"), md),
+        atomic_write_text(stem.with_suffix(".csv"), csv_table(rows, columns)),
+    )

@@ -1,0 +1,234 @@
+"""Contacts, linearized friction cones and the affine wrench basis ``W(mu) = W_n + mu W_t``.
+
+Conventions (DESIGN.md section 3; paper ``def:ctcforce``, ``eq:primwrench``):
+
+- Contact ``i`` has a point ``p_i`` and an **inward** unit normal ``n_i`` in the object frame, and
+  orthonormal tangents ``t_x, t_y`` (right-handed: ``t_x x t_y = n``).
+- A cone with ``n_s`` edges has generators ``f_ij(mu) = n_i + mu t_ij`` with
+  ``t_ij = cos(2 pi j / n_s) t_x + sin(2 pi j / n_s) t_y`` (*unit normal force* per generator, the
+  paper's convention for ``eps_beta``). The *unit edge* convention divides each generator by
+  ``sqrt(1 + mu^2)`` (Ferrari-Canny's unit contact force).
+- The primitive wrench about the torque reference ``o`` (the object's centre of mass) is
+  ``w_ij = [f_ij ; torque_scale * (p_i - o) x f_ij]``, so ``W(mu) = W_n + mu W_t`` with
+  ``W_n`` the *normal wrench body* and ``W_t`` the *tangential wrench body*, both built once.
+  Columns are contact-major (column ``i * n_s + j``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = ["ContactSet", "WrenchBasis", "Convention", "tangent_frames", "NORMALIZATIONS"]
+
+NORMALIZATIONS = ("unit_normal", "unit_edge")
+
+
+def _as_points(value: Any, name: str) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an array of shape (n, 3) of numbers") from None
+    if arr.ndim == 1 and arr.size == 3:
+        arr = arr.reshape(1, 3)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"{name} must have shape (n, 3), got {arr.shape}")
+    if arr.shape[0] < 1:
+        raise ValueError(f"{name} must contain at least one contact (n >= 1)")
+    if not np.all(np.isfinite(arr)):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(arr), axis=1))[0])
+        raise ValueError(f"{name} must be finite; row {bad} is {arr[bad].tolist()}")
+    return arr
+
+
+def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Right-handed orthonormal tangents ``(t_x, t_y)`` for unit normals of shape (n, 3).
+
+    ``t_x`` is built from the world axis least aligned with ``n`` (a well-conditioned choice that
+    is deterministic and continuous away from ties), ``t_y = n x t_x``.
+    """
+    n = np.asarray(normals, dtype=float)
+    axis = np.zeros_like(n)
+    axis[np.arange(n.shape[0]), np.argmin(np.abs(n), axis=1)] = 1.0
+    tx = axis - np.sum(axis * n, axis=1, keepdims=True) * n
+    tx /= np.linalg.norm(tx, axis=1, keepdims=True)
+    ty = np.cross(n, tx)
+    return tx, ty
+
+
+@dataclass(frozen=True)
+class ContactSet:
+    """A set of point contacts with friction on a rigid object (object frame).
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        Contact points ``p_i`` in metres, object frame.
+    normals : array_like, shape (n, 3)
+        **Inward** surface normals ``n_i`` (pointing into the object); normalized on construction.
+    center : array_like, shape (3,), optional
+        Torque reference point ``o`` (the object's centre of mass); default the origin.
+    tangents : array_like, shape (n, 3), optional
+        First tangent ``t_x`` per contact (projected onto the tangent plane and normalized). By
+        default :func:`tangent_frames` chooses one.
+
+    Raises
+    ------
+    ValueError
+        On wrong shapes, non-finite values, zero-length normals or an empty set.
+    """
+
+    points: np.ndarray
+    normals: np.ndarray
+    center: np.ndarray
+    tx: np.ndarray = field(repr=False)
+    ty: np.ndarray = field(repr=False)
+
+    def __init__(self, points: Any, normals: Any, center: Any = None, tangents: Any = None):
+        p = _as_points(points, "points")
+        n = _as_points(normals, "normals")
+        if n.shape != p.shape:
+            raise ValueError(f"normals must have the same shape as points {p.shape}, got {n.shape}")
+        norms = np.linalg.norm(n, axis=1)
+        if np.any(norms < 1e-12):
+            bad = int(np.flatnonzero(norms < 1e-12)[0])
+            raise ValueError(f"normals must be non-zero vectors; row {bad} has length {norms[bad]:.3g}")
+        n = n / norms[:, None]
+        c = np.zeros(3) if center is None else np.array(center, dtype=float).reshape(-1)
+        if c.shape != (3,) or not np.all(np.isfinite(c)):
+            raise ValueError(f"center must be a finite 3-vector, got {center!r}")
+        if tangents is None:
+            tx, ty = tangent_frames(n)
+        else:
+            t = _as_points(tangents, "tangents")
+            if t.shape != p.shape:
+                raise ValueError(f"tangents must have shape {p.shape}, got {t.shape}")
+            t = t - np.sum(t * n, axis=1, keepdims=True) * n
+            tn = np.linalg.norm(t, axis=1)
+            if np.any(tn < 1e-9):
+                raise ValueError("tangents must not be parallel to the normals")
+            tx = t / tn[:, None]
+            ty = np.cross(n, tx)
+        for arr in (p, n, c, tx, ty):
+            arr.setflags(write=False)
+        object.__setattr__(self, "points", p)
+        object.__setattr__(self, "normals", n)
+        object.__setattr__(self, "center", c)
+        object.__setattr__(self, "tx", tx)
+        object.__setattr__(self, "ty", ty)
+
+    def __len__(self) -> int:
+        return self.points.shape[0]
+
+    @property
+    def n(self) -> int:
+        """Number of contacts ``n_c``."""
+        return self.points.shape[0]
+
+    def basis(self, n_edges: int = 8, normalization: str = "unit_normal", torque_scale: float = 1.0) -> "WrenchBasis":
+        """The affine wrench basis of this contact set (see :class:`WrenchBasis`)."""
+        return WrenchBasis.build(self, n_edges=n_edges, normalization=normalization, torque_scale=torque_scale)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, ContactSet):
+            return NotImplemented
+        return all(
+            np.array_equal(getattr(self, a), getattr(other, a)) for a in ("points", "normals", "center", "tx")
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True)
+class Convention:
+    """How a wrench space was built; recorded with every metric result.
+
+    Attributes
+    ----------
+    n_edges : int
+        Edges of the linearized friction cone ``n_s``.
+    normalization : str
+        ``"unit_normal"`` (unit normal force per generator, default) or ``"unit_edge"``.
+    torque_scale : float
+        Factor on the torque rows (1.0: unscaled torques in N m per unit force).
+    """
+
+    n_edges: int = 8
+    normalization: str = "unit_normal"
+    torque_scale: float = 1.0
+
+    def __post_init__(self):
+        if int(self.n_edges) != self.n_edges or self.n_edges < 3:
+            raise ValueError(f"n_edges must be an integer >= 3, got {self.n_edges!r}")
+        object.__setattr__(self, "n_edges", int(self.n_edges))
+        if self.normalization not in NORMALIZATIONS:
+            raise ValueError(f"normalization must be one of {NORMALIZATIONS}, got {self.normalization!r}")
+        ts = float(self.torque_scale)
+        if not math.isfinite(ts) or ts <= 0.0:
+            raise ValueError(f"torque_scale must be a finite number > 0, got {self.torque_scale!r}")
+        object.__setattr__(self, "torque_scale", ts)
+
+    def to_dict(self) -> dict:
+        return {"n_edges": self.n_edges, "normalization": self.normalization, "torque_scale": self.torque_scale}
+
+
+@dataclass(frozen=True)
+class WrenchBasis:
+    """The affine primitive-wrench basis ``W(mu) = s(mu) (W_n + mu W_t)`` of a contact set.
+
+    ``s(mu) = 1`` for the unit-normal convention and ``1/sqrt(1 + mu^2)`` for unit edges. Built once
+    per contact set; :meth:`W` assembles the ``6 x m`` matrix (``m = n_c n_s``) at any friction.
+    """
+
+    W_n: np.ndarray
+    W_t: np.ndarray
+    convention: Convention
+    n_contacts: int
+
+    @classmethod
+    def build(
+        cls, contacts: ContactSet, n_edges: int = 8, normalization: str = "unit_normal", torque_scale: float = 1.0
+    ) -> "WrenchBasis":
+        conv = Convention(n_edges, normalization, torque_scale)
+        ang = 2.0 * np.pi * np.arange(conv.n_edges) / conv.n_edges
+        # tangent directions t_ij, shape (n, n_s, 3)
+        t = np.cos(ang)[None, :, None] * contacts.tx[:, None, :] + np.sin(ang)[None, :, None] * contacts.ty[:, None, :]
+        r = contacts.points - contacts.center  # lever arms (n, 3)
+        nrm = np.broadcast_to(contacts.normals[:, None, :], t.shape)
+        fn = nrm.reshape(-1, 3)
+        ft = t.reshape(-1, 3)
+        rr = np.repeat(r, conv.n_edges, axis=0)
+        s = conv.torque_scale
+        W_n = np.vstack([fn.T, s * np.cross(rr, fn).T])
+        W_t = np.vstack([ft.T, s * np.cross(rr, ft).T])
+        for arr in (W_n, W_t):
+            arr.setflags(write=False)
+        return cls(W_n=W_n, W_t=W_t, convention=conv, n_contacts=contacts.n)
+
+    @property
+    def m(self) -> int:
+        """Number of primitive wrenches ``m = n_c n_s``."""
+        return self.W_n.shape[1]
+
+    def scale(self, mu: float) -> float:
+        """The normalization factor ``s(mu)``."""
+        return 1.0 if self.convention.normalization == "unit_normal" else 1.0 / math.sqrt(1.0 + mu * mu)
+
+    def W(self, mu: float) -> np.ndarray:
+        """Primitive wrench matrix ``W(mu)`` of shape (6, m) at friction ``mu >= 0``."""
+        mu = check_mu(mu)
+        return self.scale(mu) * (self.W_n + mu * self.W_t)
+
+
+def check_mu(mu: Any, name: str = "mu") -> float:
+    """Return ``mu`` as a float after checking it is finite and ``>= 0``."""
+    try:
+        v = float(mu)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite friction coefficient >= 0, got {mu!r}") from None
+    if not math.isfinite(v) or v < 0.0:
+        raise ValueError(f"{name} must be a finite friction coefficient >= 0, got {mu!r}")
+    return v
