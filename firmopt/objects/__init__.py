@@ -1,1 +1,30 @@
-"""placeholder"""
+"""Objects and geometry: primitives, meshes, YCB objects; signed distances for CasADi; Coal distances.
+
+>>> import firmopt as fo
+>>> obj = fo.objects.get("cylinder")               # presets (YCB stand-ins have stand_in=True)
+>>> obj = fo.objects.Cylinder(0.034, 0.102, mass=0.35)
+>>> d = obj.signed_distance([[0.05, 0.0, 0.0]])    # > 0 outside, metres
+>>> sdf = obj.casadi_sdf()                         # casadi.Function p[3] -> signed distance
+
+Conventions: SI units, object frame at the centre of mass, outward normals = SDF gradients
+(grasp contacts use the inward normal ``-normal``).
+"""
+
+from .base import Object
+from .presets import YCB_MASSES, available, get
+from .primitives import Box, Capsule, Cylinder, Primitive, Sphere
+from .registry import from_dict, from_id
+
+__all__ = [
+    "Object",
+    "Primitive",
+    "Sphere",
+    "Box",
+    "Cylinder",
+    "Capsule",
+    "get",
+    "available",
+    "from_dict",
+    "from_id",
+    "YCB_MASSES",
+]
