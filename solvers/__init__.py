@@ -1,1 +1,124 @@
-"""placeholder"""
+"""Solver back ends behind one interface each.
+
+Modelled on qpsolvers: one module per back end (``<name>_.py``) exposing
+``<name>_solve_problem(problem, initvals, verbose, **kwargs) -> Solution`` on
+:class:`qpsolvers.Problem`; a registry (:data:`solve_function`, :data:`available_solvers`) filled by
+guarded imports; one :class:`SolverNotFound` error listing what is installed. Each module sets the
+accuracy options our certificates need and handles its back end's quirks (LPs posed with ``P = 0``,
+semi-definite ``P``). :func:`solve_problem` dispatches by name and snaps every answer onto its active
+set (:mod:`.polish`), so back ends agree to round-off whenever they find the right active set; the
+programs in :mod:`.programs` then *certify* each answer (bounds, residuals) instead of trusting it.
+
+On top sit the certifier's engine (:mod:`.inscribed`: the signed inscribed radius of a wrench
+polytope) and the NLP back end (:mod:`.ipopt_`: Ipopt through CasADi).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Callable
+
+import numpy as np
+from qpsolvers import Problem, Solution
+
+from .polish import polish_solution
+
+__all__ = [
+    "Problem",
+    "Solution",
+    "SolverNotFound",
+    "solve_function",
+    "available_solvers",
+    "lp_solvers",
+    "DEFAULT_QP_SOLVER",
+    "solve_problem",
+    "check_solver",
+]
+
+#: Back-end name -> ``<name>_solve_problem`` function (filled by guarded imports below).
+solve_function: dict[str, Callable[..., Solution]] = {}
+
+#: Names of the back ends importable on this machine.
+available_solvers: list[str] = []
+
+#: Back ends that solve LPs (``P = 0``); quadprog only does so through regularization.
+lp_solvers: list[str] = []
+
+#: Alternative spellings accepted by :func:`check_solver`.
+ALIASES = {"proxqp": "proxsuite", "highspy": "highs"}
+
+DEFAULT_QP_SOLVER = "proxsuite"
+
+
+class SolverNotFound(ValueError):
+    """Unknown or uninstalled back end; the message lists the installed ones."""
+
+
+# (name, supports LPs). Each module imports its native package at the top, so an ImportError
+# means "not installed" and the back end is simply not registered.
+_BACKENDS = (
+    ("proxsuite", True),
+    ("daqp", True),
+    ("clarabel", True),
+    ("highs", True),
+    ("osqp", True),
+    ("quadprog", False),
+)
+for _name, _lp in _BACKENDS:
+    try:
+        _module = importlib.import_module(f".{_name}_", __name__)
+    except ImportError:  # pragma: no cover - depends on the installation
+        continue
+    solve_function[_name] = getattr(_module, f"{_name}_solve_problem")
+    available_solvers.append(_name)
+    if _lp:
+        lp_solvers.append(_name)
+
+
+def check_solver(name: str) -> str:
+    """Return the canonical back-end name, or raise :class:`SolverNotFound` listing the installed ones."""
+    key = ALIASES.get(str(name).lower(), str(name).lower())
+    if key not in solve_function:
+        raise SolverNotFound(
+            f"QP/LP back end {name!r} is not available; installed back ends: {', '.join(available_solvers)}"
+        )
+    return key
+
+
+def solve_problem(
+    problem: Problem,
+    solver: str = DEFAULT_QP_SOLVER,
+    initvals: np.ndarray | None = None,
+    verbose: bool = False,
+    polish: bool = True,
+    **kwargs,
+) -> Solution:
+    """Solve a QP/LP with the named back end and polish the answer onto its active set.
+
+    Parameters
+    ----------
+    problem : qpsolvers.Problem
+        ``min 1/2 x'Px + q'x  s.t.  Gx <= h, Ax = b, lb <= x <= ub``.
+    solver : str
+        Back-end name (see :data:`available_solvers`).
+    polish : bool
+        Snap the answer onto its active set (exact KKT solve) when that improves it.
+
+    Returns
+    -------
+    qpsolvers.Solution
+        ``found`` says whether the back end succeeded; ``extras["solver"]`` names it and
+        ``extras["polished"]`` says whether polishing changed the answer. Never raises on a
+        numerical failure of the back end (``found`` is False and ``extras["reason"]`` says why).
+    """
+    name = check_solver(solver)
+    try:
+        sol = solve_function[name](problem, initvals, verbose, **kwargs)
+    except Exception as exc:  # a back end's own error becomes a status the caller can branch on
+        sol = Solution(problem)
+        sol.found = False
+        sol.extras = {"reason": f"{type(exc).__name__}: {exc}"}
+    sol.extras = dict(sol.extras or {}, solver=name, polished=False)
+    if polish and sol.x is not None and np.all(np.isfinite(sol.x)):
+        polish_solution(problem, sol)
+    return sol

@@ -1,0 +1,262 @@
+"""Signed inscribed radius of a wrench polytope: the certifier's engine.
+
+For primitive wrenches ``W`` (6 x m) the signed Ferrari-Canny radius is
+
+- ``+ min_facets dist(0, facet)`` when the origin is interior to ``conv(W)``,
+- ``0`` when the origin is on the boundary (this includes every flat hull, ``rank(W) < 6``),
+- ``- dist(0, conv(W))`` when the origin is outside.
+
+Two methods compute it:
+
+``method="qhull"`` (default)
+    Facets from qhull (scipy ``ConvexHull``, no joggle). qhull alone decides the sign: all facet
+    offsets below ``-tol`` = interior (the radius is the smallest offset); one above ``+tol`` =
+    exterior, and that offset is a certified lower bound on the distance, whose value comes from
+    the simplex-distance QP on the chosen back end. Flat inputs are detected first by SVD (the
+    polytope's width along the last singular vector is at most ``sigma_6``, so ``sigma_6 <= tol``
+    means ``|eps| <= tol`` on the inside) and never reach qhull; if qhull still fails, the LP
+    method takes over.
+``method="lp"`` (facet-free, exact)
+    Membership and the outside distance from the QP; the interior radius as the minimum of the
+    radial function ``rho(d)`` over unit directions, by simplicial branch and bound on the
+    sphere with ray-shooting LPs. A node (a spherical simplex of 6 directions) is bounded below
+    by ``min_i rho(d_i) * min_i c'd_i`` (``c`` its unit centroid) and exactly by a facet distance
+    once all its vertex rays hit one supporting hyperplane; the best facet found is the answer, so
+    the gap closes exactly. Used when qhull cannot, and as a test oracle.
+
+Every result records the method, the back ends, the certified interval and the classification.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+from . import DEFAULT_QP_SOLVER, check_solver, lp_solvers
+from .programs import ray_shoot, simplex_distance
+
+__all__ = ["RadiusResult", "signed_radius", "METHODS", "DEFAULT_TOL", "default_lp_solver"]
+
+METHODS = ("qhull", "lp")
+DEFAULT_TOL = 1e-10
+
+
+@dataclass(frozen=True)
+class RadiusResult:
+    """A signed inscribed radius with its provenance.
+
+    Attributes
+    ----------
+    value : float
+        The signed radius ``eps``.
+    lower, upper : float
+        Certified interval containing the exact value (``lower == upper`` when exact).
+    status : str
+        ``"interior"`` (value > tol), ``"boundary"`` (``|eps| <= tol``, reported as 0),
+        ``"exterior"`` (value < -tol) or ``"uncertain"`` (the back end could not certify the
+        sign: the interval straddles the tolerance band).
+    accurate : bool
+        Whether ``upper - lower <= accuracy`` (the back end reached the accuracy asked for).
+    method, qp_solver, lp_solver : str
+        How it was computed (``lp_solver`` only matters for ``method="lp"``).
+    rank : int
+        Numerical rank of ``W`` (singular values above ``tol``).
+    """
+
+    value: float
+    lower: float
+    upper: float
+    status: str
+    accurate: bool
+    method: str
+    qp_solver: str
+    lp_solver: str
+    rank: int
+    n_lps: int = 0
+
+    @property
+    def sign(self) -> int | None:
+        """+1 interior, 0 boundary, -1 exterior, None uncertain."""
+        return {"interior": 1, "boundary": 0, "exterior": -1}.get(self.status)
+
+
+def default_lp_solver(qp_solver: str) -> str:
+    """The LP back end paired with a QP back end: itself when it solves LPs, else HiGHS."""
+    name = check_solver(qp_solver)
+    return name if name in lp_solvers else "highs"
+
+
+def _unique_columns(W: np.ndarray) -> np.ndarray:
+    return np.unique(np.round(W, 15), axis=1)
+
+
+def _classify(lower: float, upper: float, tol: float) -> str:
+    if lower > tol:
+        return "interior"
+    if upper < -tol:
+        return "exterior"
+    if lower >= -tol and upper <= tol:
+        return "boundary"
+    return "uncertain"
+
+
+def signed_radius(
+    W: np.ndarray,
+    method: str = "qhull",
+    qp_solver: str = DEFAULT_QP_SOLVER,
+    lp_solver: str | None = None,
+    tol: float = DEFAULT_TOL,
+    accuracy: float = 1e-9,
+    max_lps: int = 20000,
+) -> RadiusResult:
+    """Signed inscribed radius of ``conv(columns of W)`` about the origin.
+
+    Parameters
+    ----------
+    W : ndarray, shape (6, m)
+        Primitive wrenches.
+    method : {"qhull", "lp"}
+        Facet enumeration by qhull, or the facet-free exact LP method.
+    qp_solver : str
+        Back end of the simplex-distance QP (exterior case, membership).
+    lp_solver : str, optional
+        Back end of the ray-shooting LPs (``method="lp"``); default :func:`default_lp_solver`.
+    tol : float
+        Sign tolerance: ``|eps| <= tol`` is classified as boundary (0).
+    accuracy : float
+        Largest certified-interval width reported as accurate.
+    max_lps : int
+        LP budget of the branch and bound (``method="lp"``).
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    qp = check_solver(qp_solver)
+    lp = default_lp_solver(qp) if lp_solver is None else check_solver(lp_solver)
+    W = np.asarray(W, dtype=float)
+    if W.ndim != 2 or W.shape[0] != 6 or W.shape[1] < 1:
+        raise ValueError(f"W must have shape (6, m) with m >= 1, got {W.shape}")
+    if not np.all(np.isfinite(W)):
+        raise ValueError("W must be finite")
+    Wu = _unique_columns(W)
+    sv = np.linalg.svd(Wu, compute_uv=False)
+    rank = int(np.sum(sv > tol))
+    sigma6 = float(sv[5]) if sv.size == 6 else 0.0
+
+    def result(lower: float, upper: float, value: float, method_used: str, n_lps: int = 0) -> RadiusResult:
+        status = _classify(lower, upper, tol)
+        return RadiusResult(0.0 if status == "boundary" else float(value), float(lower), float(upper), status,
+                            bool(upper - lower <= accuracy), method_used, qp, lp, rank, n_lps)
+
+    def from_distance(method_used: str, inside_upper: float, known_lower: float = 0.0) -> RadiusResult:
+        """eps from the simplex-distance QP: outside it is -dist; if the origin may be inside, eps
+        is at most ``inside_upper``."""
+        d = simplex_distance(Wu, qp)
+        lower_dist = max(d.lower, known_lower)
+        upper = -lower_dist if lower_dist > 0.0 else inside_upper
+        return result(-d.distance, upper, -d.distance, method_used)
+
+    if sigma6 <= tol:
+        # Flat hull: no interior, and inside it |eps| <= width/2 <= sigma_6 <= tol.
+        return from_distance(method, sigma6)
+
+    if method == "qhull":
+        try:
+            offsets = ConvexHull(Wu.T).equations[:, -1]
+        except (QhullError, ValueError):
+            offsets = None
+        if offsets is not None:
+            worst = float(offsets.max())
+            if worst <= 0.0:  # origin inside the closed hull: eps = smallest facet distance
+                return result(-worst, -worst, -worst, "qhull")
+            # outside: the violated facet certifies dist >= worst; the QP gives the value
+            return from_distance("qhull", -worst, known_lower=worst)
+        method = "lp"  # qhull could not build the hull: fall back to the facet-free method
+
+    d = simplex_distance(Wu, qp)
+    if d.distance > tol:  # outside, or the back end could not show that the origin is inside
+        upper = -d.lower if d.lower > 0.0 else np.inf
+        return result(-d.distance, upper, -d.distance, "lp")
+    lower, upper, n_lps = _bnb_inradius(Wu, lp, tol, max_lps)
+    return result(max(lower, -d.distance), upper, upper, "lp", n_lps)
+
+
+def _cross_polytope_simplices():
+    """The 64 orthant simplices of S^5 (vertex indices into the 12 directions +-e_i)."""
+    for signs in itertools.product((0, 1), repeat=6):
+        yield tuple(2 * i + s for i, s in enumerate(signs))
+
+
+def _bnb_inradius(W: np.ndarray, lp_solver: str, tol: float, max_lps: int) -> tuple[float, float, int]:
+    """Branch and bound for ``min_{|d|=1} rho(d)``; returns (lower, upper, LPs used)."""
+    dirs: list[np.ndarray] = []
+    hits: list[np.ndarray] = []
+    planes: list[tuple[np.ndarray, float]] = []
+    rho: list[float] = []
+    best_upper = np.inf
+
+    def shoot(d: np.ndarray) -> int:
+        nonlocal best_upper
+        r = ray_shoot(W, d, lp_solver)
+        t = r.t if np.isfinite(r.t) else 0.0
+        dirs.append(d)
+        rho.append(max(t, 0.0))
+        hits.append(max(t, 0.0) * d)
+        planes.append((r.normal, r.offset))
+        best_upper = min(best_upper, r.offset, max(t, 0.0))
+        return len(dirs) - 1
+
+    for i in range(6):
+        for s in (1.0, -1.0):
+            e = np.zeros(6)
+            e[i] = s
+            shoot(e)
+
+    def bound(verts: tuple[int, ...]) -> float:
+        """Lower bound of rho on the spherical simplex spanned by the vertex directions.
+
+        The boundary points x_i = rho(d_i) d_i lie in conv(W), so every ray in the cone hits
+        conv{x_i} first: rho(u) >= 1/(a'u) >= 1/|a| with a'x_i = 1 (the distance of the chord
+        hyperplane; exact once all x_i lie on one facet). Fallback when the x_i are degenerate:
+        t conv{d_i} is inside conv(W) with t = min rho(d_i), so rho(u) >= t min_i c'd_i.
+        """
+        V = np.array([dirs[v] for v in verts])
+        t_min = min(rho[v] for v in verts)
+        if t_min <= 0.0:
+            return 0.0
+        c = V.sum(axis=0)
+        c /= np.linalg.norm(c)
+        fallback = t_min * max(0.0, float(np.min(V @ c)))
+        try:
+            a = np.linalg.solve(np.array([hits[v] for v in verts]), np.ones(6))
+        except np.linalg.LinAlgError:
+            return fallback
+        if not np.all(np.isfinite(a)) or np.any(V @ a <= 0.0):
+            return fallback
+        return max(fallback, 1.0 / float(np.linalg.norm(a)))
+
+    counter = itertools.count()
+    heap = [(bound(verts), next(counter), verts) for verts in _cross_polytope_simplices()]
+    heapq.heapify(heap)
+    midpoints: dict[tuple[int, int], int] = {}
+    pairs = list(itertools.combinations(range(6), 2))
+    while heap:
+        lb, _, verts = heap[0]
+        if lb >= best_upper - max(tol, 1e-10 * best_upper) or len(dirs) >= max_lps:
+            break
+        heapq.heappop(heap)
+        # bisect the longest edge (smallest cosine between vertex directions)
+        i, j = min(pairs, key=lambda p: dirs[verts[p[0]]] @ dirs[verts[p[1]]])
+        key = (min(verts[i], verts[j]), max(verts[i], verts[j]))
+        if key not in midpoints:
+            mid = dirs[verts[i]] + dirs[verts[j]]
+            midpoints[key] = shoot(mid / np.linalg.norm(mid))
+        k = midpoints[key]
+        for r in (i, j):
+            child = tuple(k if idx == r else v for idx, v in enumerate(verts))
+            heapq.heappush(heap, (max(lb, bound(child)), next(counter), child))
+    lower = heap[0][0] if heap else best_upper
+    return min(lower, best_upper), best_upper, len(dirs)
