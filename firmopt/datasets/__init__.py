@@ -1,1 +1,20 @@
-"""placeholder"""
+"""External grasp pools: importers that turn other synthesizers' grasps into firmopt Grasp records.
+
+- :func:`load_dexgraspnet` imports DexGraspNet's Shadow-Hand grasps (forward kinematics, fingertips
+  projected onto the scaled object mesh, object frame at the centre of mass).
+- Any planner can export the neutral pool format, :mod:`firmopt.grasp` records (``POOL_FORMAT.md``).
+- :class:`ImportReport` / :class:`ImportedPool` say what an importer kept, flagged and skipped.
+"""
+
+from .dexgraspnet import DexGraspNetError, DexGraspNetHand, load_dexgraspnet
+from .pool import ImportedPool, ImportReport, Skip, write_report
+
+__all__ = [
+    "load_dexgraspnet",
+    "DexGraspNetHand",
+    "DexGraspNetError",
+    "ImportReport",
+    "ImportedPool",
+    "Skip",
+    "write_report",
+]

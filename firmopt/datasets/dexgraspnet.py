@@ -1,0 +1,595 @@
+"""Import DexGraspNet (Shadow Hand) grasps as :class:`~firmopt.grasp.Grasp` records.
+
+DexGraspNet (Wang et al., ICRA 2023) stores, per object code, a pickled numpy object array
+``<code>.npy`` of dicts ``{"qpos": {...}, "scale": s}``: the 22 Shadow joint angles
+``robot0:FFJ3 .. robot0:THJ0`` (radians), the wrist translation ``WRJTx, WRJTy, WRJTz`` (metres) and
+rotation ``WRJRx, WRJRy, WRJRz`` (Euler angles, static axes x-y-z, DexGraspNet's
+``transforms3d.euler.euler2mat(rx, ry, rz)``) of the hand's root body ``robot0:palm`` in the frame
+of the object mesh ``meshdata/<code>/coacd/decomposed.obj`` scaled by ``s``.
+
+Conversion (recorded in every grasp's ``provenance["conversion"]``)
+-------------------------------------------------------------------
+1. **Forward kinematics** of DexGraspNet's own hand model ``shadow_hand_wrist_free.xml`` through
+   Pinocchio (``pin.buildModelFromMJCF``; 22 revolute joints, the palm is the root), then the
+   wrist pose ``[R(WRJR), WRJT]`` maps the palm frame into the scaled mesh frame.
+2. **The fingertip** of each of the five fingers is one of the distal link's contact candidates of
+   DexGraspNet's ``contact_points.json`` (10 points spread over the finger pad, the points
+   DexGraspNet itself places contacts on): the candidate with the **smallest signed distance** to
+   the object surface (the deepest one when the pad penetrates, else the nearest one).
+3. **The object** is the union of the convex pieces of ``decomposed.obj`` (formed with manifold3d),
+   scaled by ``s``, after growing every piece by :data:`CRACK_CLOSING` of the mesh's largest extent
+   (at most ~36 um in the sample): CoACD pieces touch or leave hairline cracks, which a plain union
+   keeps as double walls *inside* the object, and a penetrating fingertip would be projected onto
+   one. Its volume and centre of mass are those of this solid at uniform density; its outer
+   surface is what fingertips are projected on.
+4. **Contacts**: each fingertip is projected onto that surface (exact closest point); the contact
+   normal is the **inward** normal there, minus the gradient of the signed distance at the fingertip
+   (the face normal when the closest point lies inside a face). Projected contacts lie on the mesh
+   within :data:`ON_MESH_TOL`.
+5. **Object frame** = the scaled mesh frame translated to the centre of mass, so contact points,
+   fingertip positions and the palm pose are relative to the COM and ``contacts.center`` is the
+   origin: torques are about the centre of mass (``provenance["conversion"]["com_in_mesh_frame"]``
+   gives the offset back to DexGraspNet's mesh frame).
+
+Fingertips off the surface
+--------------------------
+A fingertip whose distance to the surface exceeds ``contact_tol`` (default
+:data:`DEFAULT_CONTACT_TOL` = 5 mm, either side: hovering or penetrating) is *off the surface*; it
+did not touch the object in DexGraspNet's pose (DexGraspNet places its four optimized contacts on
+any link, so not every fingertip touches). ``off_surface`` says what happens to such a grasp:
+
+``"flag"`` (default; the paper's protocol of projecting all five fingertips)
+    keep all five projected fingertips; ``meta["flags"]`` contains ``"fingertip off the surface"``
+    and ``meta["off_surface"]`` names the fingers.
+``"drop"``
+    skip the grasp (counted under the reason ``"fingertip off the surface"``).
+``"omit"``
+    keep the grasp with the touching fingertips only (the true-contact view).
+
+A grasp with **no** fingertip within ``contact_tol`` is always skipped (reason ``"no fingertip on
+the mesh"``): the record does not touch this mesh (a wrong mesh, scale or pose). Non-finite values
+and non-positive scales are counted skips too. Structural problems (missing files, a record that is
+not a ``{"qpos", "scale"}`` dict, missing or unknown qpos keys) raise :class:`DexGraspNetError` (a
+``ValueError``) or ``FileNotFoundError`` naming the file and the grasp index: they mean the files
+are not what this importer understands, and a partial pool would hide that.
+
+``np.load(..., allow_pickle=True)`` runs the pickles in the grasp files: import only files you trust.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import pickle
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from ..grasp import Grasp
+from ..wrench import ContactSet
+from .pool import ImportedPool, ImportReport, Skip
+
+__all__ = [
+    "load_dexgraspnet",
+    "DexGraspNetHand",
+    "DexGraspNetError",
+    "euler_sxyz",
+    "wrist_pose",
+    "FINGERTIP_LINKS",
+    "WRIST_TRANSLATION",
+    "WRIST_ROTATION",
+    "DEFAULT_CONTACT_TOL",
+    "ON_MESH_TOL",
+    "CRACK_CLOSING",
+    "OFF_SURFACE_POLICIES",
+    "SKIP_REASONS",
+]
+
+#: Distal links whose contact candidates define the five fingertips (index, middle, ring, little, thumb).
+FINGERTIP_LINKS = ("robot0:ffdistal", "robot0:mfdistal", "robot0:rfdistal", "robot0:lfdistal", "robot0:thdistal")
+#: qpos keys of the wrist translation (metres, scaled mesh frame).
+WRIST_TRANSLATION = ("WRJTx", "WRJTy", "WRJTz")
+#: qpos keys of the wrist rotation (Euler angles, static x-y-z axes).
+WRIST_ROTATION = ("WRJRx", "WRJRy", "WRJRz")
+#: Largest fingertip-to-surface distance (either side, metres) at which a fingertip counts as touching.
+DEFAULT_CONTACT_TOL = 0.005
+#: Imported contact points lie on the scaled mesh within this distance (metres).
+ON_MESH_TOL = 1e-6
+#: Each convex piece is grown by this fraction of the mesh's largest extent before the union (closes cracks).
+CRACK_CLOSING = 1.25e-4
+#: What to do with a grasp that has a fingertip off the surface (see the module docstring).
+OFF_SURFACE_POLICIES = ("flag", "drop", "omit")
+
+FLAG_OFF_SURFACE = "fingertip off the surface"
+SKIP_NONFINITE = "non-finite qpos or scale"
+SKIP_SCALE = "scale not positive"
+SKIP_OFF_SURFACE = FLAG_OFF_SURFACE
+SKIP_NO_CONTACT = "no fingertip on the mesh"
+#: Every reason a record can be skipped for.
+SKIP_REASONS = (SKIP_NONFINITE, SKIP_SCALE, SKIP_OFF_SURFACE, SKIP_NO_CONTACT)
+
+HAND_ID = "dexgraspnet:shadow"
+MJCF_NAME = "shadow_hand_wrist_free.xml"
+CONTACT_POINTS_NAME = "contact_points.json"
+
+
+class DexGraspNetError(ValueError):
+    """A DexGraspNet file this importer cannot read (the message names the file and grasp index)."""
+
+
+# -- hand model -------------------------------------------------------------------------------
+
+
+def euler_sxyz(angles: Sequence[float]) -> np.ndarray:
+    """Rotation matrix of Euler angles about the static x, then y, then z axes.
+
+    ``R = Rz(rz) @ Ry(ry) @ Rx(rx)``: ``transforms3d.euler.euler2mat(rx, ry, rz)`` (axes ``"sxyz"``),
+    which DexGraspNet uses for ``WRJRx, WRJRy, WRJRz``.
+    """
+    from scipy.spatial.transform import Rotation
+
+    a = np.asarray(angles, dtype=float)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"angles must be 3 finite numbers (rx, ry, rz) in radians, got {angles!r}")
+    return Rotation.from_euler("xyz", a).as_matrix()  # lower case: extrinsic (static) axes
+
+
+def wrist_pose(qpos: Mapping[str, float]) -> np.ndarray:
+    """Pose (4, 4) of the palm (the hand's root body) in the scaled mesh frame, from a DexGraspNet qpos."""
+    T = np.eye(4)
+    T[:3, :3] = euler_sxyz([qpos[k] for k in WRIST_ROTATION])
+    T[:3, 3] = [qpos[k] for k in WRIST_TRANSLATION]
+    return T
+
+
+@dataclass(frozen=True)
+class DexGraspNetHand:
+    """DexGraspNet's Shadow Hand: the Pinocchio model of its MJCF and the fingertip contact candidates.
+
+    An immutable description; forward kinematics runs on a scratch ``model.createData()``.
+
+    Attributes
+    ----------
+    model : pinocchio.Model
+        Built from ``shadow_hand_wrist_free.xml`` (22 revolute joints, root body ``robot0:palm``).
+    joint_names : tuple of str
+        The model's joints in configuration order (``q[i]`` is ``joint_names[i]``).
+    frame_ids : tuple of int
+        Pinocchio frames of :data:`FINGERTIP_LINKS`.
+    candidates : tuple of ndarray
+        Per fingertip link, the (k, 3) contact candidates in the link frame (metres).
+    mjcf : pathlib.Path
+        The MJCF file the model was built from.
+    """
+
+    model: Any
+    joint_names: tuple[str, ...]
+    frame_ids: tuple[int, ...]
+    candidates: tuple[np.ndarray, ...]
+    mjcf: Path
+
+    @classmethod
+    def load(cls, mjcf: str | os.PathLike, contact_points: str | os.PathLike | None = None) -> "DexGraspNetHand":
+        """Build the hand from DexGraspNet's MJCF and ``contact_points.json`` (default: beside the MJCF)."""
+        import pinocchio as pin
+
+        mjcf = Path(mjcf)
+        cp_path = Path(contact_points) if contact_points is not None else mjcf.with_name(CONTACT_POINTS_NAME)
+        for p in (mjcf, cp_path):
+            if not p.is_file():
+                raise FileNotFoundError(f"DexGraspNet hand file not found: {p}")
+        model = pin.buildModelFromMJCF(str(mjcf))
+        names = tuple(model.names[1:])
+        if model.nq != len(names):
+            raise DexGraspNetError(f"{mjcf}: expected one coordinate per joint, got nq={model.nq} for {len(names)} joints")
+        try:
+            table = json.loads(cp_path.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as exc:
+            raise DexGraspNetError(f"{cp_path}: not valid JSON ({exc.msg})") from None
+        frame_ids, cands = [], []
+        for link in FINGERTIP_LINKS:
+            if not model.existFrame(link):
+                raise DexGraspNetError(f"{mjcf}: no body {link!r} (is this DexGraspNet's Shadow Hand?)")
+            # DexGraspNet (pytorch_kinematics) names the link frames '<body>_child'
+            pts = np.asarray(table.get(f"{link}_child", []), dtype=float).reshape(-1, 3)
+            if pts.shape[0] == 0:
+                raise DexGraspNetError(f"{cp_path}: no contact candidates for {link}_child")
+            pts.setflags(write=False)
+            frame_ids.append(model.getFrameId(link))
+            cands.append(pts)
+        return cls(model=model, joint_names=names, frame_ids=tuple(frame_ids), candidates=tuple(cands), mjcf=mjcf)
+
+    @property
+    def qpos_keys(self) -> frozenset[str]:
+        """The keys a DexGraspNet qpos must have: the joints and the six wrist coordinates."""
+        return frozenset(self.joint_names) | frozenset(WRIST_TRANSLATION) | frozenset(WRIST_ROTATION)
+
+    def fingertip_candidates(self, data: Any, q: np.ndarray, palm_pose: np.ndarray) -> list[np.ndarray]:
+        """Contact candidates of every fingertip link in the frame of ``palm_pose`` (list of (k, 3)).
+
+        ``data`` is a scratch ``self.model.createData()``; ``q`` follows :attr:`joint_names`.
+        """
+        import pinocchio as pin
+
+        pin.forwardKinematics(self.model, data, q)
+        pin.updateFramePlacements(self.model, data)
+        R, t = palm_pose[:3, :3], palm_pose[:3, 3]
+        out = []
+        for fid, c in zip(self.frame_ids, self.candidates):
+            M = data.oMf[fid]
+            out.append((c @ M.rotation.T + M.translation) @ R.T + t)
+        return out
+
+
+# -- object surface ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _UnionSurface:
+    """The solid of a CoACD decomposition: the union of its convex pieces, cracks closed (file units).
+
+    CoACD pieces touch along faces or leave cracks of ~1e-7 .. 2e-4 file units between them; their
+    plain union keeps those as zero-width double walls inside the object (up to half the surface
+    area of the sample's bottle), and a penetrating fingertip would be projected onto such a wall.
+    So every piece is first **grown** by ``CRACK_CLOSING * extent`` (its faces pushed out, a convex
+    piece again; ``extent`` = the mesh's largest bounding-box side), which closes cracks up to twice
+    that width; the union of the grown pieces (manifold3d) is the object: its surface is what
+    fingertips are projected on, its volume and centre of mass (uniform density) are the object's.
+
+    Distances for *ranking* fingertip candidates come from Coal (BVH, ~40 us a point, within ~2e-5
+    of the exact distance in file units); the chosen fingertips are projected exactly with trimesh.
+    Inside/outside comes from the grown pieces' half-spaces (inside the union iff inside a piece).
+    """
+
+    path: Path
+    mesh: Any  # trimesh.Trimesh, the surface of the solid
+    com: np.ndarray
+    volume: float
+    grow: float  # how far each piece was grown, file units
+    halfspaces: tuple[np.ndarray, ...]  # per grown piece (f, 4): [A | b], A x + b <= 0 inside
+    boxes: tuple[np.ndarray, ...]  # per grown piece (2, 3): axis-aligned bounds
+    bvh: Any  # coal.BVHModelOBBRSS of ``mesh``
+
+    @classmethod
+    def load(cls, path: Path) -> "_UnionSurface":
+        import coal
+        import manifold3d
+        import trimesh
+        from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
+
+        try:
+            raw = trimesh.load(path, force="mesh", process=False)
+        except Exception as exc:  # trimesh raises many types for unreadable files
+            raise DexGraspNetError(f"{path}: cannot read the mesh ({exc})") from None
+        if len(getattr(raw, "faces", ())) == 0:
+            raise DexGraspNetError(f"{path}: the mesh has no faces")
+        grow = CRACK_CLOSING * float(np.ptp(raw.vertices, axis=0).max())
+        halfspaces, solids = [], []
+        for k, piece in enumerate(raw.split(only_watertight=False)):
+            try:
+                H = ConvexHull(piece.vertices).equations.copy()
+                H[:, 3] -= grow
+                corners = HalfspaceIntersection(H, piece.vertices.mean(axis=0)).intersections
+            except QhullError as exc:
+                raise DexGraspNetError(f"{path}: convex piece {k} is flat ({str(exc).splitlines()[0]})") from None
+            halfspaces.append(H)
+            solids.append(manifold3d.Manifold.hull_points(corners))
+        out = manifold3d.Manifold.batch_boolean(solids, manifold3d.OpType.Add).to_mesh64()
+        mesh = trimesh.Trimesh(np.asarray(out.vert_properties)[:, :3], np.asarray(out.tri_verts), process=False)
+        if not mesh.is_watertight or mesh.volume <= 0:
+            raise DexGraspNetError(f"{path}: the union of the convex pieces is not a closed positive volume")
+        bvh = coal.BVHModelOBBRSS()
+        bvh.beginModel(len(mesh.faces), len(mesh.vertices))
+        bvh.addVertices(np.asarray(mesh.vertices, dtype=float))
+        bvh.addTriangles(np.asarray(mesh.faces, dtype=np.int64))
+        bvh.endModel()
+        com = np.array(mesh.center_mass, dtype=float)
+        com.setflags(write=False)
+        boxes = tuple(np.array([s.bounding_box()[:3], s.bounding_box()[3:]]) for s in solids)
+        return cls(path=path, mesh=mesh, com=com, volume=float(mesh.volume), grow=grow, halfspaces=tuple(halfspaces),
+                   boxes=boxes, bvh=bvh)
+
+    def inside(self, points: np.ndarray) -> np.ndarray:
+        """Boolean mask: strictly inside some convex piece."""
+        inside = np.zeros(len(points), dtype=bool)
+        for H, (lo, hi) in zip(self.halfspaces, self.boxes):
+            idx = np.flatnonzero(~inside & np.all((points > lo) & (points < hi), axis=1))
+            inside[idx] = (points[idx] @ H[:, :3].T + H[:, 3]).max(axis=1) < 0.0
+        return inside
+
+    def ranking_distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance (> 0 outside) for ranking candidates (Coal; see the class docstring)."""
+        import coal
+
+        req = coal.DistanceRequest()
+        point = coal.Sphere(0.0)
+        origin = coal.Transform3s()
+        eye = np.eye(3)
+        d = np.empty(len(points))
+        for i, x in enumerate(points):
+            d[i] = coal.distance(self.bvh, origin, point, coal.Transform3s(eye, x), req, coal.DistanceResult())
+        return np.where(self.inside(points), -np.abs(d), np.abs(d))
+
+    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Exact closest surface points (n, 3), signed distances (n,) and outward normals (n, 3)."""
+        import trimesh
+
+        closest, dist, tri = trimesh.proximity.closest_point(self.mesh, points)
+        sign = np.where(self.inside(points), -1.0, 1.0)
+        offset = points - closest
+        scale = float(np.ptp(self.mesh.vertices, axis=0).max())
+        on = dist <= 1e-12 * scale  # on the surface: the gradient is the face normal
+        normal = np.array(self.mesh.face_normals[tri], dtype=float)
+        normal[~on] = sign[~on, None] * offset[~on] / dist[~on, None]
+        return closest, sign * dist, normal
+
+
+# -- the importer -----------------------------------------------------------------------------
+
+
+def _first_existing(candidates: Iterable[Path], what: str, hint: str) -> Path:
+    candidates = list(candidates)
+    for c in candidates:
+        if c.exists():
+            return c
+    raise FileNotFoundError(f"{what} not found; looked for {', '.join(str(c) for c in candidates)} ({hint})")
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where the grasp files, meshes and hand model of a DexGraspNet root are."""
+
+    dataset_dir: Path
+    mesh_dir: Path
+    mjcf: Path
+
+    @classmethod
+    def resolve(cls, root: Path, dataset_dir, mesh_dir, mjcf) -> "_Layout":
+        if not root.is_dir():
+            raise FileNotFoundError(f"DexGraspNet root not found: {root}")
+        hint = "pass it explicitly"
+        ds = Path(dataset_dir) if dataset_dir else _first_existing(
+            [root / "data" / "dataset", root / "dataset", root / "dexgraspnet"], "grasp folder", f"dataset_dir: {hint}")
+        md = Path(mesh_dir) if mesh_dir else _first_existing(
+            [root / "data" / "meshdata", root / "meshdata"], "mesh folder", f"mesh_dir: {hint}")
+        mj = Path(mjcf) if mjcf else _first_existing(
+            [root / "mjcf" / MJCF_NAME, root / "grasp_generation" / "mjcf" / MJCF_NAME], "hand model", f"mjcf: {hint}")
+        for p in (ds, md):
+            if not p.is_dir():
+                raise FileNotFoundError(f"DexGraspNet folder not found: {p}")
+        return cls(ds, md, mj)
+
+    def mesh_path(self, code: str) -> Path:
+        return self.mesh_dir / code / "coacd" / "decomposed.obj"
+
+
+def _read_records(path: Path) -> np.ndarray:
+    try:
+        arr = np.load(path, allow_pickle=True)
+    except (OSError, ValueError, EOFError, pickle.UnpicklingError) as exc:
+        raise DexGraspNetError(f"{path}: not a readable numpy file ({exc})") from None
+    if not isinstance(arr, np.ndarray) or arr.ndim != 1:
+        raise DexGraspNetError(f"{path}: expected a 1-D object array of grasp dicts, got {type(arr).__name__} "
+                               f"of shape {getattr(arr, 'shape', None)}")
+    return arr
+
+
+def _qpos_and_scale(rec: Any, hand: DexGraspNetHand, path: Path, k: int) -> tuple[dict, Any]:
+    """The record's qpos and scale after the structural checks (raises DexGraspNetError)."""
+    if not isinstance(rec, Mapping) or "qpos" not in rec or "scale" not in rec:
+        raise DexGraspNetError(f"{path}: grasp {k}: expected a dict with 'qpos' and 'scale', got "
+                               f"{sorted(rec) if isinstance(rec, Mapping) else type(rec).__name__}")
+    qpos = rec["qpos"]
+    if not isinstance(qpos, Mapping):
+        raise DexGraspNetError(f"{path}: grasp {k}: 'qpos' must be a dict of joint values, got {type(qpos).__name__}")
+    keys = set(qpos)
+    unknown, missing = sorted(keys - hand.qpos_keys), sorted(hand.qpos_keys - keys)
+    if unknown or missing:
+        raise DexGraspNetError(
+            f"{path}: grasp {k}: qpos keys do not match {hand.mjcf.name}: unknown {unknown}, missing {missing}; "
+            f"expected the joints {list(hand.joint_names)} and {list(WRIST_TRANSLATION + WRIST_ROTATION)}"
+        )
+    return dict(qpos), rec["scale"]
+
+
+def _as_float(value: Any) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return math.nan
+    return v
+
+
+def load_dexgraspnet(
+    root: str | os.PathLike,
+    *,
+    objects: Sequence[str] | None = None,
+    max_per_object: int | None = None,
+    contact_tol: float = DEFAULT_CONTACT_TOL,
+    off_surface: str = "flag",
+    dataset_dir: str | os.PathLike | None = None,
+    mesh_dir: str | os.PathLike | None = None,
+    mjcf: str | os.PathLike | None = None,
+    progress: bool = False,
+) -> ImportedPool:
+    """Import DexGraspNet Shadow-Hand grasps as :class:`~firmopt.grasp.Grasp` records.
+
+    Parameters
+    ----------
+    root : path
+        A DexGraspNet checkout or sample: grasps in ``data/dataset`` (or ``dataset``,
+        ``dexgraspnet``), meshes in ``data/meshdata`` (or ``meshdata``), the hand in ``mjcf`` (or
+        ``grasp_generation/mjcf``); override each with ``dataset_dir``, ``mesh_dir``, ``mjcf``.
+    objects : sequence of str, optional
+        Object codes to import (default: every ``<code>.npy`` in the grasp folder, sorted).
+    max_per_object : int, optional
+        Read only the first records of every object file (e.g. 8, as in the paper's subset).
+    contact_tol : float
+        Largest fingertip-to-surface distance (metres, either side) at which a fingertip touches.
+    off_surface : {"flag", "drop", "omit"}
+        What to do with a grasp that has a fingertip farther than ``contact_tol`` (module docstring).
+    progress : bool
+        Show a tqdm progress bar.
+
+    Returns
+    -------
+    ImportedPool
+        A ``list`` of grasps (ids ``dexgraspnet/<code>/<index>``, objects ``dexgraspnet:<code>``,
+        hand ``"dexgraspnet:shadow"``, ``q`` in the MJCF joint order, ``palm_pose`` of
+        ``robot0:palm``, contacts named after the fingertip links) with ``.report``, an
+        :class:`~firmopt.datasets.pool.ImportReport` of every kept, flagged and skipped record.
+        ``meta`` holds ``scale``, the FK fingertip positions ``tip_points`` (object frame), their
+        signed distances ``tip_distance`` (> 0 outside, metres), the chosen candidate index
+        ``tip_candidate``, ``off_surface`` (finger links) and ``flags``.
+
+    Raises
+    ------
+    FileNotFoundError
+        Root, folders, hand files or an object's mesh missing (the message names the path).
+    DexGraspNetError
+        An unreadable file, a malformed record or qpos keys that do not match the hand model
+        (the message names the file and the grasp index).
+    ValueError
+        Invalid arguments.
+    """
+    if off_surface not in OFF_SURFACE_POLICIES:
+        raise ValueError(f"off_surface must be one of {OFF_SURFACE_POLICIES}, got {off_surface!r}")
+    tol = _as_float(contact_tol)
+    if not (tol > 0 and math.isfinite(tol)):
+        raise ValueError(f"contact_tol must be a finite distance > 0 in metres, got {contact_tol!r}")
+    if max_per_object is not None and (int(max_per_object) != max_per_object or max_per_object < 1):
+        raise ValueError(f"max_per_object must be a positive integer or None, got {max_per_object!r}")
+
+    layout = _Layout.resolve(Path(root), dataset_dir, mesh_dir, mjcf)
+    available = sorted(p.stem for p in layout.dataset_dir.glob("*.npy"))
+    if objects is None:
+        codes = available
+        if not codes:
+            raise FileNotFoundError(f"no grasp files (*.npy) in {layout.dataset_dir}")
+    else:
+        codes = [str(c) for c in objects]
+        unknown = [c for c in codes if c not in available]
+        if unknown:
+            raise ValueError(f"objects {unknown} have no grasp file in {layout.dataset_dir}; available: {available}")
+    hand = DexGraspNetHand.load(layout.mjcf)
+    settings = {"contact_tol": tol, "off_surface": off_surface, "max_per_object": max_per_object,
+                "on_mesh_tol": ON_MESH_TOL, "mjcf": str(layout.mjcf)}
+    report = ImportReport(source="dexgraspnet", root=str(Path(root)), settings=settings)
+    grasps: list[Grasp] = []
+    for code in codes:
+        path = layout.dataset_dir / f"{code}.npy"
+        records = _read_records(path)
+        if max_per_object is not None:
+            records = records[: int(max_per_object)]
+        mesh_path = layout.mesh_path(code)
+        if not mesh_path.is_file():
+            raise FileNotFoundError(f"{path}: the mesh of object {code!r} is missing: {mesh_path}")
+        surface = _UnionSurface.load(mesh_path)
+        grasps.extend(_import_file(path, code, records, hand, surface, tol, off_surface, report, progress))
+    return ImportedPool(grasps, report)
+
+
+def _import_file(path: Path, code: str, records: np.ndarray, hand: DexGraspNetHand, surface: _UnionSurface,
+                 tol: float, off_surface: str, report: ImportReport, progress: bool) -> list[Grasp]:
+    """Convert the records of one object file (see :func:`load_dexgraspnet`).
+
+    Three passes, so the distance queries run in batches: checks and forward kinematics per record,
+    fingertip choice over all candidates, one exact projection of all fingertips.
+    """
+    from tqdm.auto import tqdm
+
+    obj = f"dexgraspnet:{code}"
+    data = hand.model.createData()
+    valid = []  # (index, q, palm pose, scale, candidates (n_tips, k, 3) in the scaled mesh frame)
+    for k, rec in enumerate(tqdm(records, desc=code[:40], disable=not progress, leave=False)):
+        qpos, scale = _qpos_and_scale(rec, hand, path, k)
+        values = np.array([_as_float(v) for v in qpos.values()] + [_as_float(scale)])
+        if not np.all(np.isfinite(values)):
+            bad = [key for key, v in zip(list(qpos) + ["scale"], values) if not math.isfinite(v)]
+            report.skipped(Skip(str(path), k, obj, SKIP_NONFINITE, f"non-finite: {bad}"))
+            continue
+        s = float(scale)
+        if s <= 0:
+            report.skipped(Skip(str(path), k, obj, SKIP_SCALE, f"scale = {s!r}"))
+            continue
+        q = np.array([float(qpos[n]) for n in hand.joint_names])
+        palm = wrist_pose(qpos)
+        valid.append((k, q, palm, s, hand.fingertip_candidates(data, q, palm)))
+    if not valid:
+        return []
+    # fingertip = the candidate with the smallest signed distance (in file units: mesh frame / scale)
+    unit = [[c / s for c in cands] for _, _, _, s, cands in valid]
+    flat = np.concatenate([c for tips in unit for c in tips])
+    ranking = surface.ranking_distance(flat)
+    chosen, start = [], 0
+    for tips in unit:
+        row = []
+        for c in tips:
+            row.append(int(np.argmin(ranking[start:start + len(c)])))
+            start += len(c)
+        chosen.append(row)
+    tips_unit = np.array([[c[j] for c, j in zip(tips, row)] for tips, row in zip(unit, chosen)])
+    shape = tips_unit.shape
+    closest, sd_unit, n_out = surface.project(tips_unit.reshape(-1, 3))
+    closest, sd_unit, n_out = closest.reshape(shape), sd_unit.reshape(shape[:2]), n_out.reshape(shape)
+    names = np.array(FINGERTIP_LINKS)
+    out = []
+    for (k, q, palm, s, _), row, tips, cl, sd, nrm in zip(valid, chosen, tips_unit, closest, sd_unit, n_out):
+        dist = sd * s
+        touching = np.abs(dist) <= tol
+        if not touching.any():
+            report.skipped(Skip(str(path), k, obj, SKIP_NO_CONTACT,
+                                f"fingertip distances {np.round(dist * 1000, 1).tolist()} mm, contact_tol {tol * 1000:g} mm"))
+            continue
+        off = names[~touching].tolist()
+        if off and off_surface == "drop":
+            report.skipped(Skip(str(path), k, obj, SKIP_OFF_SURFACE,
+                                f"{off} farther than {tol * 1000:g} mm: {np.round(dist[~touching] * 1000, 1).tolist()} mm"))
+            continue
+        keep = touching if off_surface == "omit" else np.ones(len(names), dtype=bool)
+        com = s * surface.com  # centre of mass of the scaled object, mesh frame
+        pose = palm.copy()
+        pose[:3, 3] -= com
+        flags = [FLAG_OFF_SURFACE] if off else []
+        out.append(Grasp(
+            contacts=ContactSet(s * cl[keep] - com, -nrm[keep], np.zeros(3)),
+            hand=HAND_ID,
+            q=q,
+            palm_pose=pose,
+            object=obj,
+            contact_names=names[keep].tolist(),
+            provenance={
+                "source": "dexgraspnet",
+                "file": str(path),
+                "index": k,
+                "mesh": str(surface.path),
+                "conversion": {
+                    "hand_model": str(hand.mjcf),
+                    "fk": "pinocchio",
+                    "wrist_euler": "sxyz",
+                    "fingertip": "distal contact candidate with the smallest signed distance",
+                    "surface": "union of the convex pieces (manifold3d), scaled",
+                    "normal": "inward, minus the signed-distance gradient",
+                    "frame": "centre of mass of the scaled union (uniform density)",
+                    "com_in_mesh_frame": com,
+                    "scale": s,
+                    "contact_tol": tol,
+                    "off_surface": off_surface,
+                },
+            },
+            meta={
+                "scale": s,
+                "joint_names": list(hand.joint_names),
+                "tip_points": s * tips - com,
+                "tip_distance": dist,
+                "tip_candidate": row,
+                "off_surface": off,
+                "flags": flags,
+            },
+            id=f"dexgraspnet/{code}/{k}",
+        ))
+        report.kept(obj, flags)
+    return out

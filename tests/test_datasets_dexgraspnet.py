@@ -1,0 +1,397 @@
+"""DexGraspNet importer: FK against MuJoCo, contacts on the mesh, COM frame, counts, policies, bad input."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial import ConvexHull
+
+from firmopt.datasets.dexgraspnet import (
+    CRACK_CLOSING,
+    DEFAULT_CONTACT_TOL,
+    FINGERTIP_LINKS,
+    ON_MESH_TOL,
+    SKIP_REASONS,
+    DexGraspNetError,
+    DexGraspNetHand,
+    euler_sxyz,
+    load_dexgraspnet,
+)
+from firmopt.grasp import load_grasps, save_grasps
+
+SAMPLE = Path("/work/shared/assets/dexgraspnet_sample")
+MJCF = SAMPLE / "mjcf" / "shadow_hand_wrist_free.xml"
+BOTTLE = "sem-Bottle-437678d4bc6be981c8724d5673a063a6"
+MUG = "core-mug-8570d9a8d24cb0acbebd3c0c0c70fb03"
+NOTES_COUNTS = {  # NOTES.md of the sample
+    "core-mug-8570d9a8d24cb0acbebd3c0c0c70fb03": 246,
+    "ddg-gd_banana_poisson_002": 205,
+    "mujoco-Ecoforms_Plant_Plate_S11Turquoise": 236,
+    "sem-Bottle-437678d4bc6be981c8724d5673a063a6": 248,
+    "sem-Camera-7bff4fd4dc53de7496dece3f86cb5dd5": 206,
+}
+
+pytestmark = pytest.mark.skipif(not SAMPLE.is_dir(), reason="DexGraspNet sample not available")
+
+
+@pytest.fixture(scope="module")
+def pool():
+    return load_dexgraspnet(SAMPLE)
+
+
+def _records(code):
+    return np.load(SAMPLE / "data" / "dataset" / f"{code}.npy", allow_pickle=True)
+
+
+# -- independent references ------------------------------------------------------------------
+
+
+def _rot(axis, a):
+    c, s = np.cos(a), np.sin(a)
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    R = np.eye(3)
+    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
+    return R
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.floats(-np.pi, np.pi), min_size=3, max_size=3))
+def test_euler_sxyz_is_static_xyz(angles):
+    rx, ry, rz = angles
+    np.testing.assert_allclose(euler_sxyz(angles), _rot(2, rz) @ _rot(1, ry) @ _rot(0, rx), atol=1e-12)
+
+
+def test_euler_rejects_bad_input():
+    with pytest.raises(ValueError, match="angles"):
+        euler_sxyz([0.0, np.nan, 0.0])
+    with pytest.raises(ValueError, match="angles"):
+        euler_sxyz([0.0, 1.0])
+
+
+def _mujoco_hand(qpos):
+    """MuJoCo model of the same MJCF with the palm mounted at the record's wrist pose.
+
+    The XML text is patched only where MuJoCo rejects it (the obsolete ``apirate``, the unused mesh
+    assets, actuators/sensors of the removed wrist joints); the wrist pose is given to MuJoCo as
+    ``pos`` + ``euler`` with ``eulerseq="XYZ"`` (extrinsic x-y-z), so MuJoCo also checks the
+    Euler convention.
+    """
+    import mujoco
+
+    x = MJCF.read_text()
+    x = x.replace('apirate="200" ', "")
+    x = re.sub(r"<mesh [^>]*/>\s*", "", x)
+    x = re.sub(r'<general name="robot0:A_WRJ[^>]*/>\s*', "", x)
+    x = re.sub(r'<jointpos joint="robot0:WRJ[^>]*/>\s*', "", x)
+    x = x.replace('<compiler angle="radian"', '<compiler angle="radian" eulerseq="XYZ"')
+    pos = " ".join(repr(float(qpos[k])) for k in ("WRJTx", "WRJTy", "WRJTz"))
+    eul = " ".join(repr(float(qpos[k])) for k in ("WRJRx", "WRJRy", "WRJRz"))
+    x = x.replace('<body name="robot0:palm">', f'<body name="mount" pos="{pos}" euler="{eul}"><body name="robot0:palm">', 1)
+    x = x.replace("</worldbody>", "</body></worldbody>")
+    m = mujoco.MjModel.from_xml_string(x)
+    d = mujoco.MjData(m)
+    for name, v in qpos.items():
+        if name.startswith("robot0:"):
+            d.qpos[m.jnt_qposadr[m.joint(name).id]] = v
+    mujoco.mj_kinematics(m, d)
+    return m, d
+
+
+@pytest.mark.parametrize("code,index", [(BOTTLE, 0), (MUG, 7)])
+def test_fingertips_match_mujoco_fk(pool, code, index):
+    """The hand-checked grasps: every fingertip candidate and the palm pose against MuJoCo's FK."""
+    rec = _records(code)[index]
+    m, d = _mujoco_hand(rec["qpos"])
+    hand = DexGraspNetHand.load(MJCF)
+    g = next(g for g in pool if g.id == f"dexgraspnet/{code}/{index}")
+    com = np.asarray(g.provenance["conversion"]["com_in_mesh_frame"])
+    palm = d.body("robot0:palm")
+    np.testing.assert_allclose(g.palm_pose[:3, :3], palm.xmat.reshape(3, 3), atol=1e-9)
+    np.testing.assert_allclose(g.palm_pose[:3, 3] + com, palm.xpos, atol=1e-9)
+    for f, link in enumerate(FINGERTIP_LINKS):
+        b = d.body(link)
+        mj = hand.candidates[f] @ b.xmat.reshape(3, 3).T + b.xpos  # all candidates, mesh frame
+        ours = hand.fingertip_candidates(hand.model.createData(), g.q, g.palm_pose)[f] + com
+        np.testing.assert_allclose(ours, mj, atol=1e-9)
+        np.testing.assert_allclose(np.asarray(g.meta["tip_points"])[f] + com, mj[g.meta["tip_candidate"][f]], atol=1e-9)
+
+
+def _distance_to_convex(H, x):
+    """Euclidean distance from x to the polytope {y : A y + b <= 0} (H = [A | b]): a 3-variable QP."""
+    import qpsolvers
+
+    y = qpsolvers.solve_qp(np.eye(3), -x, G=H[:, :3], h=-H[:, 3], solver="quadprog")
+    return float(np.linalg.norm(y - x))
+
+
+def test_hand_checked_bottle_grasp(pool):
+    """Bottle grasp 0, checked by hand against MuJoCo FK and exact distances to the convex pieces.
+
+    All 50 fingertip candidates (MuJoCo FK) lie outside the object, so their distance to the union
+    is the smallest distance to a convex piece (a small QP each). To the raw CoACD pieces the chosen
+    candidates [2, 9, 9, 8, 1] are 0.597, 0.349, 8.422, 3.282, 1.406 mm away; the importer's solid
+    is the pieces grown by CRACK_CLOSING (28.5 um at this scale), so its distances are that much
+    smaller. The ring finger is 8.4 mm off the surface: kept with a flag (default policy).
+    """
+    g = next(g for g in pool if g.id == f"dexgraspnet/{BOTTLE}/0")
+    s = g.meta["scale"]
+    assert g.contact_names == FINGERTIP_LINKS
+    assert g.meta["tip_candidate"] == [2, 9, 9, 8, 1]
+    dist = np.asarray(g.meta["tip_distance"])
+    raw = _Pieces(BOTTLE)
+    grow = CRACK_CLOSING * raw.extent
+    np.testing.assert_allclose((dist + grow * s) * 1000, [0.597, 0.349, 8.422, 3.282, 1.406], atol=1e-3)
+    assert g.meta["off_surface"] == ["robot0:rfdistal"] and g.meta["flags"] == ["fingertip off the surface"]
+    # the projection moved each fingertip by exactly its distance, against the inward normal
+    moved = np.asarray(g.meta["tip_points"]) - g.contacts.points
+    np.testing.assert_allclose(moved, dist[:, None] * -g.contacts.normals, atol=1e-9)
+
+    rec = _records(BOTTLE)[0]
+    _, d = _mujoco_hand(rec["qpos"])
+    hand = DexGraspNetHand.load(MJCF)
+    grown = _Pieces(BOTTLE, grow)
+    for f, link in enumerate(FINGERTIP_LINKS):
+        b = d.body(link)
+        x = (hand.candidates[f] @ b.xmat.reshape(3, 3).T + b.xpos) / s
+        assert np.all(grown.offsets(x).min(axis=1) > 0), link  # all outside
+        sd = s * np.array([min(_distance_to_convex(H, xi) for H in grown.H) for xi in x])
+        assert int(np.argmin(sd)) == g.meta["tip_candidate"][f], link
+        assert abs(sd.min() - dist[f]) < 1e-8, link
+
+
+# -- geometry of the imported contacts -------------------------------------------------------
+
+
+class _Pieces:
+    """The convex pieces of a decomposed.obj as half-spaces (an independent description of the union).
+
+    ``grow`` pushes every face out by that distance (file units), as the importer does to close cracks.
+    """
+
+    def __init__(self, code, grow=0.0):
+        mesh = trimesh.load(SAMPLE / "data" / "meshdata" / code / "coacd" / "decomposed.obj", force="mesh", process=False)
+        self.pieces = mesh.split(only_watertight=False)
+        self.H = [ConvexHull(p.vertices).equations - [0, 0, 0, grow] for p in self.pieces]
+        self.extent = float(np.ptp(mesh.vertices, axis=0).max())
+
+    def offsets(self, x):
+        """(n, pieces): max facet offset of each point in each piece (< 0 strictly inside)."""
+        return np.stack([(x @ H[:, :3].T + H[:, 3]).max(axis=1) for H in self.H], axis=1)
+
+    def com(self):
+        v = np.array([p.volume for p in self.pieces])
+        return (v[:, None] * np.array([p.center_mass for p in self.pieces])).sum(0) / v.sum()
+
+
+@pytest.mark.parametrize("code", sorted(NOTES_COUNTS))
+def test_contacts_lie_on_the_scaled_mesh_with_inward_normals(pool, code):
+    raw = _Pieces(code)
+    grow = CRACK_CLOSING * raw.extent
+    grown = _Pieces(code, grow)
+    grasps = [g for g in pool if g.object == f"dexgraspnet:{code}"]
+    assert grasps
+    for g in grasps:
+        s = g.meta["scale"]
+        com = np.asarray(g.provenance["conversion"]["com_in_mesh_frame"])
+        x = (g.contacts.points + com) / s  # file units
+        # on the boundary of the union of the grown pieces: in the closure of one, inside none
+        off = grown.offsets(x).min(axis=1) * s  # metres (facet normals are unit)
+        assert np.all(np.abs(off) <= ON_MESH_TOL), g.id
+        # and within the growth of the decomposition's own surface
+        assert np.all(np.abs(raw.offsets(x).min(axis=1)) <= grow * (1 + 1e-6)), g.id
+        # inward normals: a step of 0.1 mm along n enters the object, against n leaves it
+        step = 1e-4 / s
+        assert np.all(grown.offsets(x + step * g.contacts.normals).min(axis=1) < 0), g.id
+        assert np.all(grown.offsets(x - step * g.contacts.normals).min(axis=1) > 0), g.id
+
+
+@pytest.mark.parametrize("code", [MUG, BOTTLE])
+def test_torques_are_about_the_centre_of_mass(pool, code):
+    """Object frame at the COM of the scaled object: center 0, COM offset = volume-weighted piece COM.
+
+    The pieces' own COM (their overlaps are ~1e-5 of the volume) differs from the COM of the
+    crack-closed solid by the growth of the pieces (~1e-4 file units)."""
+    pieces = _Pieces(code)
+    com_file = pieces.com()  # overlaps of the pieces are ~1e-5 of the volume
+    assert np.linalg.norm(com_file) > 0.05  # the mesh origin is not the COM: the test can fail
+    for g in [g for g in pool if g.object == f"dexgraspnet:{code}"][:20]:
+        s = g.meta["scale"]
+        np.testing.assert_array_equal(g.contacts.center, np.zeros(3))
+        np.testing.assert_allclose(g.provenance["conversion"]["com_in_mesh_frame"], s * com_file, atol=3e-4 * s)
+        # the wrench basis' torque rows are (p - COM) x f in the mesh frame
+        W = g.contacts.basis(n_edges=4).W(0.5)
+        p_mesh = g.contacts.points + s * com_file
+        f = W[:3]
+        r = np.repeat(p_mesh - s * com_file, 4, axis=0)
+        np.testing.assert_allclose(W[3:], np.cross(r, f.T).T, atol=1e-7 * s)
+
+
+# -- the whole sample ------------------------------------------------------------------------
+
+
+def test_whole_sample_counts(pool):
+    rep = pool.report
+    assert rep.records == 1141 == sum(NOTES_COUNTS.values())
+    assert rep.imported == len(pool)
+    assert rep.imported + len(rep.skips) == rep.records
+    for code, n in NOTES_COUNTS.items():
+        e = rep.per_object[f"dexgraspnet:{code}"]
+        assert e["records"] == n and e["imported"] + sum(e["skipped"].values()) == n
+    assert set(rep.skipped_by_reason()) <= set(SKIP_REASONS)
+    assert len(pool) > 1100  # nearly every grasp has a fingertip on the mesh
+    ids = [g.id for g in pool]
+    assert len(set(ids)) == len(ids)
+
+
+def test_flags_agree_with_distances(pool):
+    n_flagged = 0
+    for g in pool:
+        off = np.abs(np.asarray(g.meta["tip_distance"])) > DEFAULT_CONTACT_TOL
+        assert g.meta["off_surface"] == [FINGERTIP_LINKS[i] for i in np.flatnonzero(off)]
+        assert (g.meta["flags"] == ["fingertip off the surface"]) == bool(off.any())
+        assert g.contacts.n == 5
+        n_flagged += bool(off.any())
+    assert n_flagged == pool.report.flags["fingertip off the surface"] > 0
+    for s in pool.report.skips:
+        assert s.reason == "no fingertip on the mesh"
+        assert f"grasp {s.index}" in str(s) and s.file.endswith(".npy")
+
+
+def test_pool_round_trips_through_jsonl(pool, tmp_path):
+    path = save_grasps(tmp_path / "pool.jsonl", pool[:50])
+    back = load_grasps(path)
+    assert [g.id for g in back] == [g.id for g in pool[:50]]
+    for a, b in zip(back, pool[:50]):
+        np.testing.assert_array_equal(a.contacts.points, b.contacts.points)
+        # ContactSet re-normalizes normals and tangents when a record is read back
+        np.testing.assert_allclose(a.contacts.normals, b.contacts.normals, atol=1e-15)
+        np.testing.assert_allclose(a.contacts.tx, b.contacts.tx, atol=1e-15)
+        np.testing.assert_array_equal(a.q, b.q)
+        np.testing.assert_array_equal(a.palm_pose, b.palm_pose)
+        assert a.meta["tip_candidate"] == b.meta["tip_candidate"]
+
+
+def test_policies_drop_and_omit(pool):
+    flagged = {g.id for g in pool if g.meta["flags"]}
+    drop = load_dexgraspnet(SAMPLE, objects=[BOTTLE], off_surface="drop")
+    omit = load_dexgraspnet(SAMPLE, objects=[BOTTLE], off_surface="omit")
+    bottle = [g for g in pool if g.object == f"dexgraspnet:{BOTTLE}"]
+    assert {g.id for g in drop} == {g.id for g in bottle} - flagged
+    assert drop.report.skipped_by_reason().get("fingertip off the surface", 0) == len(flagged & {g.id for g in bottle})
+    by_id = {g.id: g for g in bottle}
+    assert [g.id for g in omit] == [g.id for g in bottle]
+    for g in omit:
+        full = by_id[g.id]
+        keep = [i for i, n in enumerate(FINGERTIP_LINKS) if n not in full.meta["off_surface"]]
+        assert g.contact_names == tuple(FINGERTIP_LINKS[i] for i in keep)
+        np.testing.assert_array_equal(g.contacts.points, full.contacts.points[keep])
+
+
+def test_max_per_object_and_tolerance():
+    small = load_dexgraspnet(SAMPLE, objects=[BOTTLE, MUG], max_per_object=4, contact_tol=0.02)
+    assert small.report.records == 8
+    assert [g.id for g in small][:4] == [f"dexgraspnet/{BOTTLE}/{k}" for k in range(4)]
+    assert all(np.all(np.abs(g.meta["tip_distance"]) <= 0.02) for g in small if not g.meta["flags"])
+
+
+# -- bad input -------------------------------------------------------------------------------
+
+
+def _fake_root(tmp_path, records, code=BOTTLE, mesh: Path | None = None):
+    """A DexGraspNet root with our own grasp file and the sample's hand (and mesh, unless given)."""
+    root = tmp_path / "dgn"
+    (root / "data" / "dataset").mkdir(parents=True)
+    np.save(root / "data" / "dataset" / f"{code}.npy", np.array(records, dtype=object), allow_pickle=True)
+    mdir = root / "data" / "meshdata" / code / "coacd"
+    mdir.mkdir(parents=True)
+    if mesh is None:
+        (mdir / "decomposed.obj").symlink_to(SAMPLE / "data" / "meshdata" / code / "coacd" / "decomposed.obj")
+    elif mesh.exists():
+        (mdir / "decomposed.obj").symlink_to(mesh)
+    (root / "mjcf").symlink_to(SAMPLE / "mjcf")
+    return root
+
+
+def _good(k=0):
+    rec = _records(BOTTLE)[k]
+    return {"qpos": dict(rec["qpos"]), "scale": rec["scale"]}
+
+
+def test_missing_files_name_the_path(tmp_path):
+    with pytest.raises(FileNotFoundError, match="nowhere"):
+        load_dexgraspnet(tmp_path / "nowhere")
+    root = _fake_root(tmp_path, [_good()], mesh=tmp_path / "missing.obj")
+    with pytest.raises(FileNotFoundError, match=r"decomposed\.obj") as exc:
+        load_dexgraspnet(root)
+    assert f"{BOTTLE}.npy" in str(exc.value)
+    (root / "mjcf").unlink()
+    with pytest.raises(FileNotFoundError, match=r"hand model not found.*shadow_hand_wrist_free\.xml"):
+        load_dexgraspnet(root)
+
+
+def test_unknown_and_missing_qpos_keys_raise_with_file_and_index(tmp_path):
+    bad = _good(1)
+    bad["qpos"]["robot0:WRJ1"] = 0.0
+    root = _fake_root(tmp_path, [_good(0), bad])
+    with pytest.raises(DexGraspNetError, match=r"grasp 1: qpos keys .* unknown \['robot0:WRJ1'\]") as exc:
+        load_dexgraspnet(root)
+    assert f"{BOTTLE}.npy" in str(exc.value)
+    missing = _good(2)
+    del missing["qpos"]["WRJRz"]
+    root2 = _fake_root(tmp_path / "b", [missing])
+    with pytest.raises(DexGraspNetError, match=r"grasp 0: .*missing \['WRJRz'\]"):
+        load_dexgraspnet(root2)
+
+
+def test_malformed_records_raise(tmp_path):
+    root = _fake_root(tmp_path, [_good(), {"pose": [1, 2, 3]}])
+    with pytest.raises(DexGraspNetError, match=r"grasp 1: expected a dict with 'qpos' and 'scale'"):
+        load_dexgraspnet(root)
+    root2 = tmp_path / "c"
+    _fake_root(root2, [_good()])
+    (root2 / "dgn" / "data" / "dataset" / f"{BOTTLE}.npy").write_bytes(b"not numpy")
+    with pytest.raises(DexGraspNetError, match="not a readable numpy file"):
+        load_dexgraspnet(root2 / "dgn")
+
+
+def test_nan_and_bad_scale_are_counted_skips(tmp_path):
+    nan = _good(1)
+    nan["qpos"]["robot0:FFJ2"] = float("nan")
+    neg = _good(2)
+    neg["scale"] = -0.1
+    root = _fake_root(tmp_path, [_good(0), nan, neg, _good(3)])
+    out = load_dexgraspnet(root)
+    assert [g.id for g in out] == [f"dexgraspnet/{BOTTLE}/0", f"dexgraspnet/{BOTTLE}/3"]
+    skips = {s.index: s for s in out.report.skips}
+    assert skips[1].reason == "non-finite qpos or scale" and "robot0:FFJ2" in skips[1].detail
+    assert skips[2].reason == "scale not positive"
+    assert out.report.records == 4
+
+
+def test_mesh_that_does_not_match_the_records(tmp_path):
+    """A mesh the hand never touches: every grasp is a counted skip, none is imported."""
+    far = trimesh.creation.box(extents=[0.2, 0.2, 0.2])
+    far.apply_translation([5.0, 0.0, 0.0])
+    path = tmp_path / "far.obj"
+    far.export(path)
+    root = _fake_root(tmp_path, [_good(k) for k in range(5)], mesh=path)
+    out = load_dexgraspnet(root)
+    assert len(out) == 0
+    assert out.report.skipped_by_reason() == {"no fingertip on the mesh": 5}
+
+
+def test_invalid_arguments(tmp_path):
+    with pytest.raises(ValueError, match="off_surface"):
+        load_dexgraspnet(SAMPLE, off_surface="keep")
+    with pytest.raises(ValueError, match="contact_tol"):
+        load_dexgraspnet(SAMPLE, contact_tol=-1.0)
+    with pytest.raises(ValueError, match="max_per_object"):
+        load_dexgraspnet(SAMPLE, max_per_object=0)
+    with pytest.raises(ValueError, match="no grasp file.*available"):
+        load_dexgraspnet(SAMPLE, objects=["sem-Nothing"])
