@@ -1,1 +1,35 @@
-"""placeholder"""
+"""MuJoCo validation of grasp records: contact-pad lift and shake, full-hand lift, friction sweeps.
+
+>>> import firmopt as fo
+>>> obj = fo.objects.get("cylinder")
+>>> trial = fo.validate.lift(grasp, obj, mu=0.3)        # TrialRecord: outcome, pull_held, ...
+>>> trial = fo.validate.shake(grasp, obj, mu=0.3)       # directions_held out of 6
+
+The simulator settings that make Coulomb friction faithful live in :mod:`firmopt.validate.physics`.
+"""
+
+from .grip import Grip, internal_grip
+from .pads import lift, shake
+from .physics import DEFAULT_PHYSICS, Physics
+from .protocol import STANDARD, STRICT, LiftProtocol, ShakeProtocol, Tolerance
+from .records import PhaseResult, TrialRecord
+from .scene import Shape, SimObject, sim_object
+
+__all__ = [
+    "lift",
+    "shake",
+    "Physics",
+    "DEFAULT_PHYSICS",
+    "LiftProtocol",
+    "ShakeProtocol",
+    "Tolerance",
+    "STANDARD",
+    "STRICT",
+    "TrialRecord",
+    "PhaseResult",
+    "Grip",
+    "internal_grip",
+    "SimObject",
+    "Shape",
+    "sim_object",
+]

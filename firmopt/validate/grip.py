@@ -1,0 +1,133 @@
+"""Balanced internal grip forces: how hard each pad presses, from the grasp's stored wrenches.
+
+A pad pushes along its contact's inward normal ``n_i`` with a feed-forward force ``F c_i``; friction
+supplies any tangential force. If the pads' normal forces do not balance (their net wrench is not
+zero) the object is pushed and re-seats before the test even starts, so the shares ``c_i`` come
+from an *internal force* of the grasp: contact forces ``f_i = c_i n_i + u_i`` (``u_i`` tangential)
+with zero net wrench about the centre of mass,
+
+    sum_i [f_i ; (p_i - o) x f_i] = 0,    sum_i c_i = n,    c_i >= floor.
+
+Two small QPs on the stored contact frames decide it:
+
+1. **normal balance** — ``u = 0``: the closest shares to uniform, ``min ||c - 1||^2``, for which the
+   normal forces alone balance (a pinch, a ring of pads around a sphere). Status ``"balanced"``.
+2. **least friction** — otherwise the internal force with the least tangential load,
+   ``min ||u||^2 + 1e-3 ||c - 1||^2``; ``mu_grip = max_i |u_i| / c_i`` is the friction the grip itself
+   needs (status ``"friction"``).
+
+When no internal force exists even with unlimited friction (e.g. every contact on one side), the
+shares fall back to uniform with status ``"unbalanced"``: the pads then push the object away, and
+the trial records it. Torque rows are divided by the largest lever arm so all rows are O(1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from qpsolvers import Problem, solve_problem
+
+from ..wrench import ContactSet
+
+__all__ = ["Grip", "internal_grip", "GRIP_STATUSES"]
+
+GRIP_STATUSES = ("balanced", "friction", "unbalanced")
+_REGULARIZATION = 1e-3
+_FEASIBILITY_TOL = 1e-7
+
+
+@dataclass(frozen=True)
+class Grip:
+    """Normal-force shares of the pads and the internal force they belong to.
+
+    Attributes
+    ----------
+    shares : ndarray (n,)
+        Normal force of each pad relative to the mean (``sum = n``); multiply by the mean pad force.
+    tangential : ndarray (n, 2)
+        Tangential part ``u_i`` of the internal force in each contact's ``(t_x, t_y)`` frame, same units.
+    mu_grip : float
+        Friction the internal force needs, ``max_i |u_i| / c_i`` (0 when the normals balance).
+    status : str
+        ``"balanced"``, ``"friction"`` or ``"unbalanced"`` (see the module docstring).
+    solver : str
+        QP back end (qpsolvers name).
+    """
+
+    shares: np.ndarray
+    tangential: np.ndarray
+    mu_grip: float
+    status: str
+    solver: str
+
+    def forces(self, total: float) -> np.ndarray:
+        """Pad normal forces (N) whose sum is ``total`` (N)."""
+        return self.shares * (float(total) / self.shares.size)
+
+    def to_dict(self) -> dict:
+        return {"shares": self.shares.tolist(), "mu_grip": self.mu_grip, "status": self.status, "solver": self.solver}
+
+
+def _grasp_matrices(contacts: ContactSet) -> tuple[np.ndarray, np.ndarray]:
+    """Normal (6 x n) and tangential (6 x 2n) unit-force wrench matrices, torque rows scaled to O(1)."""
+    r = contacts.points - contacts.center
+    length = max(float(np.linalg.norm(r, axis=1).max()), 1e-9)
+    def wrench(f):
+        return np.vstack([f.T, np.cross(r, f).T / length])
+    G_n = wrench(contacts.normals)
+    G_t = np.stack([wrench(contacts.tx), wrench(contacts.ty)], axis=2).reshape(6, -1)  # columns (i, x/y)
+    return G_n, G_t
+
+
+def _solve(P, q, A, b, lb, solver) -> np.ndarray | None:
+    sol = solve_problem(Problem(P, q, A=A, b=b, lb=lb, ub=np.full(lb.size, np.inf)), solver=solver)
+    if sol.x is None:
+        return None
+    x = np.asarray(sol.x, dtype=float)
+    # independent feasibility check: never trust the back end's flag alone
+    if np.abs(A @ x - b).max() > _FEASIBILITY_TOL * max(1.0, float(np.abs(b).max())) or np.any(x < lb - 1e-9):
+        return None
+    return x
+
+
+def internal_grip(contacts: ContactSet, floor: float = 0.2, solver: str = "quadprog") -> Grip:
+    """Pad force shares from the grasp's balanced internal forces (see the module docstring).
+
+    Parameters
+    ----------
+    contacts : ContactSet
+        Contact points, inward normals and tangent frames (object frame, torques about ``center``).
+    floor : float
+        Smallest share a pad may get, relative to the mean (``0 <= floor < 1``).
+    solver : str
+        qpsolvers back end for the two QPs (both strictly convex; the dense active-set
+        ``"quadprog"`` is exact and ~1 ms here, ``"proxqp"`` needs ~100 ms to detect the
+        infeasible first stage).
+
+    Returns
+    -------
+    Grip
+    """
+    if not isinstance(contacts, ContactSet):
+        raise ValueError(f"contacts must be a ContactSet, got {type(contacts).__name__}")
+    if not 0.0 <= float(floor) < 1.0:
+        raise ValueError(f"floor must be in [0, 1), got {floor!r}")
+    n = contacts.n
+    G_n, G_t = _grasp_matrices(contacts)
+    ones = np.ones(n)
+    b = np.r_[np.zeros(6), n]
+    # 1. normal forces alone
+    c = _solve(np.eye(n), -ones, np.vstack([G_n, ones]), b, np.full(n, float(floor)), solver)
+    if c is not None:
+        return Grip(c, np.zeros((n, 2)), 0.0, "balanced", solver)
+    # 2. least tangential load
+    P = np.diag(np.r_[np.full(n, _REGULARIZATION), np.ones(2 * n)])
+    q = np.r_[-_REGULARIZATION * ones, np.zeros(2 * n)]
+    A = np.vstack([np.hstack([G_n, G_t]), np.r_[ones, np.zeros(2 * n)]])
+    lb = np.r_[np.full(n, float(floor)), np.full(2 * n, -np.inf)]
+    x = _solve(P, q, A, b, lb, solver)
+    if x is None:
+        return Grip(ones, np.zeros((n, 2)), float("inf"), "unbalanced", solver)
+    c, u = x[:n], x[n:].reshape(n, 2)
+    return Grip(c, u, float(np.max(np.linalg.norm(u, axis=1) / c)), "friction", solver)
