@@ -1,0 +1,57 @@
+"""``firmopt import dexgraspnet``: the sub-command module end to end."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import pytest
+
+from firmopt.datasets import cli
+from firmopt.grasp import load_grasps
+
+SAMPLE = Path("/work/shared/assets/dexgraspnet_sample")
+BOTTLE = "sem-Bottle-437678d4bc6be981c8724d5673a063a6"
+
+pytestmark = pytest.mark.skipif(not SAMPLE.is_dir(), reason="DexGraspNet sample not available")
+
+
+def _run(argv):
+    parser = argparse.ArgumentParser(prog="firmopt import")
+    cli.add_arguments(parser)
+    return cli.run(parser.parse_args(argv))
+
+
+def test_import_writes_pool_and_report(tmp_path, capsys):
+    out = tmp_path / "pool.jsonl"
+    rc = _run(["dexgraspnet", str(SAMPLE), "--out", str(out), "--objects", BOTTLE, "--max-per-object", "6",
+               "--off-surface", "drop", "--quiet"])
+    assert rc == 0
+    grasps = load_grasps(out)
+    report = json.loads((tmp_path / "pool.report.json").read_text())
+    assert report["records"] == 6 and report["imported"] == len(grasps)
+    assert report["settings"]["off_surface"] == "drop"
+    assert len(grasps) + sum(report["skipped"].values()) == 6
+    assert all(g.object == f"dexgraspnet:{BOTTLE}" and not g.meta["flags"] for g in grasps)
+    assert f"wrote {len(grasps)} grasps (6 records" in capsys.readouterr().out
+
+
+def test_summary_is_printed(tmp_path, capsys):
+    rc = _run(["dexgraspnet", str(SAMPLE), "--out", str(tmp_path / "p.npz"), "--objects", BOTTLE,
+               "--max-per-object", "2", "--report", str(tmp_path / "rep.json")])
+    assert rc == 0 and (tmp_path / "rep.json").is_file() and len(load_grasps(tmp_path / "p.npz")) == 2
+    assert f"| dexgraspnet:{BOTTLE} | 2 | 2 |" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["dexgraspnet", "/nonexistent/dgn", "--out", "X"], "DexGraspNet root not found: /nonexistent/dgn"),
+    (["dexgraspnet", str(SAMPLE), "--out", "X", "--objects", "nope"], "objects ['nope'] have no grasp file"),
+    (["dexgraspnet", str(SAMPLE), "--out", "X", "--contact-tol", "-1"], "contact_tol must be"),
+])
+def test_errors_are_one_line(tmp_path, capsys, argv, needle):
+    argv = [a if a != "X" else str(tmp_path / "p.jsonl") for a in argv]
+    assert _run(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("firmopt import dexgraspnet: error:") and needle in err
+    assert not (tmp_path / "p.jsonl").exists()
