@@ -185,42 +185,42 @@
     <child link="wrist"/>
     <origin xyz="0 0 0.256" rpy="0 -0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-0.489" upper="0.14" effort="1" velocity="2"/>
+    <limit lower="-0.489" upper="0.14" effort="4.785" velocity="2"/>
   </joint>
   <joint name="WRJ0" type="revolute">
     <parent link="wrist"/>
     <child link="palm"/>
     <origin xyz="0 0 0.034" rpy="0 -0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.698" upper="0.489" effort="1" velocity="2"/>
+    <limit lower="-0.698" upper="0.489" effort="2.175" velocity="2"/>
   </joint>
   <joint name="FFJ3" type="revolute">
     <parent link="palm"/>
     <child link="ffknuckle"/>
     <origin xyz="0.033 0 0.095" rpy="0 -0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-0.349" upper="0.349" effort="1" velocity="2"/>
+    <limit lower="-0.349" upper="0.349" effort="0.9" velocity="2"/>
   </joint>
   <joint name="FFJ2" type="revolute">
     <parent link="ffknuckle"/>
     <child link="ffproximal"/>
     <origin xyz="0 0 0" rpy="0 -0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.571" effort="1" velocity="2"/>
+    <limit lower="0" upper="1.571" effort="0.9" velocity="2"/>
   </joint>
   <joint name="FFJ1" type="revolute">
     <parent link="ffproximal"/>
     <child link="ffmiddle"/>
     <origin xyz="0 0 0.045" rpy="0 -0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.571" effort="1" velocity="2"/>
+    <limit lower="0" upper="1.571" effort="0.7245" velocity="2"/>
   </joint>
   <joint name="FFJ0" type="revolute">
     <parent link="ffmiddle"/>
     <child link="ffdistal"/>
     <origin xyz="0 0 0.025" rpy="0 -0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.571" effort="1" velocity="2"/>
+    <limit lower="0" upper="1.571" effort="0.7245" velocity="2"/>
     <mimic joint="FFJ1" multiplier="1.1418439716312057" offset="0"/>
   </joint>
   <joint name="MFJ3" type="revolute">
@@ -228,28 +228,28 @@
     <child link="mfknuckle"/>
     <origin xyz="0.011 0 0.099" rpy="0 -0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-0.349" upper="0.349" effort="1" velocity="2"/>
+    <limit lower="-0.349" upper="0.349" effort="0.9" velocity="2"/>
   </joint>
   <joint name="MFJ2" type="revolute">
     <parent link="mfknuckle"/>
     <child link="mfproximal"/>
     <origin xyz="0 0 0" rpy="0 -0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.571" effort="1" velocity="2"/>
+    <limit lower="0" upper="1.571" effort="0.9" velocity="2"/>
   </joint>
   <joint name="MFJ1" type="revolute">
     <parent link="mfproximal"/>
     <child link="mfmiddle"/>
     <origin xyz="0 0 0.045" rpy="0 -0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.571" effort="1" velocity="2"/>
+    <limit lower="0" upper="1.571" effort="0.7245" velocity="2"/>
   </joint>
   <joint name="MFJ0" type="revolute">
     <parent link="mfmiddle"/>
     <child link="mfdistal"/>
     <origin xyz="0 0 0.025" rpy="0 -0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.571" effort="1" velocity="2"/>
+    <limit lower="0" upper="1.571" effort="0.7245" velocity="2"/>
     <mimic joint="MFJ1" multiplier="1.1418439716312057" offset="0"/>
   </joint>
   <joint name="RFJ3" type="revolute">
@@ -257,28 +257,28 @@
     <child link="rfknuckle"/>
     <origin xyz="-0.011 0 0.095" rpy="0 -0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-0.349" upper="0.349" effort="1" velocity="2"/>
+    <limit lower="-0.349" upper="0.349" effort="0.9" velocity="2"/>
   </joint>
   <joint name="RFJ2" type="revolute">
     <parent link="rfknuckle"/>
     <child link="rfproximal"/>
     <origin xyz="0 0 0" rpy="0 -0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.571" effort="1" velocity="2"/>
+    <limit lower="0" upper="1.571" effort="0.9" velocity="2"/>
   </joint>
   <joint name="RFJ1" type="revolute">
     <parent link="rfproximal"/>
     <child link="rfmiddle"/>
     <origin xyz="0 0 0.045" rpy="0 -0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.571" effort="1" velocity="2"/>
+    <limit lower="0" upper="1.571" effort="0.7245" velocity="2"/>
   </joint>
   <joint name="RFJ0" type="revolute">
     <parent link="rfmiddle"/>
     <child link="rfdistal"/>
     <origin xyz="0 0 0.025" rpy="0 -0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.571" effort="1" velocity="2"/>
+    <limit lower="0" upper="1.571" effort="0.7245" velocity="2"/>
     <mimic joint="RFJ1" multiplier="1.1418439716312057" offset="0"/>
   </joint>
   <joint name="LFJ4" type="revolute">
@@ -286,35 +286,35 @@
     <child link="lfmetacarpal"/>
     <origin xyz="-0.017 0 0.044" rpy="0 -0 0"/>
     <axis xyz="0.57097659 0 0.820966341"/>
-    <limit lower="0" upper="0.785" effort="1" velocity="2"/>
+    <limit lower="0" upper="0.785" effort="0.9" velocity="2"/>
   </joint>
   <joint name="LFJ3" type="revolute">
     <parent link="lfmetacarpal"/>
     <child link="lfknuckle"/>
     <origin xyz="-0.017 0 0.044" rpy="0 -0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-0.349" upper="0.349" effort="1" velocity="2"/>
+    <limit lower="-0.349" upper="0.349" effort="0.9" velocity="2"/>
   </joint>
   <joint name="LFJ2" type="revolute">
     <parent link="lfknuckle"/>
     <child link="lfproximal"/>
     <origin xyz="0 0 0" rpy="0 -0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.571" effort="1" velocity="2"/>
+    <limit lower="0" upper="1.571" effort="0.9" velocity="2"/>
   </joint>
   <joint name="LFJ1" type="revolute">
     <parent link="lfproximal"/>
     <child link="lfmiddle"/>
     <origin xyz="0 0 0.045" rpy="0 -0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.571" effort="1" velocity="2"/>
+    <limit lower="0" upper="1.571" effort="0.7245" velocity="2"/>
   </joint>
   <joint name="LFJ0" type="revolute">
     <parent link="lfmiddle"/>
     <child link="lfdistal"/>
     <origin xyz="0 0 0.025" rpy="0 -0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.571" effort="1" velocity="2"/>
+    <limit lower="0" upper="1.571" effort="0.7245" velocity="2"/>
     <mimic joint="LFJ1" multiplier="1.1418439716312057" offset="0"/>
   </joint>
   <joint name="THJ4" type="revolute">
@@ -322,35 +322,35 @@
     <child link="thbase"/>
     <origin xyz="0.034 -0.009 0.029" rpy="0 0.785 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-1.047" upper="1.047" effort="1" velocity="2"/>
+    <limit lower="-1.047" upper="1.047" effort="2.3722" velocity="2"/>
   </joint>
   <joint name="THJ3" type="revolute">
     <parent link="thbase"/>
     <child link="thproximal"/>
     <origin xyz="0 0 0" rpy="0 -0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="0" upper="1.222" effort="1" velocity="2"/>
+    <limit lower="0" upper="1.222" effort="1.45" velocity="2"/>
   </joint>
   <joint name="THJ2" type="revolute">
     <parent link="thproximal"/>
     <child link="thhub"/>
     <origin xyz="0 0 0.038" rpy="0 -0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.209" upper="0.209" effort="1" velocity="2"/>
+    <limit lower="-0.209" upper="0.209" effort="0.99" velocity="2"/>
   </joint>
   <joint name="THJ1" type="revolute">
     <parent link="thhub"/>
     <child link="thmiddle"/>
     <origin xyz="0 0 0" rpy="0 -0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-0.524" upper="0.524" effort="1" velocity="2"/>
+    <limit lower="-0.524" upper="0.524" effort="0.99" velocity="2"/>
   </joint>
   <joint name="THJ0" type="revolute">
     <parent link="thmiddle"/>
     <child link="thdistal"/>
     <origin xyz="0 0 0.032" rpy="0 -0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.571" upper="0" effort="1" velocity="2"/>
+    <limit lower="-1.571" upper="0" effort="0.81" velocity="2"/>
   </joint>
   <!-- Fingertip frames: origin at the contact-sphere centre, z distal, x out of the pad. -->
   <link name="index_tip"/>

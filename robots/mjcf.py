@@ -1,0 +1,239 @@
+"""MuJoCo export of a Hand (``mujoco.MjSpec``): same primitives, couplings as equalities, servos.
+
+Naming (``mj_names`` returns them for a prefix): one body per Pinocchio joint, named after its
+child link (the root link for the root body); joints keep the hand's joint names; geoms are the
+collision shapes' names; a site ``tip_<finger>`` marks each contact-sphere centre; position
+actuators are named after their joints; coupled joints get an equality ``couple_<joint>``. The
+mount is a free joint ``base_free`` on the root body (``base="free"``), three world-aligned slide
+joints ``base_x``, ``base_y``, ``base_z`` on a body ``mount`` (``base="slide"``), or nothing
+(``base="fixed"``). All names carry ``prefix``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from .casadi_fk import _joint_axis
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .hand import Hand
+
+BASES = ("free", "slide", "fixed")
+_GEOM = {
+    "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+    "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE,
+    "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+    "box": mujoco.mjtGeom.mjGEOM_BOX,
+}
+MIN_MASS = 1e-4  # kg; MuJoCo rejects massless moving bodies
+MIN_INERTIA = 1e-9  # kg m^2
+
+
+@dataclass(frozen=True)
+class MjNames:
+    """Names of the elements :func:`to_mjspec` creates (see the module docstring)."""
+
+    root_body: str
+    base_joints: tuple[str, ...]
+    bodies: tuple[str, ...]
+    joints: tuple[str, ...]
+    actuators: tuple[str, ...]
+    geoms: tuple[str, ...]
+    fingertip_geoms: tuple[str, ...]
+    fingertip_sites: tuple[str, ...]
+    fingertip_bodies: tuple[str, ...]
+
+
+def _body_names(hand: "Hand") -> list[str]:
+    model, names = hand.model, []
+    for j in range(model.njoints):
+        link = next((f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint == j), None)
+        names.append(link or model.names[j])
+    return names
+
+
+def mj_names(hand: "Hand", prefix: str = "", base: str = "free") -> MjNames:
+    """The element names of ``to_mjspec(hand, base=base, prefix=prefix)``."""
+    if base not in BASES:
+        raise ValueError(f"base must be one of {BASES}, got {base!r}")
+    bodies = _body_names(hand)
+    model = hand.model
+    tip_bodies = [bodies[model.frames[model.getFrameId(t.frame)].parentJoint] for t in hand.fingertips]
+    base_joints = {"free": ("base_free",), "slide": ("base_x", "base_y", "base_z"), "fixed": ()}[base]
+    p = prefix
+    return MjNames(
+        root_body=p + bodies[0],
+        base_joints=tuple(p + n for n in base_joints),
+        bodies=tuple(p + n for n in bodies),
+        joints=tuple(p + n for n in hand.joint_names),
+        actuators=tuple(p + n for n in hand.actuated_joint_names),
+        geoms=tuple(p + s.name for s in hand.collision_shapes),
+        fingertip_geoms=tuple(p + hand.collision_shapes[k].name for k in hand.fingertip_shape_indices),
+        fingertip_sites=tuple(f"{p}tip_{t.name}" for t in hand.fingertips),
+        fingertip_bodies=tuple(p + b for b in tip_bodies),
+    )
+
+
+def _quat(R: np.ndarray) -> list[float]:
+    q = pin.Quaternion(R)
+    q.normalize()
+    return [q.w, q.x, q.y, q.z]
+
+
+def _set_inertia(body, inertia: pin.Inertia) -> None:
+    I = np.asarray(inertia.inertia) + MIN_INERTIA * np.eye(3)
+    body.mass = max(float(inertia.mass), MIN_MASS)
+    body.ipos = np.asarray(inertia.lever, dtype=float)
+    body.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
+    body.explicitinertial = True
+
+
+def to_mjspec(
+    hand: "Hand",
+    base: str = "free",
+    palm_pose=None,
+    *,
+    kp: float | np.ndarray = 3.0,
+    kv: float | np.ndarray = 0.05,
+    damping: float = 0.02,
+    armature: float = 1e-3,
+    friction: tuple[float, float, float] = (1.0, 0.005, 0.0001),
+    gravity_compensation: bool = True,
+    prefix: str = "",
+) -> mujoco.MjSpec:
+    """A MuJoCo model of the hand, to compile or attach to a scene.
+
+    Parameters
+    ----------
+    hand : Hand
+    base : {"free", "slide", "fixed"}
+        Mount of the root body (see the module docstring); slides are world-aligned.
+    palm_pose : (4, 4) array or pinocchio.SE3, optional
+        Pose of the canonical palm frame in the world at ``qpos = 0`` of the base (identity).
+    kp : float or (n_act,) array
+        Position-servo stiffness of the actuated joints (N m/rad), ``q_act`` order. The actuators'
+        force range is the description's effort limit when it has one.
+    kv : float or (n_act,) array
+        Servo damping (N m s/rad).
+    damping, armature : float
+        Joint damping (N m s/rad) and armature (kg m^2) of every hand joint; the URDF's
+        damping/friction values are not used (they are tuned for other simulators).
+    friction : (3,) floats
+        MuJoCo geom friction (sliding, torsional, rolling) of every collision geom.
+    gravity_compensation : bool
+        Compensate the weight of the hand's bodies (MuJoCo ``gravcomp``), as the arm carrying a
+        real hand does, so servo errors and grip forces do not depend on the hand's own weight.
+    prefix : str
+        Prepended to every name (several hands in one scene).
+
+    Returns
+    -------
+    mujoco.MjSpec
+        Joint ranges equal the Pinocchio limits; actuator control ranges are the hand's actuated
+        limits; coupled (mimic) joints follow their master through joint equalities; body pairs
+        with no shape pair in ``hand.self_collision_pairs`` are excluded from contact.
+    """
+    from .hand import as_se3
+
+    names = mj_names(hand, prefix, base)
+    model = hand.model
+    kp, kv = (np.broadcast_to(np.asarray(v, dtype=float), (hand.n_act,)) for v in (kp, kv))
+    if np.any(kp <= 0) or np.any(kv < 0):
+        raise ValueError(f"kp must be > 0 and kv >= 0 (N m/rad, N m s/rad), got kp={kp}, kv={kv}")
+    spec = mujoco.MjSpec()
+    spec.modelname = f"{prefix}{hand.name}"
+    spec.compiler.degree = False
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+
+    palm = pin.SE3.Identity() if palm_pose is None else as_se3(palm_pose, "palm_pose")
+    root_pose = palm * hand.palm_frame.inverse()
+    parent = spec.worldbody
+    if base == "slide":
+        parent = spec.worldbody.add_body(name=f"{prefix}mount", pos=root_pose.translation)
+        _set_inertia(parent, pin.Inertia(MIN_MASS, np.zeros(3), np.eye(3) * MIN_INERTIA))
+        for axis, joint in zip(np.eye(3), names.base_joints):
+            parent.add_joint(name=joint, type=mujoco.mjtJoint.mjJNT_SLIDE, axis=axis)
+        root_pose = pin.SE3(root_pose.rotation, np.zeros(3))
+    bodies = [parent.add_body(name=names.bodies[0], pos=root_pose.translation, quat=_quat(root_pose.rotation))]
+    if base == "free":
+        bodies[0].add_freejoint(name=names.base_joints[0])
+    _set_inertia(bodies[0], model.inertias[0])
+
+    for j in range(1, model.njoints):
+        M = model.jointPlacements[j]
+        body = bodies[model.parents[j]].add_body(name=names.bodies[j], pos=M.translation, quat=_quat(M.rotation))
+        _set_inertia(body, model.inertias[j])
+        kind, axis = _joint_axis(model.joints[j])
+        iq = model.joints[j].idx_q
+        body.add_joint(
+            name=names.joints[iq],
+            type=mujoco.mjtJoint.mjJNT_HINGE if kind == "R" else mujoco.mjtJoint.mjJNT_SLIDE,
+            axis=axis,
+            range=[model.lowerPositionLimit[iq], model.upperPositionLimit[iq]],
+            limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+            damping=damping,
+            armature=armature,
+        )
+        bodies.append(body)
+
+    for k, shape in enumerate(hand.collision_shapes):
+        f = model.frames[model.getFrameId(shape.frame)]
+        M = f.placement * shape.placement
+        size = np.zeros(3)
+        if shape.kind == "box":
+            size[:] = np.asarray(shape.size) / 2
+        elif shape.kind == "sphere":
+            size[0] = shape.size[0]
+        else:
+            size[:2] = shape.size[0], shape.size[1] / 2
+        bodies[f.parentJoint].add_geom(
+            name=names.geoms[k], type=_GEOM[shape.kind], size=size, pos=M.translation,
+            quat=_quat(M.rotation), friction=list(friction),
+            rgba=[0.85, 0.55, 0.2, 1.0] if shape.is_fingertip else [0.35, 0.4, 0.5, 1.0],
+        )
+    for k, tip in enumerate(hand.fingertips):
+        f = model.frames[model.getFrameId(tip.frame)]
+        M = f.placement * pin.SE3(np.eye(3), tip.offset)
+        bodies[f.parentJoint].add_site(name=names.fingertip_sites[k], pos=M.translation, quat=_quat(M.rotation),
+                                       size=[0.002, 0, 0])
+
+    for j, joint in enumerate(hand.joint_names):  # couplings: q_j = offset + ratio * q_master
+        (k,) = np.flatnonzero(hand.coupling[j])
+        master = hand.actuated_joint_names[k]
+        if master != joint:
+            eq = spec.add_equality(
+                name=f"{prefix}couple_{joint}", type=mujoco.mjtEq.mjEQ_JOINT, name1=prefix + joint,
+                name2=prefix + master,
+            )
+            data = np.zeros(len(eq.data))  # polycoef: q_j = c0 + c1 q_master (+ c2..c4 = 0)
+            data[:2] = hand.coupling_offset[j], hand.coupling[j, k]
+            eq.data = data
+
+    effort = np.asarray(model.effortLimit)
+    for k, joint in enumerate(hand.actuated_joint_names):
+        iq = hand.joint_names.index(joint)
+        act = spec.add_actuator(name=names.actuators[k], target=prefix + joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.set_to_position(kp=kp[k], kv=kv[k])
+        act.ctrlrange = [hand.lower[k], hand.upper[k]]
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        if 0 < effort[iq] < np.inf:
+            act.forcerange = [-effort[iq], effort[iq]]
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+
+    joints_of_shape = [model.frames[model.getFrameId(s.frame)].parentJoint for s in hand.collision_shapes]
+    checked = {frozenset((joints_of_shape[i], joints_of_shape[j])) for i, j in hand.self_collision_pairs}
+    with_geoms = sorted(set(joints_of_shape))
+    for a in range(len(with_geoms)):
+        for b in range(a + 1, len(with_geoms)):
+            ja, jb = with_geoms[a], with_geoms[b]
+            if frozenset((ja, jb)) not in checked:
+                spec.add_exclude(bodyname1=names.bodies[ja], bodyname2=names.bodies[jb])
+    if gravity_compensation:
+        for body in bodies:
+            body.gravcomp = 1.0
+    return spec
