@@ -8,16 +8,28 @@
 The simulator settings that make Coulomb friction faithful live in :mod:`firmopt.validate.physics`.
 """
 
+import os as _os
+import sys as _sys
+
+# Headless Linux: MuJoCo offscreen rendering works through EGL; select it unless the user chose a
+# backend (effective only when firmopt.validate is imported before mujoco itself).
+if _sys.platform.startswith("linux") and "MUJOCO_GL" not in _os.environ and not (
+    _os.environ.get("DISPLAY") or _os.environ.get("WAYLAND_DISPLAY")
+):
+    _os.environ["MUJOCO_GL"] = "egl"
+
 from .grip import Grip, internal_grip
 from .pads import lift, shake
 from .physics import DEFAULT_PHYSICS, Physics
 from .protocol import STANDARD, STRICT, LiftProtocol, ShakeProtocol, Tolerance
 from .records import PhaseResult, TrialRecord
 from .scene import Shape, SimObject, sim_object
+from .sweep import sweep
 
 __all__ = [
     "lift",
     "shake",
+    "sweep",
     "Physics",
     "DEFAULT_PHYSICS",
     "LiftProtocol",

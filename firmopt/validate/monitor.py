@@ -18,7 +18,7 @@ from .protocol import Protocol
 from .records import PhaseResult
 from .scene import Rig
 
-__all__ = ["Tracker", "run_phase", "fingers_in_contact", "contact_stats"]
+__all__ = ["Tracker", "run_phase", "fingers_in_contact", "contact_stats", "Observer"]
 
 
 class Tracker:
@@ -102,8 +102,12 @@ def contact_stats(rig: Rig, data: mujoco.MjData, mu: float) -> dict:
     }
 
 
+Observer = Callable[[str, mujoco.MjModel, mujoco.MjData], None]
+
+
 def run_phase(rig: Rig, data: mujoco.MjData, tracker: Tracker, protocol: Protocol, name: str, duration: float,
-              control: Callable[[mujoco.MjData, float], None], control_time: float) -> PhaseResult:
+              control: Callable[[mujoco.MjData, float], None], control_time: float,
+              observer: Observer | None = None) -> PhaseResult:
     """Simulate one graded phase; stop early once the object is dropped under the standard tolerance.
 
     Parameters
@@ -114,6 +118,8 @@ def run_phase(rig: Rig, data: mujoco.MjData, tracker: Tracker, protocol: Protoco
         Sets ``data.ctrl`` / ``data.xfrc_applied`` before each step (``t``: phase time at the end of
         the step) while ``t <= control_time``; afterwards the inputs stay as the last call left them
         (a ramp followed by a hold), and steps run in chunks.
+    observer : callable ``(phase name, model, data)``, optional
+        Called at every check (e.g. to record frames for rendering); must not modify ``data``.
     """
     model = rig.model
     dt = model.opt.timestep
@@ -132,6 +138,8 @@ def run_phase(rig: Rig, data: mujoco.MjData, tracker: Tracker, protocol: Protoco
                 control(data, (k + j + 1) * dt)
                 mujoco.mj_step(model, data)
         k += chunk
+        if observer is not None:
+            observer(name, model, data)
         slip, rot = tracker.error(data)
         pads = fingers_in_contact(rig, data)
         slip_max, rot_max, pads_min = max(slip_max, slip), max(rot_max, rot), min(pads_min, pads)

@@ -23,7 +23,7 @@ import numpy as np
 from ..grasp import Grasp
 from ..wrench import ContactSet
 from .grip import Grip, internal_grip
-from .monitor import Tracker, contact_stats, fingers_in_contact, run_phase
+from .monitor import Observer, Tracker, contact_stats, fingers_in_contact, run_phase
 from .physics import DEFAULT_PHYSICS, Physics
 from .protocol import GRAVITY, SHAKE_DIRECTIONS, LiftProtocol, Protocol, ShakeProtocol, min_jerk
 from .records import PhaseResult, TrialRecord
@@ -112,7 +112,8 @@ class _Setup:
 
 
 def lift(grasp: Grasp | ContactSet, obj: Any, mu: float, *, protocol: LiftProtocol | None = None,
-         physics: Physics | None = None, grip: Grip | None = None, surface_tol: float = 2e-3) -> TrialRecord:
+         physics: Physics | None = None, grip: Grip | None = None, surface_tol: float = 2e-3,
+         observer: Observer | None = None) -> TrialRecord:
     """Contact-pad lift with a graded lateral pull (paper ``apx:drkexec``).
 
     Parameters
@@ -131,6 +132,8 @@ def lift(grasp: Grasp | ContactSet, obj: Any, mu: float, *, protocol: LiftProtoc
         Pad force shares (default: :func:`internal_grip` of the contacts).
     surface_tol : float
         Largest distance (m) of a contact from the object's collision surface.
+    observer : callable ``(phase, model, data)``, optional
+        Called at every check of the graded phases (see :func:`firmopt.validate.render.render_trial`).
 
     Returns
     -------
@@ -164,7 +167,7 @@ def lift(grasp: Grasp | ContactSet, obj: Any, mu: float, *, protocol: LiftProtoc
     def raise_control(d, t):
         d.ctrl[lift_act] = h * min_jerk(t / T)
 
-    phases = [run_phase(rig, data, tracker, protocol, "raise", T + protocol.dwell, raise_control, T)]
+    phases = [run_phase(rig, data, tracker, protocol, "raise", T + protocol.dwell, raise_control, T, observer)]
     weight = s.obj.weight
     previous = 0.0
     for k in protocol.pull_multiples:
@@ -177,7 +180,7 @@ def lift(grasp: Grasp | ContactSet, obj: Any, mu: float, *, protocol: LiftProtoc
             d.xfrc_applied[body, :3] = direction * weight * (start + (k - start) * blend)
 
         phases.append(run_phase(rig, data, tracker, protocol, f"pull x{k:g}", protocol.pull_ramp + protocol.pull_hold,
-                                pull_control, max(ramp, rig.model.opt.timestep)))
+                                pull_control, max(ramp, rig.model.opt.timestep), observer))
         previous = k
     raised = phases[0]
     stats = {"grip": s.grip_contacts, "final": contact_stats(rig, data, s.mu)}
@@ -203,7 +206,8 @@ def _highest(phases: list[PhaseResult], protocol: LiftProtocol, strict: bool) ->
 
 
 def shake(grasp: Grasp | ContactSet, obj: Any, mu: float, *, protocol: ShakeProtocol | None = None,
-          physics: Physics | None = None, grip: Grip | None = None, surface_tol: float = 2e-3) -> TrialRecord:
+          physics: Physics | None = None, grip: Grip | None = None, surface_tol: float = 2e-3,
+          observer: Observer | None = None) -> TrialRecord:
     """Gravity-off six-axis shake with contact pads (paper ``sssec:gagraspsimtest``).
 
     After the grip closes, a force ``mass * accel`` along each direction (+-x, +-y, +-z in object
@@ -238,7 +242,8 @@ def shake(grasp: Grasp | ContactSet, obj: Any, mu: float, *, protocol: ShakeProt
         def push(d, t, direction=direction):
             d.xfrc_applied[body, :3] = direction * magnitude * min_jerk(t / protocol.ramp)
 
-        phases.append(run_phase(rig, data, tracker, protocol, name, protocol.ramp + protocol.hold, push, protocol.ramp))
+        phases.append(run_phase(rig, data, tracker, protocol, name, protocol.ramp + protocol.hold, push, protocol.ramp,
+                                observer))
         sim_time += float(data.time - gripped.time)
     held = sum(p.held for p in phases)
     held_strict = sum(p.held_strict for p in phases)

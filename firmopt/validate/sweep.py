@@ -1,0 +1,179 @@
+"""Friction sweeps: every grasp x friction x protocol, process-parallel, resumable, with a progress bar.
+
+Each grasp is one unit of work (its grip forces are solved once and reused for every trial);
+records are appended to a JSONL file as each grasp finishes, so an interrupted sweep restarts where
+it stopped (``resume=True`` skips every ``(grasp_id, protocol, mu)`` already in the file). Each trial
+stops as soon as its outcome is known (the object left the tolerance).
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+from tqdm.auto import tqdm
+
+from ..grasp import Grasp
+from ..records import append_jsonl, read_jsonl, to_jsonable
+from .grip import internal_grip
+from .pads import check_trial_mu, lift, shake
+from .physics import DEFAULT_PHYSICS, Physics
+from .protocol import LiftProtocol, ShakeProtocol
+from .records import TrialRecord
+from .scene import SimObject, sim_object
+
+__all__ = ["sweep", "PROTOCOLS", "resolve_objects", "DEFAULT_MUS"]
+
+DEFAULT_MUS = (0.2, 0.3, 0.4, 0.7)
+PROTOCOLS = ("lift", "shake")
+
+
+def resolve_objects(grasps: Sequence[Grasp], objects: Any = None) -> dict[str, SimObject]:
+    """Simulation objects by grasp id.
+
+    ``objects`` is one object for every grasp, a mapping from object id to object, or ``None`` to
+    rebuild each grasp's ``object`` id with :func:`firmopt.objects.from_id`.
+    """
+    out: dict[str, SimObject] = {}
+    cache: dict[str, SimObject] = {}
+    single = None if objects is None or isinstance(objects, Mapping) else sim_object(objects)
+    for g in grasps:
+        if single is not None:
+            out[g.id] = single
+            continue
+        if not g.object:
+            raise ValueError(f"grasp {g.id!r} has no object id; pass objects= (an object or a mapping id -> object)")
+        if g.object not in cache:
+            if isinstance(objects, Mapping):
+                if g.object not in objects:
+                    raise ValueError(f"grasp {g.id!r} names object {g.object!r}, which is not in objects= {sorted(objects)}")
+                cache[g.object] = sim_object(objects[g.object])
+            else:
+                from ..objects import from_id
+
+                cache[g.object] = sim_object(from_id(g.object))
+        out[g.id] = cache[g.object]
+    return out
+
+
+def _context(objects: dict[str, SimObject], lift_protocol, shake_protocol, physics) -> dict[str, Any]:
+    return {"objects": objects, "lift": lift_protocol, "shake": shake_protocol, "physics": physics}
+
+
+def _run_grasp(grasp_dict: dict, todo: list[tuple[str, float]], ctx: dict[str, Any]) -> list[dict]:
+    """All pending trials of one grasp; the grip forces are solved once for all of them."""
+    grasp = Grasp.from_dict(grasp_dict)
+    obj = ctx["objects"][grasp.id]
+    grip = internal_grip(grasp.contacts) if grasp.contacts.n >= 2 else None
+    records = []
+    for name, mu in todo:
+        run, protocol = (lift, ctx["lift"]) if name == "lift" else (shake, ctx["shake"])
+        records.append(run(grasp, obj, mu, protocol=protocol, physics=ctx["physics"], grip=grip).to_dict())
+    return records
+
+
+# per-process copy of the sweep context, sent once to each worker (objects may be large meshes)
+_WORKER: dict[str, Any] = {}
+
+
+def _init_worker(*args) -> None:
+    _WORKER.update(_context(*args))
+
+
+def _run_in_worker(grasp_dict: dict, todo: list[tuple[str, float]]) -> list[dict]:
+    return _run_grasp(grasp_dict, todo, _WORKER)
+
+
+def sweep(
+    grasps: Iterable[Grasp],
+    objects: Any = None,
+    mus: Sequence[float] = DEFAULT_MUS,
+    protocols: Sequence[str] = PROTOCOLS,
+    *,
+    out: str | os.PathLike | None = None,
+    resume: bool = True,
+    workers: int = 1,
+    lift_protocol: LiftProtocol | None = None,
+    shake_protocol: ShakeProtocol | None = None,
+    physics: Physics | None = None,
+    progress: bool = True,
+) -> list[TrialRecord]:
+    """Run every grasp at every friction under every protocol.
+
+    Parameters
+    ----------
+    grasps : iterable of Grasp
+    objects : object, mapping or None
+        See :func:`resolve_objects`.
+    mus : sequence of float
+        Friction coefficients (> 0).
+    protocols : sequence of {"lift", "shake"}
+    out : path, optional
+        JSONL file the trial records are appended to (and resumed from).
+    resume : bool
+        Skip trials already recorded in ``out``; with ``False`` an existing file is an error.
+    workers : int
+        Worker processes (1: run in this process).
+    lift_protocol, shake_protocol, physics : optional
+        Settings (defaults: the paper's protocols and :data:`DEFAULT_PHYSICS`).
+    progress : bool
+        Show a tqdm progress bar over trials.
+
+    Returns
+    -------
+    list of TrialRecord
+        One per (grasp, protocol, mu), in input order, including those resumed from ``out``.
+    """
+    grasps = list(grasps)
+    for g in grasps:
+        if not isinstance(g, Grasp):
+            raise ValueError(f"grasps must be firmopt.Grasp records, got {type(g).__name__}")
+    ids = [g.id for g in grasps]
+    if len(set(ids)) != len(ids):
+        raise ValueError("grasp ids must be unique within a sweep (records are keyed by grasp id)")
+    mus = tuple(check_trial_mu(m) for m in mus)
+    protocols = tuple(protocols)
+    bad = [p for p in protocols if p not in PROTOCOLS]
+    if bad or not protocols or not mus:
+        raise ValueError(f"protocols must be a non-empty subset of {PROTOCOLS} and mus non-empty; got {protocols}, {mus}")
+    if int(workers) != workers or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    objs = resolve_objects(grasps, objects)
+    settings = (lift_protocol or LiftProtocol(), shake_protocol or ShakeProtocol(), physics or DEFAULT_PHYSICS)
+
+    done: dict[tuple, TrialRecord] = {}
+    path = Path(out) if out is not None else None
+    if path is not None and path.exists():
+        if not resume:
+            raise ValueError(f"{path} exists; pass resume=True to continue it or choose another file")
+        for d in read_jsonl(path):
+            r = TrialRecord.from_dict(d)
+            done[r.key] = r
+    plan = []
+    for g in grasps:
+        todo = [(p, m) for p in protocols for m in mus if (g.id, p, round(m, 12)) not in done]
+        if todo:
+            plan.append((g, todo))
+
+    def collect(batch: list[dict]) -> int:
+        if path is not None:
+            append_jsonl(path, batch)
+        for d in batch:
+            r = TrialRecord.from_dict(to_jsonable(d))  # the same plain data a resumed record has
+            done[r.key] = r
+        return len(batch)
+
+    total = sum(len(t) for _, t in plan)
+    with tqdm(total=total, disable=not progress or total == 0, desc="validate", unit="trial") as bar:
+        if workers == 1 or len(plan) <= 1:
+            ctx = _context(objs, *settings)
+            for g, todo in plan:
+                bar.update(collect(_run_grasp(g.to_dict(), todo, ctx)))
+        else:
+            with ProcessPoolExecutor(max_workers=int(workers), initializer=_init_worker, initargs=(objs, *settings)) as pool:
+                futures = [pool.submit(_run_in_worker, g.to_dict(), todo) for g, todo in plan]
+                for fut in as_completed(futures):
+                    bar.update(collect(fut.result()))
+    return [done[(g.id, p, round(m, 12))] for g in grasps for p in protocols for m in mus]
