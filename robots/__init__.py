@@ -22,6 +22,7 @@ from .hand import (
     HandPlacements,
     fingertip_jacobians,
     forward_kinematics,
+    forward_kinematics_full,
 )
 
 __all__ = [
@@ -32,6 +33,7 @@ __all__ = [
     "available_hands",
     "fingertip_jacobians",
     "forward_kinematics",
+    "forward_kinematics_full",
     "load",
     "pair_distances",
 ]

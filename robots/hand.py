@@ -21,7 +21,7 @@ import functools
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Mapping, Sequence
 import warnings
 
 import numpy as np
@@ -43,6 +43,7 @@ __all__ = [
     "as_se3",
     "fingertip_jacobians",
     "forward_kinematics",
+    "forward_kinematics_full",
 ]
 
 _JOINT_KINDS = {
@@ -282,6 +283,27 @@ class Hand:
         """All joint coordinates (Pinocchio q order) from the actuated ones (couplings applied)."""
         return self.coupling @ self._as_q_act(q_act) + self.coupling_offset
 
+    def q_full_from_names(
+        self, values: Mapping[str, float], prefix: str = "", default: float | None = None,
+        check_limits: bool = True, tol: float = 1e-6,
+    ) -> np.ndarray:
+        """All joint coordinates (Pinocchio q order) from ``{joint name: value}``.
+
+        Names may carry ``prefix`` (e.g. ``"robot0:"``); other keys are ignored. A joint missing
+        from ``values`` takes ``default`` (e.g. 0.0 for a wrist a dataset does not move) or is an
+        error when ``default`` is None. With ``check_limits`` values must lie within each joint's
+        own limits (``tol`` rad); couplings are never enforced.
+        """
+        lo, hi = self.model.lowerPositionLimit, self.model.upperPositionLimit
+        q = np.empty(self.model.nq)
+        for k, name in enumerate(self.joint_names):
+            if prefix + name not in values and default is None:
+                raise ValueError(f"values: joint {prefix + name!r} of hand {self.name!r} is missing")
+            q[k] = float(values.get(prefix + name, default))
+            if check_limits and not lo[k] - tol <= q[k] <= hi[k] + tol:
+                raise ValueError(f"values: {prefix + name} = {q[k]:.6g} is outside [{lo[k]:.6g}, {hi[k]:.6g}]")
+        return q
+
     def preshape(self, which: str) -> np.ndarray:
         """``"open"`` or ``"closed"`` preshape (copy)."""
         if which not in ("open", "closed"):
@@ -297,6 +319,26 @@ class Hand:
         """Pose of the root frame in the world given the canonical palm pose (4x4 or SE3)."""
         palm = pin.SE3.Identity() if palm_pose is None else as_se3(palm_pose, "palm_pose")
         return palm * self.palm_frame.inverse()
+
+    @functools.cached_property
+    def _attachments(self):
+        """Derived constants for numeric FK: (joint ids, rotations, offsets in the joint frame) of
+        the fingertip frames / sphere centres and of the collision shapes."""
+        frames = self.model.frames
+
+        def on_joint(frame: str, M: pin.SE3):
+            f = frames[self.model.getFrameId(frame)]
+            return f.parentJoint, f.placement * M
+
+        tips = [on_joint(t.frame, pin.SE3(np.eye(3), t.offset)) for t in self.fingertips]
+        shapes = [on_joint(s.frame, s.placement) for s in self.collision_shapes]
+
+        def stack(items):
+            return (np.array([j for j, _ in items], dtype=int),
+                    np.array([M.rotation for _, M in items]).reshape(-1, 3, 3),
+                    np.array([M.translation for _, M in items]).reshape(-1, 3))
+
+        return stack(tips), stack(shapes)
 
     # ------------------------------------------------------------------ symbolic / exports
     @functools.cached_property
@@ -395,18 +437,15 @@ class Hand:
 
 # ---------------------------------------------------------------------- numeric kinematics
 def _placements_in_root(hand: Hand, data: pin.Data, q_full: np.ndarray):
+    """Fingertip centres (n, 3), fingertip rotations (n, 3, 3), shape rotations and positions in the
+    root frame, from one ``pinocchio.forwardKinematics`` pass."""
     pin.forwardKinematics(hand.model, data, q_full)
-    frames = hand.model.frames
-
-    def frame_pose(frame: str) -> pin.SE3:
-        f = frames[hand.model.getFrameId(frame)]
-        return data.oMi[f.parentJoint] * f.placement
-
-    tip_frames = [frame_pose(t.frame) for t in hand.fingertips]
-    tips = np.array([M.act(t.offset) for M, t in zip(tip_frames, hand.fingertips)])
-    tip_R = np.array([M.rotation for M in tip_frames])
-    shapes = [frame_pose(s.frame) * s.placement for s in hand.collision_shapes]
-    return tips, tip_R, shapes
+    R = np.array([M.rotation for M in data.oMi])
+    p = np.array([M.translation for M in data.oMi])
+    (tj, tR, tp), (sj, sR, sp) = hand._attachments
+    tips = np.einsum("nij,nj->ni", R[tj], tp) + p[tj]
+    shape_p = np.einsum("nij,nj->ni", R[sj], sp) + p[sj]
+    return tips, R[tj] @ tR, R[sj] @ sR, shape_p
 
 
 def forward_kinematics(
@@ -427,14 +466,24 @@ def forward_kinematics(
         Raise ValueError if ``q_act`` is outside the limits (tolerance 1e-6 rad).
     """
     q = hand.check_limits(q_act) if check_limits else hand._as_q_act(q_act)
+    return forward_kinematics_full(hand, data, hand.q_full(q), palm_pose)
+
+
+def forward_kinematics_full(hand: Hand, data: pin.Data, q_full, palm_pose=None) -> HandPlacements:
+    """:func:`forward_kinematics` from all joint coordinates (Pinocchio q order, couplings *not*
+    applied), for records whose coupled joints were set independently (e.g. DexGraspNet's Shadow
+    grasps); build ``q_full`` with :meth:`Hand.q_full_from_names`."""
+    q = np.asarray(q_full, dtype=float).reshape(-1)
+    if q.shape != (hand.model.nq,) or not np.all(np.isfinite(q)):
+        raise ValueError(f"q_full must be {hand.model.nq} finite numbers (Pinocchio q order), got shape {np.shape(q_full)}")
     root = hand.root_pose(palm_pose)
-    tips, tip_R, shapes = _placements_in_root(hand, data, hand.q_full(q))
+    tips, tip_R, shape_R, shape_p = _placements_in_root(hand, data, q)
     R, p = root.rotation, root.translation
     return HandPlacements(
         tips=tips @ R.T + p,
-        tip_rotations=np.einsum("ij,njk->nik", R, tip_R),
-        shape_positions=np.array([R @ M.translation + p for M in shapes]).reshape(-1, 3),
-        shape_rotations=np.array([R @ M.rotation for M in shapes]).reshape(-1, 3, 3),
+        tip_rotations=R @ tip_R,
+        shape_positions=shape_p @ R.T + p,
+        shape_rotations=R @ shape_R,
     )
 
 

@@ -221,3 +221,32 @@ def test_bad_preshape_and_fingertip(allegro):
     with pytest.raises(ValueError, match="q_closed: unknown"):
         Hand.from_urdf(allegro.source, fingertips=[Fingertip("index", "link_3.0_tip")],
                        palm_frame="palm_link", q_closed={"joint_99": 0.0})
+
+
+def test_full_configurations_by_name():
+    """q_full_from_names + forward_kinematics_full (coupled joints set independently)."""
+    hand = robots.load("shadow")
+    rng = np.random.default_rng(12)
+    q_act = hand.random_q(rng)
+    q = hand.q_full(q_act)
+    values = {"robot0:" + n: v for n, v in zip(hand.joint_names, q)}
+    np.testing.assert_array_equal(hand.q_full_from_names(values, prefix="robot0:"), q)
+    P, Pf = (forward_kinematics(hand, hand.data(), q_act),
+             robots.forward_kinematics_full(hand, hand.data(), hand.q_full_from_names(values, "robot0:")))
+    np.testing.assert_allclose(Pf.tips, P.tips, atol=1e-15)
+    # an independent distal joint moves only that fingertip
+    q2 = q.copy()
+    q2[hand.joint_names.index("FFJ0")] += 0.1
+    P2 = robots.forward_kinematics_full(hand, hand.data(), q2)
+    moved = np.linalg.norm(P2.tips - P.tips, axis=1) > 1e-6
+    assert moved.tolist() == [True, False, False, False, False]
+    del values["robot0:WRJ1"]
+    with pytest.raises(ValueError, match="'robot0:WRJ1' of hand 'shadow' is missing"):
+        hand.q_full_from_names(values, prefix="robot0:")
+    assert hand.q_full_from_names(values, prefix="robot0:", default=0.0)[hand.joint_names.index("WRJ1")] == 0.0
+    values["robot0:THJ1"] = 0.6
+    with pytest.raises(ValueError, match="THJ1 = 0.6 is outside"):
+        hand.q_full_from_names(values, prefix="robot0:", default=0.0)
+    hand.q_full_from_names(values, prefix="robot0:", default=0.0, check_limits=False)
+    with pytest.raises(ValueError, match="q_full must be 24"):
+        robots.forward_kinematics_full(hand, hand.data(), q[:-1])

@@ -239,3 +239,65 @@ def test_shadow_fingertip_spheres_are_the_distal_capsule_caps():
         assert tip.radius == pytest.approx(g.size[0], abs=1e-12)
         np.testing.assert_allclose(c, end, atol=1e-9)
         np.testing.assert_allclose(z, axis, atol=1e-9)
+
+
+# ---------------------------------------------------------------------- primitive coverage
+def _shadow_link_meshes():
+    import mujoco
+
+    m = mujoco.MjModel.from_xml_path(str(ASSETS / "shadow_hand" / "hand.xml"))
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    out = {}
+    for g in range(m.ngeom):
+        if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH or m.geom_contype[g] != 0:  # visual meshes only
+            continue
+        b, k = m.geom_bodyid[g], m.geom_dataid[g]
+        Rb = d.xmat[b].reshape(3, 3)
+        R, p = Rb.T @ d.geom_xmat[g].reshape(3, 3), Rb.T @ (d.geom_xpos[g] - d.xpos[b])
+        v = m.mesh_vert[m.mesh_vertadr[k]:m.mesh_vertadr[k] + m.mesh_vertnum[k]]
+        f = m.mesh_face[m.mesh_faceadr[k]:m.mesh_faceadr[k] + m.mesh_facenum[k]]
+        out[m.body(b).name[len("robot0:"):]] = trimesh.Trimesh(v @ R.T + p, f, process=False)
+    return out
+
+
+def _reference_link_meshes(name):
+    if name == "shadow":
+        return _shadow_link_meshes()
+    path = {"leap": ASSETS / "leap_hand" / "leap_hand_right.urdf",
+            "realhand_l6": ASSETS / "realhand_l6" / "realhand_l6_right.urdf"}[name]
+    links = [n.get("name") for n in ET.parse(path).getroot().iter("link") if n.find("visual/geometry/mesh") is not None]
+    return {link: _urdf_link_mesh(path, link, "visual") for link in links}
+
+
+# Links deliberately without a primitive: RealHand's thumb-yaw bracket sits in the palm's thumb
+# socket; Shadow's knuckles (zero-length universal joints, no collision geometry in the reference
+# either) sit inside the base caps of the proximal capsules.
+UNCOVERED = {"thumb_metacarpals_base2", "ffknuckle", "mfknuckle", "rfknuckle", "lfknuckle"}
+
+
+@pytest.mark.parametrize("name", sorted(REFERENCES))
+def test_primitives_cover_the_reference_links(name):
+    """>= 75 % of each reference link's surface (300 samples) lies within 3 mm of that link's
+    primitives (collision shapes incl. the fingertip sphere): the shapes sit on the right links, in
+    the right place, at roughly the right size."""
+    import coal
+
+    hand = robots.load(name)
+    model = hand.model
+    point, request = coal.Sphere(1e-9), coal.DistanceRequest()
+    for link, mesh in _reference_link_meshes(name).items():
+        if link in UNCOVERED:
+            continue
+        frame = model.frames[model.getFrameId(link)]
+        shapes = [s for s in hand.collision_shapes
+                  if model.frames[model.getFrameId(s.frame)].parentJoint == frame.parentJoint]
+        assert shapes, f"{name}: link {link} has no collision primitive"
+        pts = trimesh.sample.sample_surface(mesh, 300, seed=1)[0]
+        gap = np.full(len(pts), np.inf)
+        for s in shapes:
+            M = frame.placement.inverse() * model.frames[model.getFrameId(s.frame)].placement * s.placement
+            T = coal.Transform3s(M.rotation, M.translation)
+            gap = np.minimum(gap, [coal.distance(s.geometry, T, point, coal.Transform3s(np.eye(3), x), request,
+                                                 coal.DistanceResult()) for x in pts])
+        assert np.mean(gap < 3e-3) >= 0.75, f"{name}: {link} covered {np.mean(gap < 3e-3):.0%}"

@@ -14,9 +14,9 @@
   </link>
   <link name="wrist">
     <inertial>
-      <origin xyz="0.0025 0 0.005" rpy="0 0 0"/>
+      <origin xyz="0.0025 0 0.0105" rpy="0 0 0"/>
       <mass value="0.3"/>
-      <inertia ixx="5.1400e-05" ixy="0.0000e+00" ixz="0.0000e+00" iyy="1.3453e-04" iyz="0.0000e+00" izz="1.2812e-04"/>
+      <inertia ixx="7.7725e-05" ixy="0.0000e+00" ixz="0.0000e+00" iyy="1.6745e-04" iyz="0.0000e+00" izz="1.3473e-04"/>
     </inertial>
   </link>
   <link name="palm">
