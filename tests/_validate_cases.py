@@ -57,3 +57,32 @@ def ring_mu(latitude_deg: float, grip: float, g_eff: float, k: int = 3) -> float
 def ring_mu_worst(latitude_deg: float, grip: float, a_max: float, k: int = 3) -> float:
     """The ring's needed friction over the raise: the worst of ``g + a_max`` and ``g - a_max``."""
     return max(ring_mu(latitude_deg, grip, GRAVITY + a_max, k), ring_mu(latitude_deg, grip, GRAVITY - a_max, k))
+
+
+# -- a full-hand grasp: Allegro index, middle and thumb fingertips on a 3 cm sphere -------------------
+# Found once by least squares on the fingertip-sphere distances (Pinocchio FK); the test re-checks
+# that every used fingertip sphere touches the ball (within 0.1 mm) before trusting it.
+ALLEGRO_Q = [-0.0295, 0.655, 0.6152, 0.4761, 0.085, 0.6954, 0.6382, 0.4845,
+             0.0, 0.55, 0.55, 0.45, 1.1805, 0.4198, 0.5836, 0.4684]
+ALLEGRO_BALL_CENTRE = [0.07324, -0.03081, 0.09011]  # in the canonical palm frame, m
+ALLEGRO_FINGERS = (0, 1, 3)  # index, middle, thumb
+
+
+def allegro_pinch():
+    """(hand, grasp, fingertip gaps) of the Allegro three-finger pinch on ``BALL``."""
+    import firmopt.robots as robots
+    from firmopt.grasp import Grasp
+
+    hand = robots.load("allegro")
+    q = np.array(ALLEGRO_Q)
+    c = np.array(ALLEGRO_BALL_CENTRE)
+    tips = robots.forward_kinematics(hand, hand.data(), q).tips
+    radii = np.array([t.radius for t in hand.fingertips])
+    gaps = np.linalg.norm(tips - c, axis=1) - HALF - radii
+    points = np.array([HALF * (tips[k] - c) / np.linalg.norm(tips[k] - c) for k in ALLEGRO_FINGERS])
+    palm_pose = np.eye(4)
+    palm_pose[:3, 3] = -c  # palm frame in the object (ball) frame
+    grasp = Grasp(ContactSet(points, -points / HALF), hand="allegro", q=q, palm_pose=palm_pose,
+                  object=BALL.id, contact_names=tuple(hand.fingertip_names[k] for k in ALLEGRO_FINGERS),
+                  id="allegro-three-finger-pinch")
+    return hand, grasp, gaps

@@ -4,6 +4,8 @@
 >>> obj = fo.objects.get("cylinder")
 >>> trial = fo.validate.lift(grasp, obj, mu=0.3)        # TrialRecord: outcome, pull_held, ...
 >>> trial = fo.validate.shake(grasp, obj, mu=0.3)       # directions_held out of 6
+>>> trial = fo.validate.hand_lift(grasp, obj, mu=0.7)   # the real hand (a demo, not friction-exact)
+>>> trials = fo.validate.sweep(grasps, obj, mus=(0.2, 0.3, 0.4, 0.7), out="trials.jsonl", workers=2)
 
 The simulator settings that make Coulomb friction faithful live in :mod:`firmopt.validate.physics`.
 """
@@ -19,6 +21,7 @@ if _sys.platform.startswith("linux") and "MUJOCO_GL" not in _os.environ and not 
     _os.environ["MUJOCO_GL"] = "egl"
 
 from .grip import Grip, internal_grip
+from .hand_lift import hand_lift
 from .pads import lift, shake
 from .physics import DEFAULT_PHYSICS, Physics
 from .protocol import STANDARD, STRICT, LiftProtocol, ShakeProtocol, Tolerance
@@ -29,6 +32,7 @@ from .sweep import sweep
 __all__ = [
     "lift",
     "shake",
+    "hand_lift",
     "sweep",
     "Physics",
     "DEFAULT_PHYSICS",

@@ -10,7 +10,7 @@ from ..grasp import GraspFormatError, load_grasps
 from ..records import write_table
 from .protocol import LiftProtocol, ShakeProtocol
 from .records import TrialRecord
-from .sweep import DEFAULT_MUS, PROTOCOLS, resolve_objects, sweep
+from .sweep import DEFAULT_MUS, DEFAULT_PROTOCOLS, PROTOCOLS, resolve_objects, sweep
 
 __all__ = ["add_arguments", "run", "summarize"]
 
@@ -35,8 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("records", type=Path, help="grasp records (JSON, JSONL, NPZ or Parquet)")
     parser.add_argument("--mus", type=_floats, default=DEFAULT_MUS, metavar="MU,...",
                         help="friction coefficients (default: 0.2,0.3,0.4,0.7)")
-    parser.add_argument("--protocol", type=_protocols, default=PROTOCOLS, metavar="NAME,...",
-                        help="lift, shake or both (default: lift,shake)")
+    parser.add_argument("--protocol", type=_protocols, default=DEFAULT_PROTOCOLS, metavar="NAME,...",
+                        help="lift, shake, hand_lift (default: lift,shake; hand_lift needs records with hand, q "
+                        "and palm_pose)")
     parser.add_argument("--object", default=None, metavar="ID",
                         help="object for every grasp (a firmopt.objects id; default: each record's object)")
     parser.add_argument("--out", type=Path, default=None,
@@ -59,7 +60,8 @@ def summarize(records: list[TrialRecord]) -> list[dict]:
         group = [r for r in records if r.protocol == protocol and r.mu == mu]
         valid = [r for r in group if r.outcome != "invalid"]
         n = len(valid)
-        graded = [r.pull_held if protocol == "lift" else r.directions_held for r in valid]
+        lifting = protocol != "shake"
+        graded = [r.pull_held if lifting else r.directions_held for r in valid]
         graded = [0.0 if g is None else float(g) for g in graded]
         rows.append({
             "protocol": protocol,
@@ -69,7 +71,7 @@ def summarize(records: list[TrialRecord]) -> list[dict]:
             "no_grip": sum(r.outcome == "no_grip" for r in valid),
             "success": sum(r.success for r in valid) / n if n else float("nan"),
             "success_strict": sum(r.success_strict for r in valid) / n if n else float("nan"),
-            "mean_pull_held" if protocol == "lift" else "mean_directions_held": sum(graded) / n if n else float("nan"),
+            "mean_pull_held" if lifting else "mean_directions_held": sum(graded) / n if n else float("nan"),
         })
     return rows
 
@@ -85,9 +87,13 @@ def _render(grasp, objects, mus, protocols, grip, folder: Path) -> list[str]:
 
     lines = []
     for name in protocols:
-        settings = LiftProtocol(grip=grip) if name == "lift" else ShakeProtocol(grip=grip)
+        trial = {"lift": LiftProtocol(grip=grip), "shake": ShakeProtocol(grip=grip), "hand_lift": "hand_lift"}[name]
         for mu in mus:
-            res = render_trial(grasp, objects[grasp.id], mu, settings, folder)
+            try:
+                res = render_trial(grasp, objects[grasp.id], mu, trial, folder)
+            except ValueError as exc:  # e.g. an invalid grasp: nothing to draw
+                lines.append(f"{name} mu={mu:g}: not rendered ({exc})")
+                continue
             lines.append(f"{res.sheet} ({res.backend}){': ' + res.message if res.message else ''}")
     return lines
 
@@ -132,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
         print(markdown_table(rows, _SUMMARY_COLUMNS), end="")
         print(f"wrote {out / 'summary.md'}, {out / 'trials.csv'}, {trials_path}")
         for line in rendered:
-            print(f"rendered {line}")
+            print(f"render: {line}")
     return 0
 
 

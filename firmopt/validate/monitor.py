@@ -65,7 +65,8 @@ def fingers_in_contact(rig: Rig, data: mujoco.MjData) -> int:
     A finger without a contact this step still counts when one of its geoms is within
     ``rig.touch_margin`` of the object (a sliding contact flickers; see ``Physics.touch_margin``).
     """
-    touching = data.sensordata[rig.finger_adr] > 0
+    touching = np.zeros(rig.n_fingers, dtype=bool)
+    touching[rig.touch_finger[data.sensordata[rig.touch_adr] > 0]] = True
     count = int(touching.sum())
     if count < rig.n_fingers:
         for g in np.flatnonzero(rig.finger_of_geom >= 0):
@@ -81,7 +82,8 @@ def fingers_in_contact(rig: Rig, data: mujoco.MjData) -> int:
 
 
 def contact_stats(rig: Rig, data: mujoco.MjData, mu: float) -> dict:
-    """Pads in contact, normal force per pad (N), peak friction use ``|f_t| / (mu f_n)``, deepest penetration (m)."""
+    """Pads (fingers) in contact and their names, normal force per pad (N), peak friction use
+    ``|f_t| / (mu f_n)`` and deepest penetration (m) over the current contacts."""
     idx, fingers = _finger_contacts(rig, data)
     normal = np.zeros(rig.n_fingers)
     use, depth = 0.0, 0.0
@@ -94,8 +96,10 @@ def contact_stats(rig: Rig, data: mujoco.MjData, mu: float) -> dict:
         if f6[0] > 1e-9:
             use = max(use, math.hypot(f6[1], f6[2]) / (mu * f6[0]))
         depth = max(depth, -float(data.contact.dist[c]))
+    touching = np.unique(fingers)
     return {
-        "pads_in_contact": int(np.unique(fingers).size),
+        "pads_in_contact": int(touching.size),
+        "touching": [rig.finger_names[i] for i in touching],
         "normal_force": normal.tolist(),
         "friction_use": float(use),
         "penetration": depth,

@@ -29,7 +29,7 @@ from .protocol import GRAVITY, SHAKE_DIRECTIONS, LiftProtocol, Protocol, ShakePr
 from .records import PhaseResult, TrialRecord
 from .scene import Rig, ScenePlacementError, SimObject, build_pad_rig, sim_object
 
-__all__ = ["lift", "shake", "check_trial_mu", "pad_forces"]
+__all__ = ["lift", "shake", "check_trial_mu", "pad_forces", "raise_and_pull", "lift_verdict"]
 
 
 def check_trial_mu(mu: Any) -> float:
@@ -159,7 +159,18 @@ def lift(grasp: Grasp | ContactSet, obj: Any, mu: float, *, protocol: LiftProtoc
     if not s.gripped(protocol):
         return s.finish(outcome="no_grip", contacts={"grip": s.grip_contacts},
                         reason=f"fewer than {protocol.min_pads} pads touch the object after the grip closed")
-    rig, data = s.rig, s.data
+    phases = raise_and_pull(s.rig, s.data, protocol, s.obj.weight, direction, observer)
+    stats = {"grip": s.grip_contacts, "final": contact_stats(s.rig, s.data, s.mu)}
+    return s.finish(phases=tuple(phases), contacts=stats, **lift_verdict(phases, protocol))
+
+
+def raise_and_pull(rig: Rig, data: mujoco.MjData, protocol: LiftProtocol, weight: float, direction: np.ndarray,
+                   observer: Observer | None = None) -> list[PhaseResult]:
+    """The graded phases of a lift, from a gripped, released object: raise, then each pull stage.
+
+    Stops after the first phase that drops the object (the rest is then known to fail). The object's
+    reference pose in the hand is taken now.
+    """
     tracker = Tracker(rig, data)
     lift_act, body = rig.lift_actuator, rig.object_body
     h, T = protocol.raise_height, protocol.raise_time
@@ -168,7 +179,6 @@ def lift(grasp: Grasp | ContactSet, obj: Any, mu: float, *, protocol: LiftProtoc
         d.ctrl[lift_act] = h * min_jerk(t / T)
 
     phases = [run_phase(rig, data, tracker, protocol, "raise", T + protocol.dwell, raise_control, T, observer)]
-    weight = s.obj.weight
     previous = 0.0
     for k in protocol.pull_multiples:
         if not phases[-1].held:
@@ -182,17 +192,19 @@ def lift(grasp: Grasp | ContactSet, obj: Any, mu: float, *, protocol: LiftProtoc
         phases.append(run_phase(rig, data, tracker, protocol, f"pull x{k:g}", protocol.pull_ramp + protocol.pull_hold,
                                 pull_control, max(ramp, rig.model.opt.timestep), observer))
         previous = k
+    return phases
+
+
+def lift_verdict(phases: list[PhaseResult], protocol: LiftProtocol) -> dict:
+    """Outcome, verdicts and graded pull of a lift from its phases (the raise first)."""
     raised = phases[0]
-    stats = {"grip": s.grip_contacts, "final": contact_stats(rig, data, s.mu)}
-    return s.finish(
-        outcome="held" if raised.held else "dropped",
-        success=raised.held,
-        success_strict=raised.held_strict,
-        pull_held=_highest(phases, protocol, strict=False) if raised.held else None,
-        pull_held_strict=_highest(phases, protocol, strict=True) if raised.held_strict else None,
-        phases=tuple(phases),
-        contacts=stats,
-    )
+    return {
+        "outcome": "held" if raised.held else "dropped",
+        "success": raised.held,
+        "success_strict": raised.held_strict,
+        "pull_held": _highest(phases, protocol, strict=False) if raised.held else None,
+        "pull_held_strict": _highest(phases, protocol, strict=True) if raised.held_strict else None,
+    }
 
 
 def _highest(phases: list[PhaseResult], protocol: LiftProtocol, strict: bool) -> float:

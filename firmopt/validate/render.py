@@ -6,7 +6,7 @@ Offscreen MuJoCo rendering needs an OpenGL backend. On a machine without a displ
 ``mujoco``. Without any GL backend the frames are drawn with matplotlib instead (pads, the object's
 centre-of-mass path and the hand mount, in 3-D) and the result says why.
 
->>> result = render_trial(grasp, obj, mu=0.3, protocol="lift", out="frames/")
+>>> result = render_trial(grasp, obj, mu=0.3, trial="lift", out="frames/")
 >>> result.sheet, result.backend, result.message
 """
 
@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from ..records import atomic_write_bytes
+from .hand_lift import HAND_PREFIX, hand_lift
 from .pads import lift, shake
 from .protocol import LiftProtocol, ShakeProtocol
 from .records import TrialRecord
@@ -62,7 +63,7 @@ class _Recorder:
     def __call__(self, phase: str, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         if self.model is None:
             self.model = model
-            self._fingers = [g for g in range(model.ngeom) if model.geom(g).name.startswith("pad_")]
+            self._fingers = [g for g in range(model.ngeom) if model.geom(g).name.startswith(("pad_", HAND_PREFIX))]
         frame = Frame(phase, float(data.time), data.qpos.copy(), data.xpos[model.body("object").id].copy(),
                       data.geom_xpos[self._fingers].copy(), data.xpos[model.body("mount").id].copy())
         if not self.frames:
@@ -89,7 +90,7 @@ def _mujoco_images(model: mujoco.MjModel, frames: list[Frame], width: int, heigh
     try:
         data = mujoco.MjData(model)
         camera = mujoco.MjvCamera()
-        camera.distance = max(0.25, 4.0 * float(model.stat.extent) * 0.5)
+        camera.distance = max(0.2, 1.5 * float(model.stat.extent))
         camera.azimuth, camera.elevation = 135.0, -20.0
         images = []
         for f in frames:
@@ -117,7 +118,7 @@ def _matplotlib_images(frames: list[Frame], width: int, height: int) -> list[np.
         ax.plot(*path.T, color="0.6", lw=1)
         ax.scatter(*f.object_pos, color="tab:orange", s=60, label="object COM")
         if len(f.finger_pos):
-            ax.scatter(*f.finger_pos.T, color="tab:blue", s=25, label="pads")
+            ax.scatter(*f.finger_pos.T, color="tab:blue", s=25, label="pads / hand geoms")
         ax.scatter(*f.mount_pos, color="0.3", marker="s", s=30, label="mount")
         ax.tick_params(labelsize=5)
         fig.canvas.draw()
@@ -150,7 +151,7 @@ def _sheet(images: list[np.ndarray], frames: list[Frame], title: str, path: Path
     return atomic_write_bytes(path, buf.getvalue())
 
 
-def render_trial(grasp: Any, obj: Any, mu: float, protocol: str | LiftProtocol | ShakeProtocol = "lift",
+def render_trial(grasp: Any, obj: Any, mu: float, trial: str | LiftProtocol | ShakeProtocol = "lift",
                  out: str | Path = ".", *, width: int = 320, height: int = 240, backend: str = "auto",
                  **trial_kwargs) -> RenderResult:
     """Run one trial and write a PNG per graded phase (its last state, plus the start) and a contact sheet.
@@ -159,28 +160,28 @@ def render_trial(grasp: Any, obj: Any, mu: float, protocol: str | LiftProtocol |
     ----------
     grasp, obj, mu
         As for :func:`firmopt.validate.lift`.
-    protocol : "lift", "shake", LiftProtocol or ShakeProtocol
-        Which trial (a protocol object also sets its parameters).
+    trial : "lift", "shake", "hand_lift", LiftProtocol or ShakeProtocol
+        Which trial (a protocol object runs that pad protocol with its parameters).
     out : path
-        Folder for ``<grasp>_<protocol>_mu<mu>_<k>.png`` and ``..._sheet.png``.
+        Folder for ``<grasp>_<trial>_mu<mu>_<k>.png`` and ``..._sheet.png``.
     backend : {"auto", "mujoco", "matplotlib"}
         ``"auto"`` tries MuJoCo offscreen rendering and falls back to matplotlib with a message.
     **trial_kwargs
-        Passed on to the trial (``physics=``, ``grip=``, ``surface_tol=``).
+        Passed on to the trial function (``protocol=``, ``physics=``, ``grip=``, ``hand=`` ...).
     """
-    if isinstance(protocol, (LiftProtocol, ShakeProtocol)):
-        trial_kwargs["protocol"], protocol = protocol, protocol.name
-    runs = {"lift": lift, "shake": shake}
-    if protocol not in runs:
-        raise ValueError(f"protocol must be one of {sorted(runs)}, got {protocol!r}")
+    if isinstance(trial, (LiftProtocol, ShakeProtocol)):
+        trial_kwargs["protocol"], trial = trial, trial.name
+    runs = {"lift": lift, "shake": shake, "hand_lift": hand_lift}
+    if trial not in runs:
+        raise ValueError(f"trial must be one of {sorted(runs)} or a pad protocol, got {trial!r}")
     if backend not in ("auto", "mujoco", "matplotlib"):
         raise ValueError(f"backend must be 'auto', 'mujoco' or 'matplotlib', got {backend!r}")
     recorder = _Recorder()
-    trial = runs[protocol](grasp, obj, mu, observer=recorder, **trial_kwargs)
+    record = runs[trial](grasp, obj, mu, observer=recorder, **trial_kwargs)
     if not recorder.frames:
-        raise ValueError(f"nothing to render: the trial ended before any graded phase ({trial.outcome}: {trial.reason})")
+        raise ValueError(f"nothing to render: the trial ended before any graded phase ({record.outcome}: {record.reason})")
     out = Path(out)
-    stem = f"{trial.grasp_id}_{protocol}_mu{mu:g}"
+    stem = f"{record.grasp_id}_{trial}_mu{mu:g}"
     message, used = "", "matplotlib"
     images = None
     if backend in ("auto", "mujoco"):
@@ -194,5 +195,5 @@ def render_trial(grasp: Any, obj: Any, mu: float, protocol: str | LiftProtocol |
     if images is None:
         images = _matplotlib_images(recorder.frames, width, height)
     paths = tuple(_png(img, out / f"{stem}_{k}.png") for k, img in enumerate(images))
-    sheet = _sheet(images, recorder.frames, trial.summary(), out / f"{stem}_sheet.png")
-    return RenderResult(trial, paths, sheet, used, message)
+    sheet = _sheet(images, recorder.frames, record.summary(), out / f"{stem}_sheet.png")
+    return RenderResult(record, paths, sheet, used, message)

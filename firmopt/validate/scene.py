@@ -25,7 +25,7 @@ from .physics import Physics, apply_physics, geom_friction
 from .protocol import GRAVITY
 
 __all__ = ["Shape", "SimObject", "sim_object", "Rig", "build_pad_rig", "mount_pose", "ScenePlacementError", "new_spec", "add_object",
-           "add_mount", "add_monitor_sensors", "pad_gaps"]
+           "add_mount", "add_monitor_sensors", "monitor_addresses", "pad_gaps", "finger_map"]
 
 _GEOM = {
     "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
@@ -155,8 +155,10 @@ class Rig:
         A finger this close (m) to the object counts as touching it.
     pose_adr : int
         Sensor address of the object's position (3) then quaternion (4) in the mount frame.
-    finger_adr : ndarray (n_fingers,)
-        Sensor address of each finger's object-contact count.
+    touch_adr, touch_finger : ndarray
+        Sensor address of each body's object-contact count, and the finger that body belongs to.
+    finger_names : tuple of str
+        Name of each finger (``pad_<i>``; a hand's fingertip names and ``palm``).
     object_mask : ndarray of bool (ngeom,)
         True for the object's geoms (derived).
     """
@@ -173,7 +175,9 @@ class Rig:
     mount_pose: np.ndarray
     touch_margin: float
     pose_adr: int
-    finger_adr: np.ndarray
+    touch_adr: np.ndarray
+    touch_finger: np.ndarray
+    finger_names: tuple[str, ...]
     object_mask: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -294,22 +298,25 @@ def build_pad_rig(contacts: ContactSet, obj: SimObject, mu: float, physics: Phys
         _contact_params(geom, physics, mu)
         motor = spec.add_actuator(name=f"pad_{i}", target=f"pad_{i}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
         motor.set_to_motor()
-    add_monitor_sensors(spec, [(f"pad_{i}", False) for i in range(contacts.n)])
+    add_monitor_sensors(spec, [f"pad_{i}" for i in range(contacts.n)])
     model = spec.compile()
+    pose_adr, touch_adr = monitor_addresses(model, contacts.n)
     rig = Rig(
         model=model,
         object_body=model.body("object").id,
         hand_body=model.body("mount").id,
         object_geoms=np.array([model.geom(f"object_{k}").id for k in range(len(obj.shapes))]),
-        finger_of_geom=_finger_map(model, [model.geom(f"pad_{i}").id for i in range(contacts.n)]),
+        finger_of_geom=finger_map(model, [model.geom(f"pad_{i}").id for i in range(contacts.n)]),
         n_fingers=contacts.n,
         lift_actuator=model.actuator("lift").id,
         finger_actuators=np.array([model.actuator(f"pad_{i}").id for i in range(contacts.n)]),
         weld=model.equality("hold").id,
         mount_pose=pose,
         touch_margin=physics.touch_margin,
-        pose_adr=int(model.sensor_adr[model.sensor("object_pos").id]),
-        finger_adr=np.array([model.sensor_adr[model.sensor(f"touch_{i}").id] for i in range(contacts.n)]),
+        pose_adr=pose_adr,
+        touch_adr=touch_adr,
+        touch_finger=np.arange(contacts.n),
+        finger_names=tuple(f"pad_{i}" for i in range(contacts.n)),
     )
     gaps = pad_gaps(rig)
     worst = int(np.argmax(np.abs(gaps)))
@@ -327,20 +334,27 @@ def build_pad_rig(contacts: ContactSet, obj: SimObject, mu: float, physics: Phys
     return rig
 
 
-def add_monitor_sensors(spec: mujoco.MjSpec, fingers: list[tuple[str, bool]]) -> None:
-    """Sensors the monitor reads each check: the object pose in the mount frame, and per finger
-    (a body name, ``True`` to include its subtree) the number of its contacts with the object."""
+def add_monitor_sensors(spec: mujoco.MjSpec, bodies: list[str]) -> None:
+    """Sensors the monitor reads at each check: the object's position and orientation in the mount
+    frame (``object_pos``, ``object_quat``: consecutive), and for each finger body the number of its
+    contacts with the object (``touch_<k>``)."""
     for kind, name in ((mujoco.mjtSensor.mjSENS_FRAMEPOS, "object_pos"), (mujoco.mjtSensor.mjSENS_FRAMEQUAT, "object_quat")):
         spec.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_XBODY, objname="object",
                         reftype=mujoco.mjtObj.mjOBJ_XBODY, refname="mount")
     found = 1 << int(mujoco.mjtConDataField.mjCONDATA_FOUND)
-    for i, (body, subtree) in enumerate(fingers):
-        spec.add_sensor(name=f"touch_{i}", type=mujoco.mjtSensor.mjSENS_CONTACT,
-                        objtype=mujoco.mjtObj.mjOBJ_XBODY if subtree else mujoco.mjtObj.mjOBJ_BODY, objname=body,
-                        reftype=mujoco.mjtObj.mjOBJ_BODY, refname="object", intprm=[found, 0, 1])
+    for k, body in enumerate(bodies):
+        spec.add_sensor(name=f"touch_{k}", type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_BODY,
+                        objname=body, reftype=mujoco.mjtObj.mjOBJ_BODY, refname="object", intprm=[found, 0, 1])
 
 
-def _finger_map(model: mujoco.MjModel, finger_geoms) -> np.ndarray:
+def monitor_addresses(model: mujoco.MjModel, n_bodies: int) -> tuple[int, np.ndarray]:
+    """Sensor addresses of the object pose and of the ``n_bodies`` touch sensors."""
+    touch = np.array([model.sensor_adr[model.sensor(f"touch_{k}").id] for k in range(n_bodies)], dtype=np.int64)
+    return int(model.sensor_adr[model.sensor("object_pos").id]), touch
+
+
+def finger_map(model: mujoco.MjModel, finger_geoms) -> np.ndarray:
+    """``(ngeom,)`` finger index of each geom: ``finger_geoms[i]`` (an id or ids) belong to finger ``i``."""
     out = np.full(model.ngeom, -1, dtype=np.int64)
     for i, g in enumerate(finger_geoms):
         out[np.atleast_1d(g)] = i

@@ -18,16 +18,18 @@ from tqdm.auto import tqdm
 from ..grasp import Grasp
 from ..records import append_jsonl, read_jsonl, to_jsonable
 from .grip import internal_grip
+from .hand_lift import hand_lift
 from .pads import check_trial_mu, lift, shake
 from .physics import DEFAULT_PHYSICS, Physics
 from .protocol import LiftProtocol, ShakeProtocol
 from .records import TrialRecord
 from .scene import SimObject, sim_object
 
-__all__ = ["sweep", "PROTOCOLS", "resolve_objects", "DEFAULT_MUS"]
+__all__ = ["sweep", "PROTOCOLS", "DEFAULT_PROTOCOLS", "resolve_objects", "DEFAULT_MUS"]
 
 DEFAULT_MUS = (0.2, 0.3, 0.4, 0.7)
-PROTOCOLS = ("lift", "shake")
+PROTOCOLS = ("lift", "shake", "hand_lift")
+DEFAULT_PROTOCOLS = ("lift", "shake")
 
 
 def resolve_objects(grasps: Sequence[Grasp], objects: Any = None) -> dict[str, SimObject]:
@@ -59,18 +61,33 @@ def resolve_objects(grasps: Sequence[Grasp], objects: Any = None) -> dict[str, S
 
 
 def _context(objects: dict[str, SimObject], lift_protocol, shake_protocol, physics) -> dict[str, Any]:
-    return {"objects": objects, "lift": lift_protocol, "shake": shake_protocol, "physics": physics}
+    return {"objects": objects, "lift": lift_protocol, "shake": shake_protocol, "physics": physics, "hands": {}}
+
+
+def _hand(ctx: dict[str, Any], name: str | None):
+    """The hand model for a full-hand lift, loaded once per sweep context (``None`` if unnamed)."""
+    if name is None:
+        return None
+    if name not in ctx["hands"]:
+        from .. import robots
+
+        ctx["hands"][name] = robots.load(name)
+    return ctx["hands"][name]
 
 
 def _run_grasp(grasp_dict: dict, todo: list[tuple[str, float]], ctx: dict[str, Any]) -> list[dict]:
     """All pending trials of one grasp; the grip forces are solved once for all of them."""
     grasp = Grasp.from_dict(grasp_dict)
-    obj = ctx["objects"][grasp.id]
+    obj, physics = ctx["objects"][grasp.id], ctx["physics"]
     grip = internal_grip(grasp.contacts) if grasp.contacts.n >= 2 else None
     records = []
     for name, mu in todo:
-        run, protocol = (lift, ctx["lift"]) if name == "lift" else (shake, ctx["shake"])
-        records.append(run(grasp, obj, mu, protocol=protocol, physics=ctx["physics"], grip=grip).to_dict())
+        if name == "hand_lift":
+            r = hand_lift(grasp, obj, mu, hand=_hand(ctx, grasp.hand), protocol=ctx["lift"], physics=physics)
+        else:
+            run, protocol = (lift, ctx["lift"]) if name == "lift" else (shake, ctx["shake"])
+            r = run(grasp, obj, mu, protocol=protocol, physics=physics, grip=grip)
+        records.append(r.to_dict())
     return records
 
 
@@ -90,7 +107,7 @@ def sweep(
     grasps: Iterable[Grasp],
     objects: Any = None,
     mus: Sequence[float] = DEFAULT_MUS,
-    protocols: Sequence[str] = PROTOCOLS,
+    protocols: Sequence[str] = DEFAULT_PROTOCOLS,
     *,
     out: str | os.PathLike | None = None,
     resume: bool = True,
@@ -109,7 +126,8 @@ def sweep(
         See :func:`resolve_objects`.
     mus : sequence of float
         Friction coefficients (> 0).
-    protocols : sequence of {"lift", "shake"}
+    protocols : sequence of {"lift", "shake", "hand_lift"}
+        ``hand_lift`` needs grasps with ``hand``, ``q`` and ``palm_pose`` (else an invalid record).
     out : path, optional
         JSONL file the trial records are appended to (and resumed from).
     resume : bool
@@ -117,7 +135,8 @@ def sweep(
     workers : int
         Worker processes (1: run in this process).
     lift_protocol, shake_protocol, physics : optional
-        Settings (defaults: the paper's protocols and :data:`DEFAULT_PHYSICS`).
+        Settings (defaults: the paper's protocols and :data:`DEFAULT_PHYSICS`); ``hand_lift`` uses
+        ``lift_protocol``.
     progress : bool
         Show a tqdm progress bar over trials.
 
