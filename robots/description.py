@@ -19,7 +19,6 @@ import pinocchio as pin
 
 from . import collision
 from .hand import (
-    _JOINT_KINDS,
     CollisionShape,
     Fingertip,
     Hand,
@@ -33,6 +32,12 @@ if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
+
+_JOINT_KINDS = {
+    "JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
+    "JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned",
+}
+"""Pinocchio joint models a Hand supports (one coordinate each; see casadi_fk._joint_axis)."""
 
 N_APERTURE_SAMPLES = 256
 """Random configurations (fixed seed) used to estimate ``Hand.max_aperture``."""

@@ -46,12 +46,6 @@ __all__ = [
     "forward_kinematics_full",
 ]
 
-_JOINT_KINDS = {
-    "JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
-    "JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned",
-}
-
-
 @dataclass(frozen=True)
 class Fingertip:
     """A fingertip contact sphere.

@@ -9,9 +9,6 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-PRIMITIVE_KINDS = ("box", "sphere", "cylinder", "capsule")
-
-
 @dataclass(frozen=True)
 class Mimic:
     """URDF ``<mimic>``: ``q[joint] = multiplier * q[master] + offset`` (rad or m)."""

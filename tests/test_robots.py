@@ -250,3 +250,31 @@ def test_full_configurations_by_name():
     hand.q_full_from_names(values, prefix="robot0:", default=0.0, check_limits=False)
     with pytest.raises(ValueError, match="q_full must be 24"):
         robots.forward_kinematics_full(hand, hand.data(), q[:-1])
+
+
+def test_unsupported_joint_and_mesh_collisions(tmp_path):
+    urdf = tmp_path / "spin.urdf"
+    urdf.write_text(
+        """<robot name="spin">
+  <link name="base"><collision><geometry><mesh filename="base.stl"/></geometry></collision></link>
+  <link name="l1"/>
+  <joint name="wheel" type="continuous"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/></joint>
+</robot>"""
+    )
+    with pytest.warns(UserWarning, match="mesh collision geometry of links base"), \
+            pytest.raises(ValueError, match="joint 'wheel' has unsupported type"):
+        Hand.from_urdf(urdf, fingertips=[Fingertip("index", "l1")], palm_frame=np.eye(4))
+
+
+def test_package_ships_the_descriptions():
+    """Everything the four hands need is package data (no reads from ../shared at run time)."""
+    from importlib import resources
+
+    root = resources.files("firmopt.robots")
+    for name in HANDS:
+        assert root.joinpath(name, "hand.toml").is_file()
+    for path in ("leap/leap_right.urdf", "realhand_l6/realhand_l6_right.urdf", "shadow/shadow_right.urdf"):
+        text = root.joinpath(path).read_text()
+        assert "<mesh" not in text and "shared" not in text
+    for name in HANDS:
+        assert "/shared/" not in robots.load(name).source
