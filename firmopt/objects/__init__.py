@@ -5,15 +5,18 @@
 >>> obj = fo.objects.Cylinder(0.034, 0.102, mass=0.35)
 >>> d = obj.signed_distance([[0.05, 0.0, 0.0]])    # > 0 outside, metres
 >>> sdf = obj.casadi_sdf()                         # casadi.Function p[3] -> signed distance
+>>> mustard = fo.objects.ycb("006_mustard_bottle")  # root= or $FIRMOPT_YCB_DIR; never downloads
 
 Conventions: SI units, object frame at the centre of mass, outward normals = SDF gradients
 (grasp contacts use the inward normal ``-normal``).
 """
 
 from .base import Object
+from .mesh import Mesh, MeshError
 from .presets import YCB_MASSES, available, get
 from .primitives import Box, Capsule, Cylinder, Primitive, Sphere
 from .registry import from_dict, from_id
+from .ycb import available_ycb, ycb, ycb_surface_file
 
 __all__ = [
     "Object",
@@ -22,6 +25,11 @@ __all__ = [
     "Box",
     "Cylinder",
     "Capsule",
+    "Mesh",
+    "MeshError",
+    "ycb",
+    "ycb_surface_file",
+    "available_ycb",
     "get",
     "available",
     "from_dict",

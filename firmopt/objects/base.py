@@ -96,13 +96,10 @@ class Object(abc.ABC):
     """
 
     name: str
+    id: str
     stand_in: bool
 
     # -- the record ---------------------------------------------------------------------------
-    @property
-    @abc.abstractmethod
-    def id(self) -> str:  # noqa: D401 - property
-        """Stable identifier stored in grasp records."""
 
     @property
     @abc.abstractmethod

@@ -1,0 +1,109 @@
+"""YCB objects from a local directory (never downloads).
+
+Two layouts are recognised under a root directory, per object folder ``<id>_<name>``:
+
+- flat (the FRoGGeR data layout, as in ``shared/assets/ycb``): ``<id>_<name>.obj`` (scan),
+  ``<id>_<name>_clean.obj`` (watertight remesh, preferred when present), ``collisions/*.obj``
+  (convex pieces, used for collision when present);
+- official YCB: ``google_16k/textured.obj`` (or ``nontextured.ply|stl``), else ``poisson/...``,
+  else ``tsdf/...``.
+
+The root is the ``root`` argument or the ``FIRMOPT_YCB_DIR`` environment variable. A scan that is
+not watertight is never used silently: pass ``repair="fill"`` or ``repair="hull"``.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+
+from .mesh import Mesh
+from .presets import YCB_MASSES
+
+__all__ = ["ycb", "ycb_surface_file", "available_ycb"]
+
+_OFFICIAL = [
+    f"{kind}/{file}"
+    for kind in ("google_16k", "poisson", "tsdf")
+    for file in ("textured.obj", "nontextured.ply", "nontextured.stl")
+]
+_FOLDER = re.compile(r"^(?P<number>\d{3})(-[a-z])?_(?P<name>.+)$")
+
+
+def _root(root) -> Path:
+    if root is None:
+        root = os.environ.get("FIRMOPT_YCB_DIR")
+        if not root:
+            raise ValueError("no YCB directory: pass root=... or set the FIRMOPT_YCB_DIR environment variable")
+    path = Path(root).expanduser()
+    if not path.is_dir():
+        raise FileNotFoundError(f"YCB directory not found: {path}")
+    return path
+
+
+def available_ycb(root=None) -> tuple[str, ...]:
+    """Object folder names (``<id>_<name>``) found under the YCB root."""
+    return tuple(sorted(p.name for p in _root(root).iterdir() if p.is_dir() and _FOLDER.match(p.name)))
+
+
+def _folder(name: str, root: Path) -> Path:
+    for folder in available_ycb(root):
+        match = _FOLDER.match(folder)
+        if name in (folder, match["name"], match["number"]):
+            return root / folder
+    raise ValueError(f"no YCB object {name!r} under {root}; found: {', '.join(available_ycb(root)) or 'none'}")
+
+
+def ycb_surface_file(name: str, root=None) -> Path:
+    """The surface file :func:`ycb` uses for ``name`` (clean remesh > scan > official layouts)."""
+    folder = _folder(name, _root(root))
+    candidates = [f"{folder.name}_clean.obj", f"{folder.name}.obj", *_OFFICIAL]
+    for candidate in candidates:
+        if (folder / candidate).is_file():
+            return folder / candidate
+    raise FileNotFoundError(f"no mesh file in {folder}; looked for {', '.join(candidates)}")
+
+
+def ycb(
+    name: str,
+    root=None,
+    *,
+    mass: float | None = None,
+    density: float | None = None,
+    repair: str | None = None,
+    collision: str | tuple | None = None,
+) -> Mesh:
+    """Load YCB object ``name`` as a :class:`Mesh` with id ``"ycb:<id>_<name>"``.
+
+    Parameters
+    ----------
+    name : str
+        Folder name (``"006_mustard_bottle"``), short name (``"mustard_bottle"``) or number (``"006"``).
+    root : path, optional
+        YCB directory; default ``$FIRMOPT_YCB_DIR``.
+    mass, density : float, optional
+        Default: the YCB-listed mass (:data:`firmopt.objects.YCB_MASSES`) when known, else 1000 kg/m^3.
+    repair : {None, "fill", "hull"}
+        Fallback for a non-watertight scan (None raises; the ``_clean`` remesh is used when present).
+    collision : optional
+        Default: the folder's ``collisions/*.obj`` pieces when present, else CoACD.
+    """
+    root = _root(root)
+    surface_file = ycb_surface_file(name, root)
+    folder = _folder(name, root)
+    if collision is None:
+        pieces = sorted((folder / "collisions").glob("*.obj"), key=lambda p: [int(t) for t in re.findall(r"\d+", p.stem)])
+        collision = tuple(pieces) if pieces else "coacd"
+    if mass is None and density is None:
+        mass = YCB_MASSES.get(folder.name)
+    return Mesh.load(
+        surface_file,
+        mass=mass,
+        density=1000.0 if density is None else density,
+        repair=repair,
+        collision=collision,
+        name=folder.name,
+        id=f"ycb:{folder.name}",
+        note=f"YCB {folder.name} from {surface_file.relative_to(root)}",
+    )
