@@ -1,1 +1,54 @@
-"""firmopt: dexterous grasp synthesis and certification under friction uncertainty."""
+"""firmopt: dexterous grasp synthesis and certification under friction uncertainty.
+
+>>> import firmopt as fo
+>>> hand = fo.robots.load("allegro")
+>>> obj = fo.objects.get("cylinder")
+>>> prob = fo.problems.GraspSynthesis(hand, obj, prior=fo.friction.ADVERSE, beta=0.9)
+>>> result = prob.solve(seed=0)
+>>> cert = fo.certify(result.grasp, fo.friction.ADVERSE, beta=0.9, qp_solver="proxsuite")
+
+The core (friction priors, wrench spaces, metrics, certificates, grasp records) is imported
+eagerly; the heavier layers (``robots``, ``objects``, ``problems``, ``validate``, ``datasets``,
+``solvers``, ``studies``) load on first access.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from . import friction, metrics
+from .certificate import Certificate, certify
+from .grasp import Grasp, load_grasps, save_grasps
+from .wrench import ContactSet, WrenchBasis
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "friction",
+    "metrics",
+    "certify",
+    "Certificate",
+    "ContactSet",
+    "WrenchBasis",
+    "Grasp",
+    "load_grasps",
+    "save_grasps",
+    "robots",
+    "objects",
+    "problems",
+    "validate",
+    "datasets",
+    "solvers",
+    "studies",
+]
+
+_LAZY = {"robots", "objects", "problems", "validate", "datasets", "solvers", "studies"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        module = importlib.import_module(f"{__name__}.{name}")
+        globals()[name] = module
+        return module
+    raise AttributeError(f"module 'firmopt' has no attribute {name!r}")

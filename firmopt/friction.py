@@ -26,7 +26,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 from scipy import integrate, special
@@ -169,12 +169,46 @@ class Prior:
         # The tail mean lies between the infimum and the quantile; clip round-off only.
         return float(min(max(value, self.ess_inf), q))
 
+    def tail_mean(self, g: Callable[[float], float], beta: float, breakpoints: Sequence[float] = ()) -> float:
+        """Lower-tail CVaR of ``g(mu)`` for a **non-decreasing** function ``g``.
+
+        Because ``g`` preserves the order of outcomes, the worst (1 - beta)-fraction of ``g(mu)`` is
+        ``g`` of the worst fraction of ``mu``:
+        ``CVaR_beta(g(mu)) = (E[g(mu); mu < q] + g(q) (1 - beta - P[mu < q])) / (1 - beta)`` with
+        ``q = var(beta)``. The tail expectation is a sum over atoms and adaptive quadrature over
+        densities, split at ``breakpoints`` (kinks of ``g``), so no sampling is involved. With
+        ``g(mu) = eps(mu)`` this is the paper's CVaR margin ``Q_beta``.
+        """
+        b = check_beta(beta)
+        alpha = 1.0 - b
+        q = self.var(b)
+        p_below, _ = self._tail(q)
+        below = self._expect_below(g, q, tuple(sorted(float(x) for x in breakpoints)))
+        return float((below + g(q) * (alpha - p_below)) / alpha)
+
+    def _expect_below(self, g: Callable[[float], float], q: float, breakpoints: tuple[float, ...]) -> float:
+        """``E[g(mu); mu < q]``."""
+        raise NotImplementedError  # pragma: no cover - abstract
+
     def describe(self) -> str:
         """Short human-readable description, e.g. ``N(0.7, 0.1^2)``."""
         return repr(self)
 
     def __str__(self) -> str:
         return self.describe()
+
+
+#: Tolerances of the adaptive quadrature behind :meth:`Prior.tail_mean` (absolute, relative).
+QUAD_EPSABS, QUAD_EPSREL = 1e-9, 1e-6
+
+
+def _integrate(f: Callable[[float], float], lo: float, hi: float, breakpoints: tuple[float, ...]) -> float:
+    """Adaptive Gauss-Kronrod quadrature of ``f`` on [lo, hi], split at interior breakpoints."""
+    if not hi > lo:
+        return 0.0
+    pts = [x for x in breakpoints if lo < x < hi]
+    value, _ = integrate.quad(f, lo, hi, points=pts or None, epsabs=QUAD_EPSABS, epsrel=QUAD_EPSREL, limit=200)
+    return float(value)
 
 
 @dataclass(frozen=True)
@@ -235,6 +269,14 @@ class Normal(Prior):
         pe = self.loc * mass - self.scale * (pdf(b) - pdf(a))
         return mass / z, pe / z
 
+    def _pdf(self, x: float) -> float:
+        t = (x - self.loc) / self.scale
+        return math.exp(-0.5 * t * t) / (math.sqrt(2.0 * math.pi) * self.scale * self._z) if x >= 0.0 else 0.0
+
+    def _expect_below(self, g, q, breakpoints):
+        lo = max(0.0, self.loc - 9.0 * self.scale)  # P[mu below] < 2e-19: negligible
+        return _integrate(lambda x: g(x) * self._pdf(x), lo, q, breakpoints) if q > lo else 0.0
+
     @property
     def mean(self) -> float:
         """Mean of the truncated normal ``E[mu]``."""
@@ -286,6 +328,10 @@ class Uniform(Prior):
         p = (t - self.low) / (self.high - self.low)
         return p, p * 0.5 * (self.low + t)
 
+    def _expect_below(self, g, q, breakpoints):
+        width = self.high - self.low
+        return _integrate(lambda x: g(x) / width, self.low, min(q, self.high), breakpoints)
+
     @property
     def mean(self) -> float:
         return 0.5 * (self.low + self.high)
@@ -319,6 +365,9 @@ class PointMass(Prior):
 
     def _tail(self, q: float) -> tuple[float, float]:
         return (1.0, self.value) if self.value < q else (0.0, 0.0)
+
+    def _expect_below(self, g, q, breakpoints):
+        return float(g(self.value)) if self.value < q else 0.0
 
     @property
     def mean(self) -> float:
@@ -368,6 +417,11 @@ class Empirical(Prior):
         k = int(np.searchsorted(self._sorted, q, side="left"))
         n = self._sorted.size
         return k / n, float(self._sorted[:k].sum()) / n
+
+    def _expect_below(self, g, q, breakpoints):
+        below = self._sorted[self._sorted < q]
+        values, counts = np.unique(below, return_counts=True)
+        return float(sum(c * g(float(v)) for v, c in zip(values, counts)) / self._sorted.size)
 
     @property
     def mean(self) -> float:
@@ -498,6 +552,9 @@ class Mixture(Prior):
             e_sum += w * ek
         return p_sum, e_sum
 
+    def _expect_below(self, g, q, breakpoints):
+        return float(sum(w * p._expect_below(g, q, breakpoints) for w, p in self.components))
+
     @property
     def mean(self) -> float:
         return float(sum(w * p.mean for w, p in self.components))
@@ -553,6 +610,10 @@ class FromScipy(Prior):
             return 0.0, 0.0
         val, _ = integrate.quad(lambda u: float(self.dist.ppf(u)), 0.0, p, epsabs=1e-13, epsrel=1e-12, limit=200)
         return p, val
+
+    def _expect_below(self, g, q, breakpoints):
+        lo = float(self.dist.ppf(0.0))
+        return _integrate(lambda x: g(x) * float(self.dist.pdf(x)), lo, q, breakpoints)
 
     @property
     def mean(self) -> float:

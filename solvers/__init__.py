@@ -21,6 +21,7 @@ from typing import Callable
 import numpy as np
 from qpsolvers import Problem, Solution
 
+from ._common import primal_residual
 from .polish import polish_solution
 
 __all__ = [
@@ -30,6 +31,7 @@ __all__ = [
     "solve_function",
     "available_solvers",
     "lp_solvers",
+    "exact_solvers",
     "DEFAULT_QP_SOLVER",
     "solve_problem",
     "check_solver",
@@ -44,6 +46,9 @@ available_solvers: list[str] = []
 #: Back ends that solve LPs (``P = 0``); quadprog only does so through regularization.
 lp_solvers: list[str] = []
 
+#: Back ends whose answers are vertex/active-set solutions (no polishing needed when feasible).
+exact_solvers: list[str] = []
+
 #: Alternative spellings accepted by :func:`check_solver`.
 ALIASES = {"proxqp": "proxsuite", "highspy": "highs"}
 
@@ -54,17 +59,18 @@ class SolverNotFound(ValueError):
     """Unknown or uninstalled back end; the message lists the installed ones."""
 
 
-# (name, supports LPs). Each module imports its native package at the top, so an ImportError
+# (name, supports LPs, exact: active-set/simplex answers that sit on their active set, so
+# polishing is only needed when their residual says otherwise). Each module imports its native package at the top, so an ImportError
 # means "not installed" and the back end is simply not registered.
 _BACKENDS = (
-    ("proxsuite", True),
-    ("daqp", True),
-    ("clarabel", True),
-    ("highs", True),
-    ("osqp", True),
-    ("quadprog", False),
+    ("proxsuite", True, False),
+    ("daqp", True, True),
+    ("clarabel", True, False),
+    ("highs", True, True),
+    ("osqp", True, False),
+    ("quadprog", False, False),
 )
-for _name, _lp in _BACKENDS:
+for _name, _lp, _exact in _BACKENDS:
     try:
         _module = importlib.import_module(f".{_name}_", __name__)
     except ImportError:  # pragma: no cover - depends on the installation
@@ -73,6 +79,8 @@ for _name, _lp in _BACKENDS:
     available_solvers.append(_name)
     if _lp:
         lp_solvers.append(_name)
+    if _exact:
+        exact_solvers.append(_name)
 
 
 def check_solver(name: str) -> str:
@@ -120,5 +128,6 @@ def solve_problem(
         sol.extras = {"reason": f"{type(exc).__name__}: {exc}"}
     sol.extras = dict(sol.extras or {}, solver=name, polished=False)
     if polish and sol.x is not None and np.all(np.isfinite(sol.x)):
-        polish_solution(problem, sol)
+        if name not in exact_solvers or primal_residual(problem, sol.x) > 1e-12:
+            polish_solution(problem, sol)
     return sol

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from . import DEFAULT_QP_SOLVER, check_solver, lp_solvers
+from . import DEFAULT_QP_SOLVER, check_solver, exact_solvers, lp_solvers
 from .programs import ray_shoot, simplex_distance
 
 __all__ = ["RadiusResult", "signed_radius", "METHODS", "DEFAULT_TOL", "default_lp_solver"]
@@ -85,9 +85,16 @@ class RadiusResult:
 
 
 def default_lp_solver(qp_solver: str) -> str:
-    """The LP back end paired with a QP back end: itself when it solves LPs, else HiGHS."""
+    """The LP back end paired with a QP back end.
+
+    An exact LP engine (active set / simplex: DAQP, HiGHS) is used as chosen; the others
+    (ProxQP, Clarabel, OSQP, quadprog) are not LP engines (no vertex solutions, slow or inexact on
+    LPs), so their LPs go to DAQP (HiGHS if DAQP is missing). Pass ``lp_solver`` to override.
+    """
     name = check_solver(qp_solver)
-    return name if name in lp_solvers else "highs"
+    if name in exact_solvers:
+        return name
+    return "daqp" if "daqp" in lp_solvers else "highs"
 
 
 def _unique_columns(W: np.ndarray) -> np.ndarray:

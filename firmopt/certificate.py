@@ -1,0 +1,238 @@
+"""Friction-risk certificates of grasps: :func:`certify` and the :class:`Certificate` record.
+
+A certificate gathers every metric of :mod:`firmopt.metrics` for one grasp and one prior, and
+records how each number was produced (wrench convention, method, back ends, tolerance), so a
+stored certificate can be audited and reproduced. ``certified`` is the paper's certificate
+``eps_beta > 0`` (classified with an explicit tolerance): force closure with probability at
+least ``beta`` under the prior (paper Cor. 1).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from . import metrics
+from .friction import Prior, check_beta, parse_prior
+from .solvers import DEFAULT_QP_SOLVER, check_solver
+from .solvers.inscribed import DEFAULT_TOL, METHODS, default_lp_solver
+from .wrench import check_mu
+
+__all__ = ["Certificate", "certify", "CERTIFICATE_FIELDS"]
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """The friction-risk certificate of one grasp under one prior.
+
+    Attributes
+    ----------
+    eps_nom : float
+        Signed Ferrari-Canny margin at the nominal friction ``mu_nom``.
+    eps_beta : float
+        Risk-adjusted margin ``eps(v_beta)``.
+    q_beta : float
+        CVaR margin ``CVaR_beta(eps(mu))`` (``nan`` when not computed).
+    l_star, l_star_beta : float
+        FRoGGeR's min-weight at ``mu_nom`` and at ``v_beta``.
+    mu_star : float
+        Critical friction (``inf`` if never force-closed).
+    beta_c : float
+        Largest confidence with ``eps_beta > 0``.
+    v_beta : float
+        Risk-adjusted friction ``CVaR_beta(mu)`` of the prior.
+    certified : bool
+        ``eps_beta > tol`` (interior at ``v_beta``): force-closed with probability >= beta.
+    status : str
+        ``"ok"``, or ``"uncertain"`` when a back end could not certify a sign (see ``notes``).
+    """
+
+    eps_nom: float
+    eps_beta: float
+    q_beta: float
+    l_star: float
+    l_star_beta: float
+    mu_star: float
+    beta_c: float
+    v_beta: float
+    certified: bool
+    beta: float
+    mu_nom: float
+    prior: dict
+    n_contacts: int
+    convention: dict
+    method: str
+    qp_solver: str
+    lp_solver: str
+    tol: float
+    q_beta_method: str | None
+    status: str = "ok"
+    notes: tuple[str, ...] = ()
+    grasp_id: str | None = None
+    object: str | None = None
+    hand: str | None = None
+    elapsed: float = field(default=0.0, compare=False)
+
+    @property
+    def force_closed_nominal(self) -> bool:
+        """``eps_nom > tol``: force-closed at the nominal friction."""
+        return self.eps_nom > self.tol
+
+    @property
+    def friction_sensitive(self) -> bool:
+        """Force-closed at ``mu_nom`` but not certified at ``v_beta`` (paper: loses closure in the
+        adverse tail)."""
+        return self.force_closed_nominal and not self.certified
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["notes"] = list(self.notes)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Certificate":
+        names = {f for f in cls.__dataclass_fields__}
+        kw = {k: v for k, v in d.items() if k in names}
+        for k in ("eps_nom", "eps_beta", "q_beta", "l_star", "l_star_beta", "mu_star", "beta_c", "v_beta"):
+            kw[k] = float(kw[k]) if kw.get(k) is not None else math.nan
+        kw["notes"] = tuple(kw.get("notes", ()))
+        return cls(**kw)
+
+    def __str__(self) -> str:
+        def f(x: float) -> str:
+            return f"{x:+.6g}" if math.isfinite(x) else str(x)
+
+        lines = [
+            f"Certificate (prior {parse_prior(self.prior).describe()}, beta={self.beta:g}, mu_nom={self.mu_nom:g}, "
+            f"{self.n_contacts} contacts, {self.convention['n_edges']} edges, {self.convention['normalization']})",
+            f"  v_beta      {self.v_beta:.6g}",
+            f"  eps_nom     {f(self.eps_nom)}",
+            f"  eps_beta    {f(self.eps_beta)}",
+            f"  q_beta      {f(self.q_beta)}",
+            f"  l_star      {f(self.l_star)}",
+            f"  l_star_beta {f(self.l_star_beta)}",
+            f"  mu_star     {f(self.mu_star)}",
+            f"  beta_c      {self.beta_c:.6g}",
+            f"  certified   {'yes' if self.certified else 'no'}"
+            + (f"  (status {self.status}: {'; '.join(self.notes)})" if self.status != "ok" else ""),
+            f"  [{self.method}/{self.qp_solver}/{self.lp_solver}, tol {self.tol:g}]",
+        ]
+        return "\n".join(lines)
+
+
+#: Column order of certificate tables.
+CERTIFICATE_FIELDS = (
+    "eps_nom", "eps_beta", "q_beta", "l_star", "l_star_beta", "mu_star", "beta_c", "v_beta", "certified",
+)
+
+
+def certify(
+    contacts_or_grasp: Any,
+    prior: Prior | str,
+    beta: float = 0.9,
+    mu_nom: float = 0.7,
+    n_edges: int = 8,
+    qp_solver: str = DEFAULT_QP_SOLVER,
+    lp_solver: str | None = None,
+    method: str = "qhull",
+    normalization: str = "unit_normal",
+    torque_scale: float = 1.0,
+    q_beta_method: str | None = "exact",
+    tol: float = DEFAULT_TOL,
+) -> Certificate:
+    """Certify a grasp against friction uncertainty.
+
+    Parameters
+    ----------
+    contacts_or_grasp : ContactSet or Grasp
+        The contacts (object frame, inward normals, torques about ``center``).
+    prior : Prior or str
+        Friction prior (or a spec accepted by :func:`firmopt.friction.parse_prior`).
+    beta : float
+        Confidence level in (0, 1).
+    mu_nom : float
+        Nominal friction of ``eps_nom`` and ``l_star``.
+    n_edges, normalization, torque_scale
+        Wrench convention (recorded).
+    qp_solver, lp_solver : str
+        QP back end (outside distances) and LP back end (min-weight, ``mu_star``); ``lp_solver``
+        defaults to ``qp_solver`` when it solves LPs, else HiGHS.
+    method : {"qhull", "lp"}
+        Inscribed-radius method.
+    q_beta_method : {"exact", "mc", None}
+        How to compute ``q_beta`` (None skips it: ``q_beta = nan``).
+    tol : float
+        Sign tolerance of every classification.
+
+    Returns
+    -------
+    Certificate
+    """
+    t0 = time.perf_counter()
+    prior = parse_prior(prior)
+    beta = check_beta(beta)
+    mu_nom = check_mu(mu_nom, "mu_nom")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if q_beta_method not in ("exact", "mc", None):
+        raise ValueError(f"q_beta_method must be 'exact', 'mc' or None, got {q_beta_method!r}")
+    qp = check_solver(qp_solver)
+    lp = default_lp_solver(qp) if lp_solver is None else check_solver(lp_solver)
+    B = metrics.basis_of(contacts_or_grasp, n_edges, normalization, torque_scale)
+    radius_kw = dict(method=method, qp_solver=qp, lp_solver=lp, tol=tol)
+
+    v_beta = prior.cvar(beta)
+    r_nom = metrics.eps_result(B, mu_nom, **radius_kw)
+    r_beta = metrics.eps_result(B, v_beta, **radius_kw)
+    l_nom = metrics.l_star(B, mu_nom, lp_solver=lp)
+    l_beta = metrics.l_star(B, v_beta, lp_solver=lp)
+    # bracket mu_star with what is already known: force-closed at the larger friction, not below
+    bracket = None
+    if r_beta.status == "interior" and v_beta > 0:
+        bracket = (0.0, v_beta)
+    elif r_nom.status == "interior" and mu_nom > v_beta:
+        bracket = (v_beta, mu_nom)
+    ms = metrics.mu_star(B, lp_solver=lp, qp_solver=qp, bracket=bracket)
+    bc = metrics.beta_c_from_mu_star(prior, ms)
+    qb = math.nan
+    if q_beta_method is not None:
+        qb = metrics.q_beta(B, prior, beta, method=q_beta_method, qp_solver=qp, lp_solver=lp, tol=tol,
+                            radius_method=method)
+
+    notes = []
+    for name, r in (("eps_nom", r_nom), ("eps_beta", r_beta)):
+        if r.status == "uncertain":
+            notes.append(f"{name}: back end {r.qp_solver} could not certify the sign (interval [{r.lower:.3g}, {r.upper:.3g}])")
+        elif not r.accurate:
+            notes.append(f"{name}: value accurate only to {r.upper - r.lower:.2g} ({r.qp_solver})")
+    status = "uncertain" if any(r.status == "uncertain" for r in (r_nom, r_beta)) else "ok"
+    g = contacts_or_grasp
+    return Certificate(
+        eps_nom=r_nom.value,
+        eps_beta=r_beta.value,
+        q_beta=qb,
+        l_star=l_nom,
+        l_star_beta=l_beta,
+        mu_star=ms,
+        beta_c=bc,
+        v_beta=v_beta,
+        certified=r_beta.status == "interior",
+        beta=beta,
+        mu_nom=mu_nom,
+        prior=prior.to_dict(),
+        n_contacts=B.n_contacts,
+        convention=B.convention.to_dict(),
+        method=method,
+        qp_solver=qp,
+        lp_solver=lp,
+        tol=tol,
+        q_beta_method=q_beta_method,
+        status=status,
+        notes=tuple(notes),
+        grasp_id=getattr(g, "id", None),
+        object=getattr(g, "object", None),
+        hand=getattr(g, "hand", None),
+        elapsed=time.perf_counter() - t0,
+    )

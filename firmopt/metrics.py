@@ -1,0 +1,259 @@
+"""Grasp quality metrics under friction uncertainty (paper sections ``sec:bkgd``-``sec:theory``).
+
+All functions take the contacts as a :class:`~firmopt.wrench.ContactSet`, a
+:class:`~firmopt.grasp.Grasp` or a prebuilt :class:`~firmopt.wrench.WrenchBasis` and the wrench
+convention (``n_edges``, ``normalization``, ``torque_scale``; DESIGN.md section 3).
+
+Names from the paper:
+
+``eps(mu)``
+    the *signed* Ferrari-Canny margin: inscribed radius of the grasp wrench space ``W(mu)`` when
+    the origin is interior, minus the origin-to-hull distance otherwise (0 on the boundary).
+``v_beta``
+    the risk-adjusted friction ``CVaR_beta(mu)`` of the prior (:meth:`Prior.cvar`).
+``eps_beta``
+    the risk-adjusted margin ``eps(v_beta)``; ``eps_beta > 0`` certifies force closure with
+    probability at least ``beta`` (paper Cor. 1).
+``q_beta``
+    the CVaR margin ``Q_beta = CVaR_beta(eps(mu))`` (paper eq. ``eq:Qbeta``; Thm. 3 certificate).
+``l_star``, ``l_star_beta``
+    FRoGGeR's min-weight metric at ``mu`` and at ``v_beta``.
+``mu_star``
+    the critical friction ``inf{mu : eps(mu) > 0}`` (``inf`` if never force-closed).
+``beta_c``
+    the critical confidence: the largest ``beta`` with ``eps_beta > 0``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Sequence
+
+import numpy as np
+
+from .friction import Prior, check_beta
+from .solvers import DEFAULT_QP_SOLVER
+from .solvers.inscribed import DEFAULT_TOL, RadiusResult, default_lp_solver, signed_radius
+from .solvers.programs import min_weight
+from .wrench import ContactSet, WrenchBasis, check_mu
+
+__all__ = [
+    "basis_of",
+    "eps",
+    "eps_result",
+    "eps_curve",
+    "eps_beta",
+    "q_beta",
+    "l_star",
+    "l_star_beta",
+    "mu_star",
+    "beta_c",
+    "force_closed",
+    "MU_MAX",
+]
+
+#: Largest friction searched for ``mu_star``; beyond it a grasp counts as never force-closed.
+MU_MAX = 1e4
+
+
+def basis_of(contacts: Any, n_edges: int = 8, normalization: str = "unit_normal", torque_scale: float = 1.0) -> WrenchBasis:
+    """The wrench basis of a ContactSet / Grasp (a WrenchBasis is returned unchanged)."""
+    if isinstance(contacts, WrenchBasis):
+        return contacts
+    cs = getattr(contacts, "contacts", contacts)  # a Grasp record holds its ContactSet
+    if not isinstance(cs, ContactSet):
+        raise ValueError(f"contacts must be a ContactSet, a Grasp or a WrenchBasis, got {type(contacts).__name__}")
+    return cs.basis(n_edges=n_edges, normalization=normalization, torque_scale=torque_scale)
+
+
+def eps_result(
+    contacts: Any,
+    mu: float,
+    n_edges: int = 8,
+    normalization: str = "unit_normal",
+    torque_scale: float = 1.0,
+    method: str = "qhull",
+    qp_solver: str = DEFAULT_QP_SOLVER,
+    lp_solver: str | None = None,
+    tol: float = DEFAULT_TOL,
+) -> RadiusResult:
+    """Signed Ferrari-Canny margin at friction ``mu`` with its provenance (method, back ends,
+    certified interval, classification); see :func:`firmopt.solvers.inscribed.signed_radius`."""
+    B = basis_of(contacts, n_edges, normalization, torque_scale)
+    return signed_radius(B.W(check_mu(mu)), method=method, qp_solver=qp_solver, lp_solver=lp_solver, tol=tol)
+
+
+def eps(contacts: Any, mu: float, n_edges: int = 8, **kwargs) -> float:
+    """Signed Ferrari-Canny margin ``eps(mu)`` (see :func:`eps_result` for the options)."""
+    return eps_result(contacts, mu, n_edges, **kwargs).value
+
+
+def eps_curve(contacts: Any, mus: Sequence[float], n_edges: int = 8, **kwargs) -> np.ndarray:
+    """``eps(mu)`` on a grid of frictions (the wrench basis is built once)."""
+    B = basis_of(contacts, n_edges, kwargs.pop("normalization", "unit_normal"), kwargs.pop("torque_scale", 1.0))
+    return np.array([eps_result(B, m, **kwargs).value for m in mus], dtype=float)
+
+
+def eps_beta(contacts: Any, prior: Prior, beta: float = 0.9, n_edges: int = 8, **kwargs) -> float:
+    """Risk-adjusted margin ``eps_beta = eps(v_beta)``, ``v_beta = prior.cvar(beta)``."""
+    return eps(contacts, prior.cvar(check_beta(beta)), n_edges, **kwargs)
+
+
+def force_closed(contacts: Any, mu: float, n_edges: int = 8, qp_solver: str = DEFAULT_QP_SOLVER,
+                 lp_solver: str | None = None, **basis_kw) -> bool:
+    """Force closure at ``mu`` by the min-weight LP: ``l_star(mu) > 0`` and ``rank W(mu) = 6``
+    (``l_star > 0`` alone only says the origin is in the *relative* interior)."""
+    W = basis_of(contacts, n_edges, **basis_kw).W(check_mu(mu))
+    if np.linalg.svd(W, compute_uv=False)[-1] <= DEFAULT_TOL:
+        return False
+    return min_weight(W, _lp(qp_solver, lp_solver)).value > DEFAULT_TOL
+
+
+def _lp(qp_solver: str, lp_solver: str | None) -> str:
+    return default_lp_solver(qp_solver) if lp_solver is None else lp_solver
+
+
+def q_beta(
+    contacts: Any,
+    prior: Prior,
+    beta: float = 0.9,
+    method: str = "exact",
+    n_edges: int = 8,
+    n_samples: int = 200_000,
+    rng: Any = None,
+    **kwargs,
+) -> float:
+    """CVaR margin ``Q_beta = CVaR_beta(eps(mu))``.
+
+    ``method="exact"`` uses that ``eps(., mu)`` is non-decreasing (the wrench spaces nest), so the
+    worst tail of ``eps`` is ``eps`` of the worst tail of ``mu``: a 1-D integral over the prior's
+    lower tail (adaptive quadrature split at ``mu_star``, atoms summed exactly; see
+    :meth:`Prior.tail_mean`). ``method="mc"`` is the paper's estimator: sort ``eps`` over
+    ``n_samples`` friction draws and average the worst ``ceil((1-beta) n)``. Options of each
+    ``eps`` evaluation (``radius_method``, ``qp_solver``, ``lp_solver``, ``tol``) pass through.
+    """
+    b = check_beta(beta)
+    basis_kw = {k: kwargs.pop(k) for k in ("normalization", "torque_scale") if k in kwargs}
+    if "radius_method" in kwargs:  # the inscribed-radius method ("qhull"/"lp") of each eps
+        kwargs["method"] = kwargs.pop("radius_method")
+    B = basis_of(contacts, n_edges, **basis_kw)
+    if method == "exact":
+        ms = mu_star(B, lp_solver=kwargs.get("lp_solver"), qp_solver=kwargs.get("qp_solver", DEFAULT_QP_SOLVER))
+        kinks = [ms] if math.isfinite(ms) else []
+        return prior.tail_mean(lambda m: eps_result(B, m, **kwargs).value, b, kinks)
+    if method == "mc":
+        if int(n_samples) < 1:
+            raise ValueError(f"n_samples must be >= 1, got {n_samples!r}")
+        samples = np.sort(prior.sample(int(n_samples), rng))
+        k = int(math.ceil((1.0 - b) * samples.size))
+        # eps is non-decreasing in mu: the worst k margins are those of the k lowest frictions
+        tail, counts = np.unique(samples[:k], return_counts=True)
+        values = np.array([eps_result(B, m, **kwargs).value for m in tail])
+        return float(np.sum(values * counts) / k)
+    raise ValueError(f"method must be 'exact' or 'mc', got {method!r}")
+
+
+def l_star(contacts: Any, mu: float, n_edges: int = 8, qp_solver: str = DEFAULT_QP_SOLVER,
+           lp_solver: str | None = None, **basis_kw) -> float:
+    """FRoGGeR's min-weight metric ``l_star(mu)`` (signed: negative when the origin is outside the
+    hull, ``-inf`` when it is outside its affine hull, e.g. one contact; ``nan`` if the LP failed).
+
+    Multiply by ``m = n_c n_s`` for FRoGGeR's normalized value in [0, 1] (when positive).
+    """
+    B = basis_of(contacts, n_edges, **basis_kw)
+    return min_weight(B.W(check_mu(mu)), _lp(qp_solver, lp_solver)).value
+
+
+def l_star_beta(contacts: Any, prior: Prior, beta: float = 0.9, n_edges: int = 8, **kwargs) -> float:
+    """Risk-adjusted min-weight ``l_star(v_beta)``."""
+    return l_star(contacts, prior.cvar(check_beta(beta)), n_edges, **kwargs)
+
+
+def mu_star(
+    contacts: Any,
+    n_edges: int = 8,
+    lp_solver: str | None = None,
+    qp_solver: str = DEFAULT_QP_SOLVER,
+    xtol: float = 1e-10,
+    bracket: tuple[float, float] | None = None,
+    **basis_kw,
+) -> float:
+    """Critical friction ``mu_star = inf{mu : eps(mu) > 0}`` (``inf`` if never force-closed).
+
+    Force closure is monotone in ``mu`` (the wrench spaces nest) and its LP indicator
+    ``l_star(mu)`` changes sign at ``mu_star``, so ``mu_star`` is the root of the continuous function
+    ``l_star(mu)``, found by a safeguarded regula falsi (Illinois) on LPs to ``xtol`` — no convex
+    hulls. ``bracket=(lo, hi)`` with ``lo`` not and ``hi`` force-closed skips the bracketing LPs.
+    """
+    lp = _lp(qp_solver, lp_solver)
+    B = basis_of(contacts, n_edges, **basis_kw)
+    # rank(W(mu)) is the same for every mu > 0 (the +-t_ij pairs span n_i and t_ij): check once
+    if np.linalg.svd(B.W(1.0), compute_uv=False)[-1] <= DEFAULT_TOL:
+        return math.inf
+
+    def f(m: float) -> float:
+        v = min_weight(B.W(m), lp).value
+        return v if math.isfinite(v) else -1.0  # outside the affine hull: certainly not closed
+
+    if bracket is None:
+        f0 = f(0.0)
+        if f0 > DEFAULT_TOL and np.linalg.svd(B.W(0.0), compute_uv=False)[-1] > DEFAULT_TOL:
+            return 0.0  # frictionless force closure (>= 7 contacts)
+        lo, f_lo, hi = 0.0, f0, 1.0
+        f_hi = f(hi)
+        while f_hi <= DEFAULT_TOL:
+            if hi >= MU_MAX:
+                return math.inf
+            lo, f_lo, hi = hi, f_hi, min(hi * 8.0, MU_MAX)
+            f_hi = f(hi)
+    else:
+        lo, hi = map(float, bracket)
+        f_lo, f_hi = f(lo), f(hi)
+        if not (f_lo <= DEFAULT_TOL < f_hi):
+            return mu_star(B, lp_solver=lp, qp_solver=qp_solver, xtol=xtol)
+    side = 0
+    while hi - lo > xtol * max(1.0, hi):
+        # Illinois regula falsi on [lo, hi] (f_lo <= 0 < f_hi), bisection when the secant is useless
+        m = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+        if not (lo < m < hi) or f_lo == -1.0:
+            m = 0.5 * (lo + hi)
+        fm = f(m)
+        if fm > 0.0:
+            hi, f_hi = m, fm
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+        else:
+            lo, f_lo = m, fm
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+    return float(hi)
+
+
+def beta_c(contacts: Any, prior: Prior, n_edges: int = 8, mu_star_value: float | None = None, **kwargs) -> float:
+    """Critical confidence: the largest ``beta`` with ``eps_beta > 0``, i.e. ``v_beta > mu_star``.
+
+    ``v_beta`` falls continuously from ``E[mu]`` (beta -> 0) to ``ess inf mu`` (beta -> 1), so
+    ``beta_c`` solves ``v_beta = mu_star``; it is 1.0 when ``mu_star`` is below the essential
+    infimum and 0.0 when ``mu_star`` is at or above the mean.
+    """
+    ms = mu_star(contacts, n_edges, **kwargs) if mu_star_value is None else float(mu_star_value)
+    return beta_c_from_mu_star(prior, ms)
+
+
+def beta_c_from_mu_star(prior: Prior, ms: float) -> float:
+    """``beta_c`` of a grasp with critical friction ``ms`` under ``prior``."""
+    if ms < prior.ess_inf:
+        return 1.0
+    if not ms < prior.mean:
+        return 0.0
+    from scipy.optimize import brentq
+
+    lo, hi = 1e-12, 1.0 - 1e-12
+    g = lambda b: prior.cvar(b) - ms  # noqa: E731  (non-increasing in b)
+    if g(hi) > 0.0:
+        return 1.0
+    if g(lo) <= 0.0:
+        return 0.0
+    return float(brentq(g, lo, hi, xtol=1e-12, rtol=1e-12))
