@@ -197,8 +197,12 @@ def mu_star(
 
     if bracket is None:
         f0 = f(0.0)
-        if f0 > DEFAULT_TOL and np.linalg.svd(B.W(0.0), compute_uv=False)[-1] > DEFAULT_TOL:
-            return 0.0  # frictionless force closure (>= 7 contacts)
+        if f0 > 0.0:
+            # The origin is a strictly positive combination of the normal wrenches. With the
+            # symmetric cone edges (sum_j t_ij = 0) the same weights balance W(mu) for every mu,
+            # so l_star(mu) > 0 and, rank W(mu) being 6 for mu > 0, the grasp is force-closed for
+            # every mu > 0: mu_star = 0 (e.g. opposed normals; DESIGN.md: l_star saturates).
+            return 0.0
         lo, f_lo, hi = 0.0, f0, 1.0
         f_hi = f(hi)
         while f_hi <= DEFAULT_TOL:
@@ -212,11 +216,13 @@ def mu_star(
         if not (f_lo <= DEFAULT_TOL < f_hi):
             return mu_star(B, lp_solver=lp, qp_solver=qp_solver, xtol=xtol)
     side = 0
-    while hi - lo > xtol * max(1.0, hi):
+    while hi - lo > xtol:
         # Illinois regula falsi on [lo, hi] (f_lo <= 0 < f_hi), bisection when the secant is useless
         m = hi - f_hi * (hi - lo) / (f_hi - f_lo)
         if not (lo < m < hi) or f_lo == -1.0:
-            m = 0.5 * (lo + hi)
+            # bisect; geometrically when lo = 0, so a root at 0 (origin on the boundary of the
+            # normal wrench hull) is reached in a few steps
+            m = 0.5 * (lo + hi) if lo > 0.0 else 1e-3 * hi
         fm = f(m)
         if fm > 0.0:
             hi, f_hi = m, fm

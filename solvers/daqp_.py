@@ -1,7 +1,7 @@
 """DAQP back end (dual active-set, dense).
 
 Very fast on our problem sizes (~0.1-0.2 ms). LPs are solved through DAQP's proximal-point
-iterations (``eps_prox > 0``). When the solution is not unique (the simplex-distance QP has a
+iterations (``eps_prox > 0``; a few weights are tried in turn). When the solution is not unique (the simplex-distance QP has a
 unique point ``W a`` but many weights ``a``) its answer can be off by ~1e-5; the caller polishes and
 certifies every answer, and reports a back end that cannot be polished to the needed accuracy.
 """
@@ -18,10 +18,19 @@ from ._common import is_lp
 __all__ = ["daqp_solve_problem"]
 
 
+#: Proximal weights tried in turn for LPs: degenerate min-weight LPs (balanced normals) can make
+#: one weight stall where another converges.
+LP_EPS_PROX = (1e-3, 1e-1, 1e-5)
+
+
 def daqp_solve_problem(problem: Problem, initvals: np.ndarray | None = None, verbose: bool = False, **kwargs) -> Solution:
-    """Solve a QP/LP with DAQP (``eps_prox`` is set for LPs and semi-definite QPs)."""
+    """Solve a QP/LP with DAQP (LPs through proximal-point iterations, see :data:`LP_EPS_PROX`)."""
     settings = {"primal_tol": 1e-12, "iter_limit": 10000}
-    if is_lp(problem):
-        settings["eps_prox"] = 1e-6
     settings.update(kwargs)
-    return _daqp(problem, None, verbose, **settings)
+    if not is_lp(problem) or "eps_prox" in kwargs:
+        return _daqp(problem, None, verbose, **settings)
+    for eps_prox in LP_EPS_PROX:
+        sol = _daqp(problem, None, verbose, **settings, eps_prox=eps_prox)
+        if sol.found:
+            break
+    return sol

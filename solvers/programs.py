@@ -125,8 +125,11 @@ def simplex_distance(W: np.ndarray, solver: str = "proxsuite") -> DistanceResult
     return DistanceResult(dist, min(lower, dist), a, sol.extras["solver"], found)
 
 
-def min_weight(W: np.ndarray, solver: str = "highs") -> MinWeightResult:
+def min_weight(W: np.ndarray, solver: str = "highs", fallback: bool = True) -> MinWeightResult:
     """FRoGGeR's min-weight LP ``l_star = max l  s.t.  W a = 0, 1'a = 1, a >= l``.
+
+    If the back end fails, HiGHS answers instead (``solver`` then reads ``"<name>->highs"``)
+    unless ``fallback=False``.
 
     Positive iff the origin is a strictly positive combination of every generator (the relative
     interior of the hull); negative when the origin is outside the hull; ``-inf`` when it is outside
@@ -150,6 +153,11 @@ def min_weight(W: np.ndarray, solver: str = "highs") -> MinWeightResult:
         residual = max(float(np.max(np.abs(W @ a))), abs(float(a.sum()) - 1.0))
         if sol.found and residual <= 1e-8:
             return MinWeightResult(float(min(sol.x[-1], a.min())), a, "optimal", residual, name)
+    if solver != "highs" and fallback:
+        # a back end that fails on a (degenerate) instance: the exact simplex answers instead
+        alt = min_weight(W, "highs", fallback=False)
+        if alt.status != "failed":
+            return MinWeightResult(alt.value, alt.weights, alt.status, alt.residual, f"{name}->highs")
     # Distinguish a genuinely infeasible LP (origin outside the affine hull) from a solver failure.
     M = np.vstack([W, np.ones((1, m))])
     rhs = np.zeros(7)
