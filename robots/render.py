@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -13,6 +17,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .hand import Hand
 
 BACKENDS = ("auto", "mujoco", "matplotlib")
+RENDER_TIMEOUT = 120  # s, for the MuJoCo child process
 
 
 @dataclass(frozen=True)
@@ -34,21 +39,17 @@ def _view(hand: "Hand", q_act, palm_pose):
     return P, centre, max(extent, 0.05)
 
 
-def _gl_renderer(model, width, height):
-    """A MuJoCo offscreen renderer, or the reason there is none (no GL backend)."""
+def _mujoco(hand, q_act, palm_pose, path, width, height) -> str:
+    """Render with MuJoCo in a child process; returns "" on success, else why it failed.
+
+    The child (``python -m firmopt.robots.render scene.xml view.json``) starts with ``MUJOCO_GL=egl``
+    unless set: the GL backend is fixed when mujoco is imported, and a failed GL context creation
+    can abort the process, so neither may depend on or endanger the caller's interpreter.
+    """
     try:
         import mujoco
-
-        return mujoco.Renderer(model, height, width), ""
-    except Exception as exc:  # EGL/OSMesa/GLFW missing or failing raise ImportError, RuntimeError, FatalError...
-        return None, f"{type(exc).__name__}: {exc}"
-
-
-def _mujoco(hand, q_act, palm_pose, path, width, height) -> str:
-    """Render with MuJoCo; returns "" on success, else why no GL renderer could be created."""
-    os.environ.setdefault("MUJOCO_GL", "egl")  # effective only if mujoco is not imported yet
-    import mujoco
-
+    except (ImportError, RuntimeError) as exc:  # e.g. an invalid MUJOCO_GL in this process
+        return f"cannot import mujoco: {exc}"
     from .mjcf import mj_names
 
     spec = hand.to_mjspec(base="fixed", palm_pose=palm_pose)
@@ -57,23 +58,45 @@ def _mujoco(hand, q_act, palm_pose, path, width, height) -> str:
     spec.visual.global_.offwidth = max(width, 640)
     spec.visual.global_.offheight = max(height, 480)
     model = spec.compile()
-    data = mujoco.MjData(model)
+    qpos = np.array(model.qpos0)
     for name, value in zip(mj_names(hand, base="fixed").joints, hand.q_full(q_act)):
-        data.qpos[model.jnt_qposadr[model.joint(name).id]] = value
-    mujoco.mj_forward(model, data)
-    renderer, reason = _gl_renderer(model, width, height)
-    if renderer is None:
-        return reason
+        qpos[model.jnt_qposadr[model.joint(name).id]] = value
     _, centre, extent = _view(hand, q_act, palm_pose)
-    camera = mujoco.MjvCamera()
-    camera.lookat[:], camera.distance, camera.azimuth, camera.elevation = centre, 1.6 * extent, 135.0, -25.0
-    with renderer:
-        renderer.update_scene(data, camera)
-        image = renderer.render()
+    view = {"qpos": qpos.tolist(), "lookat": centre.tolist(), "distance": 1.6 * extent, "azimuth": 135.0,
+            "elevation": -25.0, "width": width, "height": height, "out": str(Path(path).resolve())}
+    with tempfile.TemporaryDirectory() as tmp:
+        scene, params = Path(tmp) / "scene.xml", Path(tmp) / "view.json"
+        scene.write_text(spec.to_xml())
+        params.write_text(json.dumps(view))
+        env = dict(os.environ)
+        env.setdefault("MUJOCO_GL", "egl")
+        try:
+            proc = subprocess.run([sys.executable, "-m", __name__, str(scene), str(params)], env=env,
+                                  capture_output=True, text=True, timeout=RENDER_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            return f"the renderer did not finish within {RENDER_TIMEOUT} s"
+    if proc.returncode != 0:
+        lines = [line for line in proc.stderr.strip().splitlines() if line.strip()]
+        return lines[-1] if lines else f"the renderer exited with code {proc.returncode}"
+    return ""
+
+
+def _render_scene(scene: str, params: str) -> None:
+    """Child-process entry point of :func:`_mujoco`."""
+    import mujoco
     import matplotlib.image
 
-    matplotlib.image.imsave(path, image)
-    return ""
+    view = json.loads(Path(params).read_text())
+    model = mujoco.MjModel.from_xml_path(scene)
+    data = mujoco.MjData(model)
+    data.qpos[:] = view["qpos"]
+    mujoco.mj_forward(model, data)
+    camera = mujoco.MjvCamera()
+    camera.lookat[:] = view["lookat"]
+    camera.distance, camera.azimuth, camera.elevation = view["distance"], view["azimuth"], view["elevation"]
+    with mujoco.Renderer(model, view["height"], view["width"]) as renderer:
+        renderer.update_scene(data, camera)
+        matplotlib.image.imsave(view["out"], renderer.render())
 
 
 def _primitive_mesh(shape):
@@ -131,9 +154,9 @@ def render(
     Parameters
     ----------
     backend : {"auto", "mujoco", "matplotlib"}
-        ``"auto"`` tries MuJoCo offscreen rendering (``MUJOCO_GL=egl`` unless set) and falls back
-        to a matplotlib drawing of the collision primitives, saying why in ``RenderResult.note``;
-        ``"mujoco"`` raises RuntimeError when no GL backend works.
+        ``"auto"`` tries MuJoCo offscreen rendering (in a child process, ``MUJOCO_GL=egl`` unless
+        set) and falls back to a matplotlib drawing of the collision primitives, saying why in
+        ``RenderResult.note``; ``"mujoco"`` raises RuntimeError when no GL backend works.
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
@@ -154,3 +177,7 @@ def render(
         note = f"MuJoCo offscreen rendering unavailable ({reason}); drew the primitives with matplotlib"
     _matplotlib(hand, q, palm_pose, path, width, height)
     return RenderResult(path, "matplotlib", note)
+
+
+if __name__ == "__main__":
+    _render_scene(*sys.argv[1:3])

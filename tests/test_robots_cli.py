@@ -43,11 +43,11 @@ def test_matplotlib_drawing(tmp_path):
 
 def test_degrades_without_gl(tmp_path, monkeypatch, capsys):
     """No GL backend: 'auto' falls back to matplotlib and says why; 'mujoco' is a clear error."""
-    monkeypatch.setattr(render, "_gl_renderer", lambda *a: (None, "no EGL display"))
+    monkeypatch.setenv("MUJOCO_GL", "no_such_backend")  # the renderer process cannot get a GL context
     hand = robots.load("allegro")
     result = render.render(hand, None, tmp_path / "a.png", width=200, height=150)
-    assert result.backend == "matplotlib" and "no EGL display" in result.note and result.path.exists()
-    with pytest.raises(RuntimeError, match="unavailable: no EGL display"):
+    assert result.backend == "matplotlib" and "no_such_backend" in result.note and result.path.exists()
+    with pytest.raises(RuntimeError, match="unavailable: .*no_such_backend"):
         render.render(hand, None, tmp_path / "b.png", backend="mujoco")
     assert _run("show", "allegro", "--out", str(tmp_path / "c.png"), "--backend", "mujoco") == 2
     assert capsys.readouterr().err.strip().count("\n") == 0
