@@ -102,3 +102,41 @@ def test_mujoco_defaults_are_not_faithful():
     assert creep.phases[0].slip > 5e-3  # > 5 mm although mu is 1.25 x mu*
     faithful = fv.lift(pinch(), BOX, 0.7, protocol=pinch_protocol)
     assert faithful.phases[0].slip < 1e-3
+
+
+# -- where exactly does each case flip? -----------------------------------------------------------------
+def _critical_mu(holds, mu_star: float, steps: int = 7) -> float:
+    """Bisect the friction at which ``holds(mu)`` turns true, in [0.7, 1.3] x mu_star."""
+    lo, hi = 0.7 * mu_star, 1.3 * mu_star
+    assert not holds(lo) and holds(hi)
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if holds(mid) else (mid, hi)
+    return 0.5 * (lo + hi)
+
+
+def _cases():
+    lift2, lift3 = (fv.LiftProtocol(grip=g, pull_multiples=()) for g in (2.0, 3.0))
+    a = lift2.a_max
+    pulls = fv.LiftProtocol(grip=5.0)
+    shake_y = fv.ShakeProtocol(grip=2.0, directions=("+y",))
+    yield "pinch raise", pinch_mu(2.0, 9.81 + a), 0.03, lambda mu: fv.lift(pinch(), BOX, mu, protocol=lift2).success_strict
+    for lat, tol in ((0.0, 0.03), (25.0, 0.03), (-25.0, 0.12)):
+        # below the equator mu* = tan(25) - W'/(3F cos 25) is a small difference of large terms, and
+        # the pads' own inertia (0.05 kg) while the hand decelerates adds ~2 % to their push: +10 % measured
+        yield (f"ring {lat:+g} deg", ring_mu_worst(lat, 3.0, a), tol,
+               lambda mu, lat=lat: fv.lift(ring(lat), BALL, mu, protocol=lift3).success_strict)
+    for k in pulls.pull_multiples:
+        yield (f"pull x{k:g}", pinch_mu(5.0, pull=k), 0.02,
+               lambda mu, k=k: (fv.lift(pinch(), BOX, mu, protocol=pulls).pull_held or 0.0) >= k)
+    yield "shake +y", 0.5, 0.04, lambda mu: fv.shake(pinch(), BOX, mu, protocol=shake_y).directions_held == 1
+
+
+CASES = list(_cases())
+
+
+@pytest.mark.parametrize("name, mu_star, tol, holds", CASES, ids=[c[0] for c in CASES])
+def test_simulated_critical_friction_matches_the_closed_form(name, mu_star, tol, holds):
+    """Measured (2 cores, default physics): pinch -1.7 %, rings +0.4 / -0.6 / +10 %, pulls -0.4 / -0.2 /
+    -0.1 %, shake -2.4 % (strict verdict for the raises, standard for pulls and shake)."""
+    assert _critical_mu(holds, mu_star) == pytest.approx(mu_star, rel=tol)

@@ -2,18 +2,28 @@
 
 A friction validation is only worth something if the simulator holds an object exactly when
 Coulomb's law says it can: a pinch with grip force ``F`` per pad holding weight ``W`` must hold
-for ``mu > W / (2 F)`` and slip below it. MuJoCo's defaults do not do that (the pyramidal cone
-with ``impratio = 1`` holds nothing at the analytic friction; a pyramidal cone with noslip is
-+13 to +100 % off on curved objects; ``condim = 3`` lets a two-pad pinch spin about the pinch
-axis). The settings below, measured on analytic cases (``tests/test_validate_physics.py``), put
-the simulated critical friction within a few percent of the closed form:
+for ``mu > W / (2 F)`` and slip below it. With the settings below the simulated critical friction
+of analytic cases is within a few percent of the closed form (``tests/test_validate_physics.py``
+bisects it; for a lift, ``mu*`` is taken at ``g + a_max`` of the raise, or ``g - a_max`` where the
+pads push the object up):
+
+- box pinch, raise (strict verdict): mu* = 0.555, simulated -1.7 %
+- three pads around a sphere: equator 0.370, +0.4 %; 25 deg above 0.875, -0.6 %;
+  25 deg below 0.139, +10 % (``tan 25 - W'/(3 F cos 25)`` is a small difference of large terms,
+  and the pads' own inertia while the hand decelerates adds ~2 % to their push)
+- pinch under a lateral pull of 1 / 3 / 6 x the weight: 0.28 / 0.63 / 1.22, -0.4 / -0.2 / -0.1 %
+- pinch shaken in the contact plane: 0.500, -2.4 %
+
+MuJoCo's defaults (pyramidal cone, ``impratio = 1``, no noslip) are not faithful: the equatorial
+ring drops at 1.25 mu* and a pinch at 1.25 mu* creeps > 5 mm during the raise (tested). The
+planning prototype (DESIGN.md §4) also found a pyramidal cone with noslip +13..+100 % off on
+curved objects and ``condim = 3`` letting a pinched object spin.
 
 ``cone = "elliptic"``
     The exact (quadratic) Coulomb cone instead of a pyramid, so the friction limit does not
     depend on the direction of slip in the tangent plane.
 ``noslip_iterations = 10``
-    A post-processing pass that removes the small creep soft constraints otherwise allow
-    (without it a held object drifts by millimetres per second).
+    A post-processing pass that removes the creep soft frictional constraints otherwise allow.
 ``impratio = 10``
     Frictional constraints ten times stiffer than normal ones: the friction force reaches its
     limit before the object moves visibly.

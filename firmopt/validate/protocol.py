@@ -92,7 +92,7 @@ class Protocol:
     min_pads: int = 2
     standard: Tolerance = STANDARD
     strict: Tolerance = STRICT
-    check_every: int = 5  # simulation steps between pose and contact checks
+    check_every: int = 10  # simulation steps between pose and contact checks (20 ms at the default step)
 
     def __post_init__(self):
         name = type(self).__name__
