@@ -278,3 +278,16 @@ def test_package_ships_the_descriptions():
         assert "<mesh" not in text and "shared" not in text
     for name in HANDS:
         assert "/shared/" not in robots.load(name).source
+
+
+def test_hand_pickles_for_worker_processes():
+    import pickle
+
+    hand = robots.load("realhand_l6")
+    hand.casadi_fk()
+    copy = pickle.loads(pickle.dumps(hand))
+    q = hand.random_q(np.random.default_rng(0))
+    np.testing.assert_array_equal(forward_kinematics(copy, copy.data(), q).tips,
+                                  forward_kinematics(hand, hand.data(), q).tips)
+    np.testing.assert_array_equal(np.asarray(copy.casadi_fk()(np.eye(4), q)[0]),
+                                  np.asarray(hand.casadi_fk()(np.eye(4), q)[0]))
