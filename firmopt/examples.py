@@ -10,6 +10,9 @@ They exercise the certificate across its regimes without any hand model or downl
     must hold it up. A circular cone needs ``mu >= tan(30 deg) ~ 0.58``; the inscribed 8-edge cone
     needs a little more (about 0.61 with these tangent frames). Force-closed at ``mu_nom = 0.7`` but
     friction-sensitive: not certified under either prior.
+``sphere_ring_low``
+    the same ring 15 degrees above the equator (``mu_star ~ 0.28``): certified under the nominal
+    prior (``v_0.9 = 0.52``), not under the adverse one (``v_0.9 = 0.12``).
 ``cylinder_opposed``
     four contacts in two opposed pairs on a 3.4 cm cylinder, one pair off the mid-plane: force-closed
     at moderate friction, friction-sensitive under the adverse prior.
@@ -53,6 +56,7 @@ def _examples() -> dict[str, tuple[str, ContactSet]]:
     return {
         "sphere_tripod": ("sphere", _sphere(_ring(0.0), r_s)),
         "sphere_ring_above": ("sphere", _sphere(_ring(30.0), r_s)),
+        "sphere_ring_low": ("sphere", _sphere(_ring(15.0), r_s)),
         "cylinder_opposed": ("cylinder", ContactSet(cyl_pts, cyl_nrm)),
         "box_pinch": ("box", ContactSet([[h_box, 0, 0], [-h_box, 0, 0]], [[-1.0, 0, 0], [1.0, 0, 0]])),
         "cube_five": ("cube", ContactSet(cube_pts, cube_nrm)),

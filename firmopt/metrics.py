@@ -234,7 +234,7 @@ def mu_star(
             if side == -1:
                 f_hi *= 0.5
             side = -1
-    return float(hi)
+    return 0.0 if hi <= 10.0 * xtol else float(hi)  # a root at 0 is only resolved to ~xtol
 
 
 def beta_c(contacts: Any, prior: Prior, n_edges: int = 8, mu_star_value: float | None = None, **kwargs) -> float:
