@@ -214,6 +214,12 @@ class Hand:
     max_aperture: float
     source: str = ""
 
+    def __post_init__(self):
+        for name in ("coupling", "coupling_offset", "lower", "upper", "q_open", "q_closed"):
+            array = np.array(getattr(self, name), dtype=float)
+            array.flags.writeable = False  # the description is immutable; copy to modify
+            object.__setattr__(self, name, array)
+
     # ------------------------------------------------------------------ sizes and names
     @property
     def joint_names(self) -> tuple[str, ...]:

@@ -44,6 +44,14 @@ def test_sizes_and_names(hand):
     assert 0.05 < hand.max_aperture < 0.4
 
 
+def test_description_arrays_are_read_only(hand):
+    with pytest.raises(ValueError, match="read-only"):
+        hand.q_open[0] = 1.0
+    q = hand.preshape("open")
+    q[0] = hand.upper[0]  # preshape() returns a copy
+    assert hand.q_open[0] != q[0] or hand.q_open[0] == hand.upper[0]
+
+
 def test_allegro_actuated_order_is_hardware_order():
     hand = robots.load("allegro")
     assert hand.actuated_joint_names == tuple(f"joint_{k}.0" for k in range(16))
