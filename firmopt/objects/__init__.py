@@ -12,6 +12,7 @@ Conventions: SI units, object frame at the centre of mass, outward normals = SDF
 """
 
 from .base import Object
+from .distance import DistanceQuery, HandObjectDistance
 from .mesh import Mesh, MeshError
 from .presets import YCB_MASSES, available, get
 from .primitives import Box, Capsule, Cylinder, Primitive, Sphere
@@ -30,6 +31,8 @@ __all__ = [
     "ycb",
     "ycb_surface_file",
     "available_ycb",
+    "HandObjectDistance",
+    "DistanceQuery",
     "get",
     "available",
     "from_dict",

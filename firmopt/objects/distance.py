@@ -1,0 +1,304 @@
+"""Signed distances between hand collision shapes and an object, via Coal, for numerics and CasADi.
+
+Each hand shape (a ``coal.CollisionGeometry``: sphere, capsule, box, cylinder...) is placed by a
+rigid transform in the object frame; its signed distance to the object is the minimum over the
+object's convex pieces (``obj.collision_geometries``: the exact Coal primitive for primitive
+objects, the convex decomposition for meshes) of Coal's GJK distance, or minus the EPA
+penetration depth when they overlap. A bounding-sphere lower bound per (shape, piece) pair,
+computed for all pairs at once, skips pieces that cannot be the closest.
+
+Coal's EPA can return a non-minimal penetration depth for deep overlaps with curved primitives
+(measured: a sphere whose centre is 10 mm inside a cylinder's cap reported 35 mm instead of
+18 mm); the sign is always right, shallow overlaps (depth below the shape's own size) are exact.
+
+Derivatives
+-----------
+With ``n`` the unit normal from the object to the shape at the witness points and ``a`` the
+shape's witness point in the shape frame, moving the shape rigidly changes the distance to first
+order by ``n . delta(witness)`` (exact for convex pairs wherever the witness/normal is unique), so
+
+    d d / d t = n,        d d / d R[a, b] = n[a] * a_local[b]
+
+for the placement ``x = R a + t``. The distance is only C0 where the closest piece changes or
+the closest features jump (flat faces parallel to each other): keep these as inequality
+constraints (``d >= d_min``), not equalities. Second derivatives are reported as zero (a
+Gauss-Newton-like choice; exact for a sphere against a flat face); Ipopt converges with it, or
+use ``hessian_approximation="limited-memory"``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Sequence
+
+import casadi as ca
+import numpy as np
+import trimesh
+
+from .base import Object
+
+__all__ = ["HandObjectDistance", "DistanceQuery"]
+
+
+@dataclasses.dataclass(frozen=True)
+class DistanceQuery:
+    """Result of :meth:`HandObjectDistance.__call__` for k shapes (object frame, SI units).
+
+    Attributes
+    ----------
+    distance : (k,) signed distance, negative = penetration depth
+    shape_points, object_points : (k, 3) witness points on the shapes and on the object
+    normals : (k, 3) unit normal from the object towards each shape (d grows along it)
+    piece : (k,) index of the closest object piece (-1: the convex hull, beyond the cutoff)
+    """
+
+    distance: np.ndarray
+    shape_points: np.ndarray
+    object_points: np.ndarray
+    normals: np.ndarray
+    piece: np.ndarray
+
+    def jacobians(self, positions: np.ndarray, rotations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per-shape gradients: w.r.t. the position (k, 3) and the rotation entries (k, 3, 3)."""
+        local = np.einsum("kba,kb->ka", rotations, self.shape_points - positions)  # R^T (w - t)
+        return self.normals.copy(), self.normals[:, :, None] * local[:, None, :]
+
+
+def _bounding_sphere(geometry) -> tuple[np.ndarray, float]:
+    geometry.computeLocalAABB()
+    return np.array(geometry.aabb_center, dtype=float), float(geometry.aabb_radius)
+
+
+def _as_placements(placements=None, positions=None, rotations=None) -> tuple[np.ndarray, np.ndarray]:
+    if placements is not None:
+        T = np.asarray(placements, dtype=float)
+        if T.ndim != 3 or T.shape[1:] != (4, 4):
+            raise ValueError(f"placements must have shape (k, 4, 4), got {T.shape}")
+        positions, rotations = T[:, :3, 3], T[:, :3, :3]
+    else:
+        positions = np.asarray(positions, dtype=float)
+        rotations = np.asarray(rotations, dtype=float)
+        if positions.ndim == 2 and positions.shape[0] == 3 and rotations.shape == (3, 3 * positions.shape[1]):
+            # the hand's casadi_fk layout: positions (3, k), rotations (3, 3k)
+            k = positions.shape[1]
+            positions, rotations = positions.T, rotations.reshape(3, k, 3).transpose(1, 0, 2)
+        if positions.ndim != 2 or positions.shape[1] != 3 or rotations.shape != (len(positions), 3, 3):
+            raise ValueError(
+                "positions/rotations must be (k, 3)/(k, 3, 3) or the FK layout (3, k)/(3, 3k), "
+                f"got {positions.shape}/{rotations.shape}"
+            )
+    if not (np.isfinite(positions).all() and np.isfinite(rotations).all()):
+        raise ValueError("shape placements contain NaN or inf values")
+    return positions, rotations
+
+
+class HandObjectDistance:
+    """Batched signed distances between hand collision shapes and one object (Coal GJK/EPA).
+
+    Parameters
+    ----------
+    shapes : sequence of coal.CollisionGeometry
+        The hand's collision primitives in their own frames (``hand.collision_shapes[i].geometry``;
+        objects with a ``geometry`` attribute are accepted as they are).
+    obj : firmopt.objects.Object
+        The object, in its frame (origin at the centre of mass).
+    cutoff : float or None
+        m. For an object of several pieces, a shape whose distance to the object's convex hull
+        exceeds ``cutoff`` gets that hull distance (a lower bound of the true one, exact where the
+        object is locally convex) without visiting the pieces; None = exact everywhere. Keep it
+        above the clearance the NLP asks for (``d_min``): only inactive constraints see the bound.
+
+    Examples
+    --------
+    >>> dist = HandObjectDistance([s.geometry for s in hand.collision_shapes], obj)
+    >>> q = dist(placements)                    # (k, 4, 4) shape poses in the object frame
+    >>> f = dist.casadi_function()              # (shape_p[3 x k], shape_R[3 x 3k]) -> d[k]
+    """
+
+    def __init__(self, shapes: Sequence, obj: Object, cutoff: float | None = 0.02):
+        geometries = [getattr(s, "geometry", s) for s in shapes]
+        if not geometries:
+            raise ValueError("shapes must contain at least one collision geometry")
+        import coal
+
+        for i, g in enumerate(geometries):
+            if not isinstance(g, coal.CollisionGeometry):
+                raise ValueError(f"shapes[{i}] is a {type(g).__name__}, not a coal.CollisionGeometry")
+        self.shapes = tuple(geometries)
+        self.object = obj
+        self.pieces = tuple(obj.collision_geometries)
+        self.cutoff = None if cutoff is None else float(cutoff)
+        self._hull = None
+        if len(self.pieces) > 1 and self.cutoff is not None:
+            from .mesh import convex_geometry
+
+            self._hull = convex_geometry(trimesh.util.concatenate(obj.collision_meshes).convex_hull)
+        shape_spheres = [_bounding_sphere(g) for g in self.shapes]
+        piece_spheres = [_bounding_sphere(g) for g in self.pieces]
+        self._shape_centres = np.array([c for c, _ in shape_spheres])
+        self._shape_radii = np.array([r for _, r in shape_spheres])
+        self._piece_centres = np.array([c for c, _ in piece_spheres])
+        self._piece_radii = np.array([r for _, r in piece_spheres])
+        # Coal functors per (piece, shape) pair and scratch placements, built once
+        self._identity = coal.Transform3s()
+        self._placements = [coal.Transform3s() for _ in self.shapes]
+        self._piece_distance = [[coal.ComputeDistance(p, g) for p in self.pieces] for g in self.shapes]
+        self._hull_distance = None if self._hull is None else [coal.ComputeDistance(self._hull, g) for g in self.shapes]
+        self._request = coal.DistanceRequest()
+        self._request.gjk_tolerance = 1e-9  # witness points feed the Jacobian
+        self._request.epa_tolerance = 1e-9
+        self._callback = None
+
+    @property
+    def n_shapes(self) -> int:
+        return len(self.shapes)
+
+    def __call__(self, placements=None, *, positions=None, rotations=None) -> DistanceQuery:
+        """Signed distances of all shapes at the given placements in the object frame.
+
+        Pass ``placements`` (k, 4, 4), or ``positions`` and ``rotations`` as (k, 3)/(k, 3, 3) or in
+        the hand FK layout (3, k)/(3, 3k).
+        """
+        import coal
+
+        t, R = _as_placements(placements, positions, rotations)
+        k = len(t)
+        if k != self.n_shapes:
+            raise ValueError(f"expected {self.n_shapes} shape placements, got {k}")
+        centres = t + np.einsum("kab,kb->ka", R, self._shape_centres)
+        gap = np.linalg.norm(centres[:, None, :] - self._piece_centres[None], axis=2)
+        lower = gap - self._shape_radii[:, None] - self._piece_radii[None, :]  # (k, pieces)
+        order = np.argsort(lower, axis=1).tolist()
+        lower = lower.tolist()
+        identity, request, placements_ = self._identity, self._request, self._placements
+        out, piece, results = [0.0] * k, [0] * k, [None] * k
+        for i in range(k):
+            placement = placements_[i]
+            placement.setRotation(R[i])
+            placement.setTranslation(t[i])
+            if self._hull_distance is not None:
+                result = coal.DistanceResult()
+                d = self._hull_distance[i](identity, placement, request, result)
+                if d > self.cutoff:
+                    out[i], piece[i], results[i] = d, -1, result
+                    continue
+            best, functors, bounds = np.inf, self._piece_distance[i], lower[i]
+            for j in order[i]:
+                if bounds[j] >= best:
+                    break
+                result = coal.DistanceResult()
+                d = functors[j](identity, placement, request, result)
+                if d < best:
+                    best, piece[i], results[i] = d, j, result
+            out[i] = best
+        object_points = np.array([r.getNearestPoint1() for r in results])
+        shape_points = np.array([r.getNearestPoint2() for r in results])
+        normals = np.array([r.normal for r in results])
+        out, piece = np.array(out), np.array(piece)
+        return DistanceQuery(out, shape_points, object_points, normals, piece)
+
+    def casadi_function(self, name: str = "hand_object_distance") -> ca.Function:
+        """``casadi.Callback`` ``(shape_p[3 x k], shape_R[3 x 3k]) -> d[k]`` with sparse exact Jacobians.
+
+        The inputs are laid out as the hand's ``casadi_fk()`` outputs them. Kept alive by this
+        object (CasADi does not own Python callbacks): keep the ``HandObjectDistance`` around.
+        """
+        if self._callback is None or self._callback.name() != name:
+            self._callback = _DistanceCallback(name, self, 0)
+        return self._callback
+
+
+def _block_sparsity(k: int, width: int) -> ca.Sparsity:
+    """(k, width*k): row i has the ``width`` entries of shape i (its columns of the vectorized input)."""
+    rows = np.repeat(np.arange(k), width)
+    cols = np.arange(width * k)
+    return ca.Sparsity.triplet(k, width * k, rows.tolist(), cols.tolist())
+
+
+class _DistanceCallback(ca.Callback):
+    """Level 0: distances (k,); level 1: their block-sparse Jacobians w.r.t. shape_p and shape_R.
+
+    Column-major vectorization puts shape i's position entries (a, i) at ``3 i + a`` and its
+    rotation entries (a, 3 i + b) at ``9 i + 3 b + a``: both Jacobians are block-diagonal.
+    """
+
+    def __init__(self, name: str, dist: HandObjectDistance, order: int):
+        ca.Callback.__init__(self)
+        self.dist, self.order, self.k = dist, order, dist.n_shapes
+        self._derivative = None  # keeps the next level alive while CasADi references it
+        self.construct(name, {})
+
+    def _inputs(self):
+        k = self.k
+        return [ca.Sparsity.dense(3, k), ca.Sparsity.dense(3, 3 * k), ca.Sparsity.dense(k, 1)][: 2 + self.order]
+
+    def _outputs(self):
+        if self.order == 0:
+            return [ca.Sparsity.dense(self.k, 1)]
+        return [_block_sparsity(self.k, 3), _block_sparsity(self.k, 9)]
+
+    def get_n_in(self):
+        return len(self._inputs())
+
+    def get_n_out(self):
+        return len(self._outputs())
+
+    def get_sparsity_in(self, i):
+        return self._inputs()[i]
+
+    def get_sparsity_out(self, i):
+        return self._outputs()[i]
+
+    def eval(self, args):
+        positions = np.asarray(args[0], dtype=float)
+        rotations = np.asarray(args[1], dtype=float)
+        q = self.dist(positions=positions, rotations=rotations)
+        if self.order == 0:
+            return [ca.DM(q.distance)]
+        k = self.k
+        grad_t, grad_R = q.jacobians(positions.T, rotations.reshape(3, k, 3).transpose(1, 0, 2))
+        jac_p = ca.DM(_block_sparsity(k, 3), grad_t.ravel())  # shape i, entry a
+        jac_R = ca.DM(_block_sparsity(k, 9), grad_R.transpose(0, 2, 1).ravel())  # shape i, b, a
+        return [jac_p, jac_R]
+
+    def has_jac_sparsity(self, oind, iind):
+        return self.order == 0
+
+    def get_jac_sparsity(self, oind, iind, symmetric):
+        return _block_sparsity(self.k, [3, 9][iind])
+
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        if self.order == 0:
+            self._derivative = _DistanceCallback(name, self.dist, 1)
+        else:
+            inputs = self._inputs() + self._outputs()
+            blocks = [(o.numel(), i.numel()) for o in self._outputs() for i in self._inputs()]
+            self._derivative = _ZeroDerivative(name, inputs, blocks)
+        return self._derivative
+
+
+class _ZeroDerivative(ca.Callback):
+    """Second derivatives of the distances reported as structurally zero (see the module docstring)."""
+
+    def __init__(self, name: str, inputs: list, blocks: list):
+        ca.Callback.__init__(self)
+        self.inputs, self.blocks = inputs, blocks
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return len(self.inputs)
+
+    def get_n_out(self):
+        return len(self.blocks)
+
+    def get_sparsity_in(self, i):
+        return self.inputs[i]
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity(*self.blocks[i])
+
+    def eval(self, args):
+        return [ca.DM(ca.Sparsity(*b)) for b in self.blocks]
