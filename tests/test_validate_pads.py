@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,7 +23,7 @@ FAST = fv.LiftProtocol(grip=5.0, pull_multiples=(1.0,), pull_hold=0.3, raise_tim
 # -- bad input ------------------------------------------------------------------------------------
 @pytest.mark.parametrize("mu", [0.0, -0.2, float("nan"), float("inf"), "high"])
 def test_non_positive_or_non_finite_mu_is_a_value_error(mu):
-    with pytest.raises(ValueError, match="mu must be a finite friction coefficient > 0"):
+    with pytest.raises(ValueError, match="mu must be a finite friction coefficient"):
         fv.lift(pinch(), BOX, mu)
     with pytest.raises(ValueError, match="mu must be"):
         fv.shake(pinch(), BOX, mu)
@@ -165,3 +166,36 @@ def test_cylinder_pinch_across_the_axis_lifts():
     r = fv.lift(c, cyl, 0.8, protocol=FAST)
     assert r.outcome == "held" and r.success_strict, r.summary()
     assert math.isclose(sum(r.grip["forces"]), 5.0 * 0.2 * 9.81, rel_tol=1e-9)
+
+
+YCB = Path("/work/shared/assets/ycb")
+
+
+@pytest.mark.skipif(not YCB.is_dir(), reason="the shared YCB assets are not on this machine")
+def test_mesh_object_uses_its_convex_pieces_and_checks_contacts_against_them():
+    import firmopt.objects as fo
+
+    can = fo.ycb("005_tomato_soup_can", root=YCB)
+    sim = sim_object(can)
+    assert len(sim.shapes) == len(can.collision_meshes) > 1 and {s.kind for s in sim.shapes} == {"mesh"}
+    assert sim.mass == pytest.approx(0.349)
+    points = can.closest_point(np.array([[0.1, 0.0, 0.0], [-0.1, 0.0, 0.0]]))
+    contacts = ContactSet(points, -can.normal(points))
+    r = fv.lift(contacts, can, 0.7, protocol=FAST)
+    assert r.outcome == "held" and r.success_strict, r.summary()
+    off = ContactSet(points + [[0.01, 0, 0], [0, 0, 0]], contacts.normals)
+    assert "not on the object" in fv.lift(off, can, 0.7).reason
+
+
+def test_a_certified_grasp_lifts_at_the_nominal_friction():
+    """Four pads on two opposite faces of the box, certified under the nominal prior, lift at mu = 0.7
+    and hold the graded pull (a hand-built stand-in until synthesized grasps are available)."""
+    import firmopt as fo
+
+    h = HALF / 2
+    contacts = ContactSet([[HALF, h, h], [HALF, -h, -h], [-HALF, h, -h], [-HALF, -h, h]],
+                          [[-1, 0, 0]] * 2 + [[1, 0, 0]] * 2)
+    cert = fo.certify(contacts, fo.friction.NOMINAL, beta=0.9)
+    assert cert.certified and cert.eps_beta > 0
+    r = fv.lift(Grasp(contacts, object="cube"), BOX, 0.7)
+    assert r.outcome == "held" and r.success_strict and r.pull_held >= 3.0, r.summary()

@@ -107,6 +107,7 @@ def test_cli_writes_records_and_tables(tmp_path, capsys):
     [
         (["missing.jsonl"], "grasp file not found"),
         (["{pool}", "--mus", "0,0.5"], "mu must be a finite friction coefficient > 0"),
+        (["{pool}", "--mus", "-1"], "mu must be a finite friction coefficient > 0 for a trial, got -1.0"),
         (["{pool}", "--object", "teapot"], "unknown object id 'teapot'"),
     ],
 )
@@ -138,21 +139,27 @@ def test_render_with_matplotlib_writes_a_frame_per_phase_and_a_sheet(tmp_path):
     assert _png_size(res.sheet)[0] > 320
 
 
-def test_render_without_any_gl_backend_degrades_with_a_message(tmp_path):
+def _render_in_subprocess(tmp_path: Path, mujoco_gl: str, backend: str) -> list[str]:
+    """Render a short lift in a fresh interpreter (the GL backend is chosen when mujoco is imported)."""
     code = (
         "import sys; sys.path.insert(0, %r)\n"
         "from _validate_cases import BOX, pinch\n"
         "import firmopt.validate as fv\n"
         "from firmopt.validate.render import render_trial\n"
         "p = fv.LiftProtocol(pull_multiples=(), raise_time=0.3, dwell=0.0)\n"
-        "r = render_trial(pinch(), BOX, 0.7, p, %r)\n"
-        "print(r.backend); print(r.message)\n"
-    ) % (str(Path(__file__).parent), str(tmp_path))
-    env = dict(os.environ, MUJOCO_GL="disable")
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+        "r = render_trial(pinch(), BOX, 0.7, p, %r, backend=%r)\n"
+        "print(r.backend); print(len(r.frames)); print(r.message)\n"
+    ) % (str(Path(__file__).parent), str(tmp_path), backend)
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=dict(os.environ, MUJOCO_GL=mujoco_gl), timeout=120)
     assert res.returncode == 0, res.stderr
-    backend, message = res.stdout.strip().splitlines()[:2]
-    assert backend == "matplotlib" and "no OpenGL backend" in message and "MUJOCO_GL=egl" in message
+    return res.stdout.strip().splitlines()
+
+
+def test_render_without_any_gl_backend_degrades_with_a_message(tmp_path):
+    backend, n_frames, message = _render_in_subprocess(tmp_path, "disable", "auto")[:3]
+    assert backend == "matplotlib" and n_frames == "2"
+    assert "no OpenGL backend" in message and "MUJOCO_GL=egl" in message
 
 
 def _egl_available() -> bool:
@@ -163,19 +170,7 @@ def _egl_available() -> bool:
 
 @pytest.mark.skipif(not _egl_available(), reason="no EGL: install libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri")
 def test_render_with_mujoco_offscreen(tmp_path):
-    code = (
-        "import sys; sys.path.insert(0, %r)\n"
-        "from _validate_cases import BOX, pinch\n"
-        "import firmopt.validate as fv\n"
-        "from firmopt.validate.render import render_trial\n"
-        "p = fv.LiftProtocol(pull_multiples=(), raise_time=0.3, dwell=0.0)\n"
-        "r = render_trial(pinch(), BOX, 0.7, p, %r, backend='mujoco')\n"
-        "print(r.backend); print(len(r.frames))\n"
-    ) % (str(Path(__file__).parent), str(tmp_path))
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env=dict(os.environ, MUJOCO_GL="egl"), timeout=120)
-    assert res.returncode == 0, res.stderr
-    assert res.stdout.split()[:2] == ["mujoco", "2"]
+    assert _render_in_subprocess(tmp_path, "egl", "mujoco")[:2] == ["mujoco", "2"]
     frames = sorted(tmp_path.glob("*_lift_mu0.7_[0-9].png"))
     assert [_png_size(f) for f in frames] == [(320, 240)] * 2
     import matplotlib.image as mpimg

@@ -21,7 +21,7 @@ import mujoco
 import numpy as np
 
 from ..grasp import Grasp
-from ..wrench import ContactSet
+from ..wrench import ContactSet, check_mu
 from .grip import Grip, internal_grip
 from .monitor import Observer, Tracker, contact_stats, fingers_in_contact, run_phase
 from .physics import DEFAULT_PHYSICS, Physics
@@ -33,13 +33,13 @@ __all__ = ["lift", "shake", "check_trial_mu", "pad_forces", "raise_and_pull", "l
 
 
 def check_trial_mu(mu: Any) -> float:
-    """``mu`` as a float; a trial needs a finite friction coefficient > 0."""
+    """``mu`` as a float; a trial needs a finite friction coefficient > 0 (zero friction holds nothing)."""
     try:
-        v = float(mu)
-    except (TypeError, ValueError):
-        raise ValueError(f"mu must be a finite friction coefficient > 0, got {mu!r}") from None
-    if not np.isfinite(v) or v <= 0.0:
-        raise ValueError(f"mu must be a finite friction coefficient > 0, got {mu!r}")
+        v = check_mu(mu)  # finite and >= 0
+    except ValueError:
+        v = 0.0
+    if v == 0.0:
+        raise ValueError(f"mu must be a finite friction coefficient > 0 for a trial, got {mu!r}")
     return v
 
 

@@ -185,10 +185,6 @@ class Rig:
         mask[self.object_geoms] = True
         object.__setattr__(self, "object_mask", mask)
 
-    @property
-    def object_mass(self) -> float:
-        return float(self.model.body_mass[self.object_body])
-
 
 def mount_pose(contacts: ContactSet, palm_pose: np.ndarray | None) -> np.ndarray:
     """The mount pose: the grasp's palm pose, else the contact centroid with the object's axes."""
