@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -168,14 +167,10 @@ def test_cylinder_pinch_across_the_axis_lifts():
     assert math.isclose(sum(r.grip["forces"]), 5.0 * 0.2 * 9.81, rel_tol=1e-9)
 
 
-YCB = Path("/work/shared/assets/ycb")
-
-
-@pytest.mark.skipif(not YCB.is_dir(), reason="the shared YCB assets are not on this machine")
-def test_mesh_object_uses_its_convex_pieces_and_checks_contacts_against_them():
+def test_mesh_object_uses_its_convex_pieces_and_checks_contacts_against_them(shared_assets):
     import firmopt.objects as fo
 
-    can = fo.ycb("005_tomato_soup_can", root=YCB)
+    can = fo.ycb("005_tomato_soup_can", root=shared_assets / "ycb")
     sim = sim_object(can)
     assert len(sim.shapes) == len(can.collision_meshes) > 1 and {s.kind for s in sim.shapes} == {"mesh"}
     assert sim.mass == pytest.approx(0.349)

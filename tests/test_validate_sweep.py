@@ -15,7 +15,7 @@ import pytest
 import firmopt.validate as fv
 from _validate_cases import BOX, HALF, pinch
 from firmopt.grasp import Grasp, save_grasps
-from firmopt.validate.cli import main
+from firmopt.cli import main as firmopt_main
 from firmopt.validate.render import render_trial
 from firmopt.wrench import ContactSet
 
@@ -60,6 +60,8 @@ def test_sweep_resumes_without_rerunning_and_survives_a_torn_line(tmp_path):
     assert len(resumed) == 12 and resumed[-1].key == first[-1].key
     with pytest.raises(ValueError, match="exists"):
         run_sweep(out=out, resume=False)
+    with pytest.raises(ValueError, match="other protocol or physics settings"):
+        fv.sweep(pool(), BOX, MUS, out=out, lift_protocol=FAST_LIFT, shake_protocol=fv.ShakeProtocol(), progress=False)
 
 
 def test_two_workers_give_the_same_records_as_one():
@@ -89,6 +91,10 @@ def test_objects_resolve_from_the_record_ids():
 
 
 # -- CLI ------------------------------------------------------------------------------------------------
+def main(argv: list[str]) -> int:
+    return firmopt_main(["validate", *argv])
+
+
 def test_cli_writes_records_and_tables(tmp_path, capsys):
     pool_file = save_grasps(tmp_path / "pool.jsonl", pool()[:2])
     out = tmp_path / "res"

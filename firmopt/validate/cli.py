@@ -140,14 +140,3 @@ def run(args: argparse.Namespace) -> int:
         for line in rendered:
             print(f"render: {line}")
     return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Run ``firmopt validate`` standalone (``python -m firmopt.validate.cli``)."""
-    parser = argparse.ArgumentParser(prog="firmopt validate", description=__doc__)
-    add_arguments(parser)
-    return run(parser.parse_args(argv))
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -167,8 +167,15 @@ def sweep(
     if path is not None and path.exists():
         if not resume:
             raise ValueError(f"{path} exists; pass resume=True to continue it or choose another file")
+        lift_now, shake_now, physics_now = (to_jsonable(x.to_dict()) for x in settings)
+        expected = {"lift": lift_now, "hand_lift": lift_now, "shake": shake_now}
         for d in read_jsonl(path):
             r = TrialRecord.from_dict(d)
+            if r.settings.get("protocol") != expected[r.protocol] or r.settings.get("physics") != physics_now:
+                raise ValueError(
+                    f"{path} holds trials run with other protocol or physics settings (grasp {r.grasp_id!r}, "
+                    f"{r.protocol}, mu={r.mu:g}); resume it with the same settings, or start a new file"
+                )
             done[r.key] = r
     plan = []
     for g in grasps:
