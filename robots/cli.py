@@ -1,4 +1,4 @@
-"""``firmopt hands``: list the built-in hands, or render one (``firmopt hands show NAME``)."""
+"""firmopt hands: list the built-in hands, or render one (firmopt hands show NAME --out hand.png)."""
 
 from __future__ import annotations
 
