@@ -36,6 +36,7 @@ import numpy as np
 import trimesh
 
 from .base import Object
+from .memo import LastCall
 
 __all__ = ["HandObjectDistance", "DistanceQuery"]
 
@@ -204,7 +205,8 @@ class HandObjectDistance:
         object (CasADi does not own Python callbacks): keep the ``HandObjectDistance`` around.
         """
         if self._callback is None or self._callback.name() != name:
-            self._callback = _DistanceCallback(name, self, 0)
+            query = LastCall(lambda p, R: self(positions=p, rotations=R))
+            self._callback = _DistanceCallback(name, query, self.n_shapes, 0)
         return self._callback
 
 
@@ -222,9 +224,10 @@ class _DistanceCallback(ca.Callback):
     rotation entries (a, 3 i + b) at ``9 i + 3 b + a``: both Jacobians are block-diagonal.
     """
 
-    def __init__(self, name: str, dist: HandObjectDistance, order: int):
+    def __init__(self, name: str, query: LastCall, k: int, order: int):
         ca.Callback.__init__(self)
-        self.dist, self.order, self.k = dist, order, dist.n_shapes
+        self.query, self.order, self.k = query, order, k
+        self._blocks = {3: _block_sparsity(k, 3), 9: _block_sparsity(k, 9)}
         self._derivative = None  # keeps the next level alive while CasADi references it
         self.construct(name, {})
 
@@ -235,7 +238,7 @@ class _DistanceCallback(ca.Callback):
     def _outputs(self):
         if self.order == 0:
             return [ca.Sparsity.dense(self.k, 1)]
-        return [_block_sparsity(self.k, 3), _block_sparsity(self.k, 9)]
+        return [self._blocks[3], self._blocks[9]]
 
     def get_n_in(self):
         return len(self._inputs())
@@ -252,27 +255,27 @@ class _DistanceCallback(ca.Callback):
     def eval(self, args):
         positions = np.asarray(args[0], dtype=float)
         rotations = np.asarray(args[1], dtype=float)
-        q = self.dist(positions=positions, rotations=rotations)
+        q = self.query(positions, rotations)
         if self.order == 0:
             return [ca.DM(q.distance)]
         k = self.k
         grad_t, grad_R = q.jacobians(positions.T, rotations.reshape(3, k, 3).transpose(1, 0, 2))
-        jac_p = ca.DM(_block_sparsity(k, 3), grad_t.ravel())  # shape i, entry a
-        jac_R = ca.DM(_block_sparsity(k, 9), grad_R.transpose(0, 2, 1).ravel())  # shape i, b, a
+        jac_p = ca.DM(self._blocks[3], grad_t.ravel())  # shape i, entry a
+        jac_R = ca.DM(self._blocks[9], grad_R.transpose(0, 2, 1).ravel())  # shape i, b, a
         return [jac_p, jac_R]
 
     def has_jac_sparsity(self, oind, iind):
         return self.order == 0
 
     def get_jac_sparsity(self, oind, iind, symmetric):
-        return _block_sparsity(self.k, [3, 9][iind])
+        return self._blocks[[3, 9][iind]]
 
     def has_jacobian(self):
         return True
 
     def get_jacobian(self, name, inames, onames, opts):
         if self.order == 0:
-            self._derivative = _DistanceCallback(name, self.dist, 1)
+            self._derivative = _DistanceCallback(name, self.query, self.k, 1)
         else:
             inputs = self._inputs() + self._outputs()
             blocks = [(o.numel(), i.numel()) for o in self._outputs() for i in self._inputs()]

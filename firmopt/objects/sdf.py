@@ -35,6 +35,7 @@ import scipy.ndimage
 
 from .base import as_points
 from .cache import geometry_key, load_arrays, save_arrays
+from .memo import LastCall
 
 __all__ = ["MeshDistanceField", "FieldQuery", "bspline_sdf", "callback_sdf", "BACKENDS", "DEFAULT_BACKEND"]
 
@@ -292,22 +293,12 @@ def bspline_sdf(
 
 
 # -- the Callback back ends ----------------------------------------------------------------------
-class _LastQuery:
-    """One-entry memo shared by the derivative levels (Ipopt asks f, J and H at the same point)."""
-
-    def __init__(self, field: MeshDistanceField):
-        self.field, self.point, self.result = field, None, None
-
-    def __call__(self, point: np.ndarray) -> FieldQuery:
-        if self.point is None or not np.array_equal(point, self.point):
-            self.point, self.result = point.copy(), self.field.query(point[None])
-        return self.result
-
-
 class _FieldCallback(ca.Callback):
-    """Derivative level ``order`` of the exact field: 0 value, 1 Jacobian, 2 Hessian (+ zero block)."""
+    """Shares one exact query per point between the levels (Ipopt asks f, J and H at one point).
 
-    def __init__(self, name: str, query: _LastQuery, order: int):
+    Derivative level ``order`` of the exact field: 0 value, 1 Jacobian, 2 Hessian (+ zero block)."""
+
+    def __init__(self, name: str, query: LastCall, order: int):
         ca.Callback.__init__(self)
         self.query, self.order = query, order
         self._derivative = None  # keeps the next level alive while CasADi references it
@@ -330,7 +321,7 @@ class _FieldCallback(ca.Callback):
         return [ca.Sparsity.dense(3, 3), ca.Sparsity.dense(3, 1)][i]
 
     def eval(self, args):
-        q = self.query(np.asarray(args[0], dtype=float).ravel())
+        q = self.query(np.asarray(args[0], dtype=float).reshape(1, 3))
         if self.order == 0:
             return [ca.DM(q.distance[0])]
         if self.order == 1:
@@ -347,5 +338,5 @@ class _FieldCallback(ca.Callback):
 
 def callback_sdf(field: MeshDistanceField, name: str = "sdf") -> ca.Function:
     """``casadi.Callback`` ``name(p[3]) -> sdf`` on the exact field (exact Jacobian and Hessian)."""
-    return _FieldCallback(name, _LastQuery(field), 0)
+    return _FieldCallback(name, LastCall(field.query), 0)
 
