@@ -26,6 +26,7 @@ from .pads import lift, shake
 from .physics import DEFAULT_PHYSICS, Physics
 from .protocol import STANDARD, STRICT, LiftProtocol, ShakeProtocol, Tolerance
 from .records import PhaseResult, TrialRecord
+from .render import render_trial
 from .scene import Shape, SimObject, sim_object
 from .sweep import sweep
 
@@ -34,6 +35,7 @@ __all__ = [
     "shake",
     "hand_lift",
     "sweep",
+    "render_trial",
     "Physics",
     "DEFAULT_PHYSICS",
     "LiftProtocol",

@@ -82,9 +82,29 @@ STANDARD = Tolerance(0.03, 30.0)
 STRICT = Tolerance(0.002, 2.0)
 
 
+_MAY_BE_ZERO = {"grip_hold", "dwell", "pull_ramp"}  # durations that may be 0; every other number must be > 0
+
+
 @dataclass(frozen=True)
 class Protocol:
-    """Grip and verdict parameters shared by every protocol."""
+    """Grip and verdict parameters shared by every protocol.
+
+    Parameters
+    ----------
+    grip : float
+        Sum of the pad normal forces in multiples of the object's weight ``m g`` (split among the
+        pads by the grasp's balanced internal force). The default 5 makes a centred two-pad pinch
+        need mu > 0.2 to hold its weight and 0.28 / 0.63 / 1.22 for the 1 / 3 / 6 x pulls, so the
+        sweep 0.2 ... 0.7 grades it.
+    grip_ramp, grip_hold : float
+        Seconds to ramp the pad forces up (object welded in place) and to let them settle.
+    min_pads : int
+        Fewest pads (finger groups) touching the object for it to count as held.
+    standard, strict : Tolerance
+        The two verdicts (3 cm / 30 deg and 2 mm / 2 deg).
+    check_every : int
+        Simulation steps between pose and contact checks (an early exit happens at a check).
+    """
 
     grip: float = 5.0  # sum of the pad normal forces, in multiples of the object's weight m g
     grip_ramp: float = 0.1
@@ -114,17 +134,24 @@ class Protocol:
         return asdict(self)
 
 
-_MAY_BE_ZERO = {"grip_hold", "dwell", "pull_ramp"}
-
 
 @dataclass(frozen=True)
 class LiftProtocol(Protocol):
     """Gravity-on lift with a graded lateral pull (see the module docstring).
 
-    ``pull_direction`` (object axes, horizontal) defaults to the horizontal direction in which the
-    pads' normals help least: the eigenvector of ``sum_i n_i,h n_i,h^T`` with the smallest
-    eigenvalue (``n_i,h`` the horizontal part of the inward normals), i.e. along the pinch line's
-    perpendicular for a pinch, where friction alone must carry the pull.
+    Parameters (besides :class:`Protocol`'s)
+    ----------------------------------------
+    raise_height, raise_time, dwell : float
+        Minimum-jerk raise of the mount (m, s) and the pause after it (s).
+    pull_multiples : tuple of float
+        Increasing lateral pull stages in multiples of the weight (``()``: raise only).
+    pull_ramp, pull_hold : float
+        Seconds to ramp to each stage and to hold it.
+    pull_direction : 3-vector, optional
+        Horizontal pull direction in object axes. By default the horizontal direction in which the
+        pads' normals help least: the eigenvector of ``sum_i n_i,h n_i,h^T`` with the smallest
+        eigenvalue (``n_i,h`` the horizontal part of the inward normals); for a pinch, across the
+        pinch line, where friction alone must carry the pull.
     """
 
     name: str = field(default="lift", init=False)
@@ -169,7 +196,17 @@ class LiftProtocol(Protocol):
 
 @dataclass(frozen=True)
 class ShakeProtocol(Protocol):
-    """Gravity-off six-axis shake (see the module docstring)."""
+    """Gravity-off six-axis shake (see the module docstring).
+
+    Parameters (besides :class:`Protocol`'s)
+    ----------------------------------------
+    accel : float
+        Disturbance force per unit object mass (m/s^2; default one g).
+    ramp, hold : float
+        Seconds to ramp the disturbance up and to hold it, per direction.
+    directions : tuple of str
+        Which of ``+x -x +y -y +z -z`` (object axes) to test.
+    """
 
     name: str = field(default="shake", init=False)
     accel: float = GRAVITY  # disturbance force = object mass * accel
