@@ -77,7 +77,8 @@ def test_mesh_object_is_the_minimum_over_its_pieces():
     for i, shape in enumerate(shapes):
         T = coal.Transform3s(rotations[i], positions[i])
         brute = min(
-            coal.distance(p, coal.Transform3s(), shape, T, request, coal.DistanceResult()) for p in ring.collision_geometries
+            coal.distance(p, coal.Transform3s(), shape, T, request, coal.DistanceResult())
+            for p in ring.collision_geometries
         )
         assert q.distance[i] == pytest.approx(brute, abs=1e-7)
     # sphere shapes far from concave spots: piece distance ~ true mesh distance (decomposition error)
@@ -107,14 +108,17 @@ def _grad_fd(dist, positions, rotations, h=1e-4):
     for a in range(3):
         e = np.zeros(3)
         e[a] = h
-        gt[:, a] = (dist(placements(positions + e, rotations)).distance - dist(placements(positions - e, rotations)).distance) / (2 * h)
+        plus = dist(placements(positions + e, rotations)).distance
+        gt[:, a] = (plus - dist(placements(positions - e, rotations)).distance) / (2 * h)
         Rp = Rotation.from_rotvec(e).as_matrix() @ rotations
         Rm = Rotation.from_rotvec(-e).as_matrix() @ rotations
         gw[:, a] = (dist(placements(positions, Rp)).distance - dist(placements(positions, Rm)).distance) / (2 * h)
     return gt, gw
 
 
-@pytest.mark.parametrize("obj", [Box((0.05, 0.08, 0.1)), Cylinder(0.03, 0.1), Sphere(0.04)], ids=["box", "cylinder", "sphere"])
+@pytest.mark.parametrize(
+    "obj", [Box((0.05, 0.08, 0.1)), Cylinder(0.03, 0.1), Sphere(0.04)], ids=["box", "cylinder", "sphere"]
+)
 def test_jacobians_match_finite_differences(obj):
     rng = np.random.default_rng(4)
     shapes = [coal.Capsule(0.008, 0.03), coal.Sphere(0.01), coal.Cylinder(0.01, 0.02)] * 6
@@ -129,7 +133,8 @@ def test_jacobians_match_finite_differences(obj):
     np.testing.assert_allclose(grad_t, fd_t, atol=2e-4)  # GJK witness/normal tolerance
     # d/d omega of d(exp([w]x) R) = sum_ab G_ab ([e_c]x R)_ab
     skew = np.array([np.cross(np.eye(3)[c], np.eye(3)) for c in range(3)])  # [e_c]x rows
-    pred_w = np.stack([np.einsum("kab,kab->k", grad_R, np.einsum("ab,kbc->kac", -skew[c], rotations)) for c in range(3)], 1)
+    tangents = [np.einsum("ab,kbc->kac", -skew[c], rotations) for c in range(3)]
+    pred_w = np.stack([np.einsum("kab,kab->k", grad_R, t) for t in tangents], 1)
     np.testing.assert_allclose(pred_w, fd_w, atol=2e-4 * 0.05)  # lever arms are a few cm
 
 
@@ -205,5 +210,6 @@ def test_allegro_collision_shapes_against_a_ycb_stand_in():
     request = tight_request()
     for i, s in enumerate(hand.collision_shapes):
         Ti = coal.Transform3s(shape_R[:, 3 * i : 3 * i + 3], shape_p[:, i])
-        ref = coal.distance(obj.collision_geometries[0], coal.Transform3s(), s.geometry, Ti, request, coal.DistanceResult())
+        (piece,) = obj.collision_geometries
+        ref = coal.distance(piece, coal.Transform3s(), s.geometry, Ti, request, coal.DistanceResult())
         assert q.distance[i] == pytest.approx(ref, abs=1e-7)

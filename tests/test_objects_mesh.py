@@ -155,7 +155,8 @@ def test_field_normals_and_hessian_match_finite_differences(ring_field):
     p = samples + rng.normal(scale=0.004, size=samples.shape)
     q = field.query(p)
     h = 1e-7
-    grad = np.stack([(field.query(p + h * e).distance - field.query(p - h * e).distance) / (2 * h) for e in np.eye(3)], 1)
+    grad = np.stack([(field.query(p + h * e).distance - field.query(p - h * e).distance) / (2 * h) for e in np.eye(3)],
+                    1)  # fmt: skip
     ok = np.abs(np.linalg.norm(grad, axis=1) - 1) < 1e-4  # away from kinks of the distance
     assert ok.mean() > 0.9
     np.testing.assert_allclose(q.normal[ok], grad[ok], atol=1e-5)
@@ -252,13 +253,14 @@ def test_bspline_extrapolates_c1_outside_the_grid(ring_object):
     f = ring_object.casadi_sdf("bspline", spacing=0.003, margin=0.03)
     p = ca.MX.sym("p", 3)
     g = ca.Function("g", [p], [f(p), ca.gradient(f(p), p)])
-    edge_x = 0.04 + 0.03 + 0.002  # ~ where the grid box ends on +x
-    values, grads = zip(*[[np.asarray(v).ravel() for v in g(np.array([x, 0.001, 0.002]))] for x in np.linspace(0.06, 0.2, 141)])
+    grid_end_x = ring_object.mesh.bounds[1, 0] + 0.03 + 2 * 0.003  # mesh bound + margin + 2 cells
+    rows = [[np.asarray(v).ravel() for v in g(np.array([x, 0.001, 0.002]))] for x in np.linspace(0.06, 0.2, 141)]
+    values, grads = zip(*rows)
     values, grads = np.array(values).ravel(), np.array(grads)
     assert np.all(np.isfinite(values)) and np.all(np.diff(values) > 0)  # grows outward, no jump
     assert np.abs(np.diff(grads, axis=0)).max() < 0.05  # gradient continuous across the box face
     assert values[-1] == pytest.approx(0.2 - 0.04, abs=2e-3)
-    assert edge_x < 0.2
+    assert 0.06 < grid_end_x < 0.2  # the sampled line does cross the grid box face
 
 
 def test_bspline_grid_is_cached_on_disk(tmp_path, monkeypatch):

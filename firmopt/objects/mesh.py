@@ -308,11 +308,12 @@ class Mesh(Object):
         Parameters
         ----------
         backend : {None, "bspline", "coal"}
-            None = ``"bspline"`` (the back end measured faster and more robust inside Ipopt):
-            a C2 tricubic B-spline of the exact SDF on a grid (built once, cached on disk).
-            ``"coal"``: exact ``casadi.Callback`` on Coal (C0 across faces, exact derivatives).
+            None = ``"bspline"``, the back end measured faster and more robust inside Ipopt: a C2
+            tricubic B-spline of the exact SDF on a grid (built once, cached on disk; callable
+            from SX and MX). ``"coal"``: exact ``casadi.Callback`` (C0 across faces, exact
+            derivatives; MX/SX call, keep this object alive while the function is in use).
         spacing, margin : float
-            Grid spacing and margin (m) of the B-spline back end.
+            Grid spacing and margin beyond the mesh bounds (m) of the B-spline back end.
         """
         backend = DEFAULT_BACKEND if backend is None else backend
         if backend not in BACKENDS:

@@ -10,23 +10,28 @@ Exact field (:class:`MeshDistanceField`)
 CasADi back ends (``casadi_sdf(backend=...)``)
     ``"bspline"`` (default)
         Tricubic B-spline through the exact SDF sampled on a regular grid (``spacing``, default
-        2 mm) over the bounding box grown by ``margin`` (default 3 cm), built once and cached on
-        disk. C2 inside the grid box (exact AD gradient *and* Hessian, so Ipopt can use its exact
-        Hessian), linearly extrapolated (C1) outside it. The spline rounds sharp mesh edges within
-        about two grid cells. Pure CasADi (callable from SX and MX graphs through a
-        ``never_inline`` call node).
+        3 mm) over the bounding box grown by ``margin`` (default 3 cm), built once and cached on
+        disk (a cold build of the mustard bottle: ~250k exact queries, ~20 s). C2 inside the grid
+        box (exact AD gradient *and* Hessian, so Ipopt can use its exact Hessian), linearly
+        extrapolated (C1) outside it. Error near the surface ~1e-5 m median, ~1e-4 m at the 95th
+        percentile, up to ~0.5 mm within two grid cells of sharp rims (the spline rounds them).
+        The gradient is unit length only to that accuracy: normalize it for a contact normal.
+        Pure CasADi, callable from SX and MX graphs (a ``never_inline`` call node).
     ``"coal"``
         ``casadi.Callback`` on the exact field: exact distance, exact Jacobian (the outward
         normal from the witness point) and the exact piecewise Hessian (0 on faces,
         ``(I - u u' - e e')/d`` near edges, ``(I - u u')/d`` near vertices). Only C0 across
         triangle boundaries: the normal of a faceted mesh jumps from face to face.
 
-The comparison inside Ipopt (``tests/benchmarks/test_bench_sdf.py``) is what made ``"bspline"``
-the default.
+Inside Ipopt (``tests/benchmarks/test_bench_sdf.py``: fingertip-sphere centres constrained to the
+offset surface ``sdf = 1 cm`` of the mustard bottle, 40 starts per task) the B-spline back end
+converged in every case, 3-6x faster than the Callback, and reached the exact optimum more often
+(projection 100% vs 90%; sliding around the object 92% vs 78-88%), hence the default.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from functools import cached_property
 
 import casadi as ca
@@ -48,6 +53,7 @@ _MIN_CURVATURE_RADIUS = 1e-4  # m: the Hessian near an edge/vertex is capped at 
 _PAD = 8  # grid cells of linear continuation before the B-spline prefilter (its boundary effect decays 0.27^cell)
 
 
+@dataclasses.dataclass(frozen=True)
 class FieldQuery:
     """Result of :meth:`MeshDistanceField.query` (arrays over the n query points).
 
@@ -61,11 +67,12 @@ class FieldQuery:
     edge_direction : (n, 3) unit edge direction where ``feature == 1`` (else 0)
     """
 
-    __slots__ = ("distance", "normal", "closest", "triangle", "feature", "edge_direction")
-
-    def __init__(self, distance, normal, closest, triangle, feature, edge_direction):
-        self.distance, self.normal, self.closest = distance, normal, closest
-        self.triangle, self.feature, self.edge_direction = triangle, feature, edge_direction
+    distance: np.ndarray
+    normal: np.ndarray
+    closest: np.ndarray
+    triangle: np.ndarray
+    feature: np.ndarray
+    edge_direction: np.ndarray
 
     def hessian(self) -> np.ndarray:
         """(n, 3, 3) Hessian of the signed distance (exact for the piecewise field, capped near it)."""
@@ -157,6 +164,8 @@ class MeshDistanceField:
         if len(v_rows):
             corner = np.argmax(bary[v_rows], axis=1)
             pseudo[v_rows] = self.vertex_normals[self.faces[tri[v_rows], corner]]
+        degenerate = np.linalg.norm(pseudo, axis=1) < 1e-12  # a zero-thickness fold: use the face
+        pseudo[degenerate] = self.face_normals[tri[degenerate]]
         offset = p - closest
         length = np.linalg.norm(offset, axis=1)
         sign = np.where(dot(offset, pseudo) < 0, -1.0, 1.0)
@@ -176,7 +185,8 @@ def _vertex_pseudonormals(tri, faces, face_normals, n_vertices):
         cos = dot(u, v) / (np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1))
         angle = np.arccos(np.clip(cos, -1.0, 1.0))
         np.add.at(normals, faces[:, k], angle[:, None] * face_normals)
-    return normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    return normals / np.where(length > 0, length, 1.0)  # unreferenced vertices keep a zero normal
 
 
 def _edge_pseudonormals(faces, face_normals):

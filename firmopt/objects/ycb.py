@@ -93,7 +93,9 @@ def ycb(
     surface_file = ycb_surface_file(name, root)
     folder = _folder(name, root)
     if collision is None:
-        pieces = sorted((folder / "collisions").glob("*.obj"), key=lambda p: [int(t) for t in re.findall(r"\d+", p.stem)])
+        pieces = sorted(
+            (folder / "collisions").glob("*.obj"), key=lambda p: [int(t) for t in re.findall(r"\d+", p.stem)]
+        )
         collision = tuple(pieces) if pieces else "coacd"
     if mass is None and density is None:
         mass = YCB_MASSES.get(folder.name)

@@ -141,7 +141,9 @@ def test_bench_sdf_backends_inside_ipopt(benchmark, mustard, backend, hessian, t
         targets = on + mustard.normal(on) * rng.uniform(0.02, 0.04, (40, 1))
         far = mustard.closest_point(-targets)  # the antipodal side through the centre of mass
         inits = far + TIP_RADIUS * mustard.normal(far)
-    rows = benchmark.pedantic(solve_on_offset_surface, args=(f, inits, targets, TIP_RADIUS, hessian), rounds=1, iterations=1)
+    rows = benchmark.pedantic(
+        solve_on_offset_surface, args=(f, inits, targets, TIP_RADIUS, hessian), rounds=1, iterations=1
+    )
     ok, iters, times, xs = zip(*rows)
     xs = np.array(xs)
     on_surface = np.abs(mustard.signed_distance(xs) - TIP_RADIUS) < 5e-4
