@@ -294,12 +294,17 @@ def bspline_sdf(
     inner_hi = lo + h * (np.asarray(shape) - 2)
     x = ca.MX.sym("x", 3)
     spline = ca.bspline(x, ca.DM(coef.ravel(order="F")), knots, [3, 3, 3], 1, {})
-    value_and_gradient = ca.Function(f"{name}_grid", [x], [spline, ca.gradient(spline, x)])
+    value = ca.Function(f"{name}_grid", [x], [spline])
+    value_and_gradient = ca.Function(f"{name}_grid_grad", [x], [spline, ca.gradient(spline, x)])
     p = ca.MX.sym("p", 3)
     q = ca.fmin(ca.fmax(p, ca.DM(inner_lo)), ca.DM(inner_hi))
-    value, gradient = value_and_gradient(q)
-    extrapolated = value + ca.dot(gradient, p - q)
-    return ca.Function(name, [p], [extrapolated], ["p"], ["sdf"], {"never_inline": True})
+    boundary_value, boundary_gradient = value_and_gradient(q)
+    extrapolated = boundary_value + ca.dot(boundary_gradient, p - q)
+    # short-circuit branch: inside the box neither the value nor its derivatives pay for the
+    # extrapolation's extra derivative level (3-4x cheaper gradient and Hessian); C1 at the face
+    inside = ca.sumsqr(p - q) == 0
+    sdf = ca.if_else(inside, value(p), extrapolated, True)
+    return ca.Function(name, [p], [sdf], ["p"], ["sdf"], {"never_inline": True})
 
 
 # -- the Callback back ends ----------------------------------------------------------------------
