@@ -241,7 +241,11 @@ class _UnionSurface:
 
     Distances for *ranking* fingertip candidates come from Coal (BVH, ~40 us a point, within ~2e-5
     of the exact distance in file units); the chosen fingertips are projected exactly with trimesh.
-    Inside/outside comes from the grown pieces' half-spaces (inside the union iff inside a piece).
+    Inside/outside comes from the grown pieces' half-spaces (inside the union iff inside a piece),
+    which is exact whatever the quality of the union's triangles. (Not a
+    :class:`firmopt.objects.Mesh` yet: its constructor re-merges vertices closer than 1e-8, which
+    opens the union's sub-nanometre edges, and its distance field divides by zero on the union's
+    needle triangles.)
     """
 
     path: Path
@@ -521,75 +525,78 @@ def _import_file(path: Path, code: str, records: np.ndarray, hand: DexGraspNetHa
     if not valid:
         return []
     # fingertip = the candidate with the smallest signed distance (in file units: mesh frame / scale)
-    unit = [[c / s for c in cands] for _, _, _, s, cands in valid]
-    flat = np.concatenate([c for tips in unit for c in tips])
-    ranking = surface.ranking_distance(flat)
-    chosen, start = [], 0
-    for tips in unit:
-        row = []
-        for c in tips:
-            row.append(int(np.argmin(ranking[start:start + len(c)])))
-            start += len(c)
-        chosen.append(row)
-    tips_unit = np.array([[c[j] for c, j in zip(tips, row)] for tips, row in zip(unit, chosen)])
-    shape = tips_unit.shape
+    flat = [c / s for _, _, _, s, cands in valid for c in cands]  # per (record, finger)
+    ranking = np.split(surface.ranking_distance(np.concatenate(flat)), np.cumsum([len(c) for c in flat])[:-1])
+    chosen_flat = [int(np.argmin(r)) for r in ranking]
+    shape = (len(valid), len(hand.frame_ids))
+    tips_unit = np.array([c[j] for c, j in zip(flat, chosen_flat)]).reshape(shape + (3,))
+    chosen = np.array(chosen_flat).reshape(shape).tolist()
     closest, sd_unit, n_out = surface.project(tips_unit.reshape(-1, 3))
-    closest, sd_unit, n_out = closest.reshape(shape), sd_unit.reshape(shape[:2]), n_out.reshape(shape)
-    names = np.array(FINGERTIP_LINKS)
+    closest, sd_unit, n_out = closest.reshape(shape + (3,)), sd_unit.reshape(shape), n_out.reshape(shape + (3,))
     out = []
-    for (k, q, palm, s, _), row, tips, cl, sd, nrm in zip(valid, chosen, tips_unit, closest, sd_unit, n_out):
-        dist = sd * s
-        touching = np.abs(dist) <= tol
-        if not touching.any():
-            report.skipped(Skip(str(path), k, obj, SKIP_NO_CONTACT,
-                                f"fingertip distances {np.round(dist * 1000, 1).tolist()} mm, contact_tol {tol * 1000:g} mm"))
-            continue
-        off = names[~touching].tolist()
-        if off and off_surface == "drop":
-            report.skipped(Skip(str(path), k, obj, SKIP_OFF_SURFACE,
-                                f"{off} farther than {tol * 1000:g} mm: {np.round(dist[~touching] * 1000, 1).tolist()} mm"))
-            continue
-        keep = touching if off_surface == "omit" else np.ones(len(names), dtype=bool)
+    for r, (k, q, palm, s, _) in enumerate(valid):
         com = s * surface.com  # centre of mass of the scaled object, mesh frame
-        pose = palm.copy()
-        pose[:3, 3] -= com
-        flags = [FLAG_OFF_SURFACE] if off else []
-        out.append(Grasp(
-            contacts=ContactSet(s * cl[keep] - com, -nrm[keep], np.zeros(3)),
-            hand=HAND_ID,
-            q=q,
-            palm_pose=pose,
-            object=obj,
-            contact_names=names[keep].tolist(),
-            provenance={
-                "source": "dexgraspnet",
-                "file": str(path),
-                "index": k,
-                "mesh": str(surface.path),
-                "conversion": {
-                    "hand_model": str(hand.mjcf),
-                    "fk": "pinocchio",
-                    "wrist_euler": "sxyz",
-                    "fingertip": "distal contact candidate with the smallest signed distance",
-                    "surface": "union of the convex pieces (manifold3d), scaled",
-                    "normal": "inward, minus the signed-distance gradient",
-                    "frame": "centre of mass of the scaled union (uniform density)",
-                    "com_in_mesh_frame": com,
-                    "scale": s,
-                    "contact_tol": tol,
-                    "off_surface": off_surface,
-                },
-            },
-            meta={
-                "scale": s,
-                "joint_names": list(hand.joint_names),
-                "tip_points": s * tips - com,
-                "tip_distance": dist,
-                "tip_candidate": row,
-                "off_surface": off,
-                "flags": flags,
-            },
-            id=f"dexgraspnet/{code}/{k}",
-        ))
-        report.kept(obj, flags)
+        grasp = _grasp(path, code, k, q, palm, com, s, s * tips_unit[r] - com, s * sd_unit[r], s * closest[r] - com,
+                       -n_out[r], chosen[r], hand, surface.path, tol, off_surface, report)
+        if grasp is not None:
+            out.append(grasp)
     return out
+
+
+def _grasp(path, code, k, q, palm, com, s, tips, dist, points, normals, chosen, hand, mesh_path, tol, off_surface,
+           report) -> Grasp | None:
+    """One grasp from its projected fingertips (object frame, metres), or None after counting the skip."""
+    obj_id = f"dexgraspnet:{code}"
+    names = np.array(FINGERTIP_LINKS)
+    touching = np.abs(dist) <= tol
+    if not touching.any():
+        report.skipped(Skip(str(path), k, obj_id, SKIP_NO_CONTACT,
+                            f"fingertip distances {np.round(dist * 1000, 1).tolist()} mm, contact_tol {tol * 1000:g} mm"))
+        return None
+    off = names[~touching].tolist()
+    if off and off_surface == "drop":
+        report.skipped(Skip(str(path), k, obj_id, SKIP_OFF_SURFACE,
+                            f"{off} farther than {tol * 1000:g} mm: {np.round(dist[~touching] * 1000, 1).tolist()} mm"))
+        return None
+    keep = touching if off_surface == "omit" else np.ones(len(names), dtype=bool)
+    pose = palm.copy()
+    pose[:3, 3] -= com
+    flags = [FLAG_OFF_SURFACE] if off else []
+    report.kept(obj_id, flags)
+    return Grasp(
+        contacts=ContactSet(points[keep], normals[keep], np.zeros(3)),
+        hand=HAND_ID,
+        q=q,
+        palm_pose=pose,
+        object=obj_id,
+        contact_names=names[keep].tolist(),
+        provenance={
+            "source": "dexgraspnet",
+            "file": str(path),
+            "index": k,
+            "mesh": str(mesh_path),
+            "conversion": {
+                "hand_model": str(hand.mjcf),
+                "fk": "pinocchio",
+                "wrist_euler": "sxyz",
+                "fingertip": "distal contact candidate with the smallest signed distance",
+                "surface": f"union of the convex pieces grown by {CRACK_CLOSING:g} of the extent (manifold3d), scaled",
+                "normal": "inward, minus the signed-distance gradient",
+                "frame": "centre of mass of the scaled solid (uniform density)",
+                "com_in_mesh_frame": com,
+                "scale": s,
+                "contact_tol": tol,
+                "off_surface": off_surface,
+            },
+        },
+        meta={
+            "scale": s,
+            "joint_names": list(hand.joint_names),
+            "tip_points": tips,
+            "tip_distance": dist,
+            "tip_candidate": list(chosen),
+            "off_surface": off,
+            "flags": flags,
+        },
+        id=f"dexgraspnet/{code}/{k}",
+    )
