@@ -1,0 +1,145 @@
+"""Independent feasibility checks of a synthesized grasp (not Ipopt's own verdict).
+
+Everything is recomputed from the joint angles and the palm pose with other code than the NLP's:
+Pinocchio forward kinematics (not the CasADi FK), the object's exact signed distance and
+projection (not the CasADi SDF), Coal distances between every hand shape and the object and
+between the self-collision pairs (not the NLP's callbacks). The contacts of the grasp record are
+the projections of the fingertip sphere centres onto the object with the inward surface normals,
+the true contacts a certificate needs (DESIGN.md section 4b).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["FeasibilityReport", "check_grasp", "SURFACE_TOL", "LIMIT_TOL"]
+
+#: How far (m) a fingertip sphere may float above the surface and still count as in contact.
+SURFACE_TOL = 2e-4
+#: Joint-limit tolerance (rad).
+LIMIT_TOL = 1e-6
+#: Slack (m) on the clearance and penetration bounds (solver round-off).
+DIST_TOL = 2e-4
+
+
+@dataclass(frozen=True)
+class FeasibilityReport:
+    """What :func:`check_grasp` measured.
+
+    Attributes
+    ----------
+    contact_points, contact_normals : (n_tips, 3)
+        Projections of the sphere centres onto the object and inward normals (object frame).
+    tip_gaps : (n_tips,)
+        Signed distance of each contact sphere to the object (m; negative = penetration).
+    shape_distances : (n_shapes,)
+        Coal signed distance of every non-fingertip hand shape to the object.
+    self_distances : (n_pairs,)
+        Coal signed distances of the self-collision pairs.
+    table_clearance : float
+        Lowest hand point above the table (inf without a table).
+    failed : tuple of str
+        The violated conditions (empty when feasible).
+    """
+
+    contact_points: np.ndarray
+    contact_normals: np.ndarray
+    tip_gaps: np.ndarray
+    shape_distances: np.ndarray
+    self_distances: np.ndarray
+    table_clearance: float
+    failed: tuple[str, ...] = field(default=())
+
+    @property
+    def feasible(self) -> bool:
+        return not self.failed
+
+    def to_dict(self) -> dict:
+        return {
+            "tip_gaps": self.tip_gaps.tolist(),
+            "min_shape_distance": float(self.shape_distances.min(initial=np.inf)),
+            "min_self_distance": float(self.self_distances.min(initial=np.inf)),
+            "table_clearance": self.table_clearance,
+            "failed": list(self.failed),
+        }
+
+
+def _lowest_point(hand, placements) -> float:
+    low = np.inf
+    for k, s in enumerate(hand.collision_shapes):
+        c, R = placements.shape_positions[k], placements.shape_rotations[k]
+        if s.kind == "sphere":
+            z = c[2] - s.size[0]
+        elif s.kind in ("capsule", "cylinder"):
+            r, length = s.size
+            z = min(c[2] + sgn * 0.5 * length * R[2, 2] for sgn in (-1.0, 1.0)) - r
+        else:
+            z = c[2] - float(np.sum(0.5 * np.asarray(s.size) * np.abs(R[2, :])))
+        low = min(low, z)
+    return float(low)
+
+
+def check_grasp(
+    hand,
+    obj,
+    q: np.ndarray,
+    palm_pose: np.ndarray,
+    d_min: float = 0.002,
+    d_pen: float = 0.002,
+    self_margin: float = 0.0,
+    table_height: float | None = None,
+) -> FeasibilityReport:
+    """Check a hand configuration against the synthesis constraints with independent code.
+
+    Conditions: joint limits; every contact sphere touches the object (gap in
+    ``[-d_pen, SURFACE_TOL]``); hand shapes not on a fingertip link at least ``d_min`` from the
+    object, shapes on a fingertip link not penetrating; self-collision pairs at least
+    ``self_margin`` apart; everything above the table. Distances get a slack of ``DIST_TOL``.
+    """
+    from firmopt.objects import HandObjectDistance
+    from firmopt.robots import forward_kinematics, pair_distances
+
+    failed = []
+    q = np.asarray(q, dtype=float)
+    bad = np.flatnonzero((q < hand.lower - LIMIT_TOL) | (q > hand.upper + LIMIT_TOL))
+    if bad.size:
+        failed.append(f"joint limits ({', '.join(hand.actuated_joint_names[k] for k in bad)})")
+    P = forward_kinematics(hand, hand.data(), np.clip(q, hand.lower, hand.upper), palm_pose=palm_pose, check_limits=False)
+    radii = np.array([t.radius for t in hand.fingertips])
+    centre_sdf = obj.signed_distance(P.tips)
+    gaps = centre_sdf - radii
+    outward = obj.normal(P.tips)
+    points = P.tips - centre_sdf[:, None] * outward
+    if np.any(gaps > SURFACE_TOL):
+        names = [hand.fingertips[k].name for k in np.flatnonzero(gaps > SURFACE_TOL)]
+        failed.append(f"fingertip off the surface ({', '.join(names)}: {1000 * gaps.max():.2f} mm)")
+    if np.any(gaps < -d_pen - DIST_TOL):
+        failed.append(f"fingertip penetration ({-1000 * gaps.min():.2f} mm > {1000 * d_pen:.2f} mm)")
+
+    others = [k for k, s in enumerate(hand.collision_shapes) if not s.is_fingertip]
+    shape_d = np.zeros(0)
+    if others:
+        dist = HandObjectDistance([hand.collision_shapes[k].geometry for k in others], obj, cutoff=None)
+        shape_d = dist(positions=P.shape_positions[others], rotations=P.shape_rotations[others]).distance
+        tip_joints = {hand.model.frames[hand.model.getFrameId(t.frame)].parentJoint for t in hand.fingertips}
+        on_tip = np.array([
+            hand.model.frames[hand.model.getFrameId(hand.collision_shapes[k].frame)].parentJoint in tip_joints
+            for k in others
+        ])
+        need = np.where(on_tip, 0.0, d_min) - DIST_TOL
+        if np.any(shape_d < need):
+            worst = int(np.argmin(shape_d - need))
+            failed.append(f"hand-object collision ({hand.collision_shapes[others[worst]].name}: {1000 * shape_d[worst]:.2f} mm)")
+    self_d = pair_distances(hand, P) if hand.self_collision_pairs else np.zeros(0)
+    if self_d.size and np.any(self_d < self_margin - DIST_TOL):
+        i, j = hand.self_collision_pairs[int(np.argmin(self_d))]
+        failed.append(f"self-collision ({hand.collision_shapes[i].name}/{hand.collision_shapes[j].name}: "
+                      f"{1000 * self_d.min():.2f} mm)")
+    clearance = np.inf
+    if table_height is not None:
+        clearance = _lowest_point(hand, P) - table_height
+        if clearance < -DIST_TOL:
+            failed.append(f"below the table ({1000 * clearance:.2f} mm)")
+    return FeasibilityReport(points, -outward, gaps, shape_d, self_d, float(clearance), tuple(failed))

@@ -1,0 +1,663 @@
+"""Risk-sensitive grasp synthesis as a declarative CasADi program solved by Ipopt.
+
+The paper's problem ``prob:rsrgs``: find a palm pose and joint angles whose fingertips touch the
+object and whose grasp keeps force closure in the adverse tail of the friction prior. As in
+FRoGGeR, force closure enters the NLP through the *lifted* min-weight LP: the weights ``alpha``
+and the min weight ``l`` are decision variables with ``W(mu) alpha = 0``, ``1'alpha = 1``,
+``alpha >= l``, and ``l`` is maximized. The objectives (chosen by name):
+
+``"min_weight"``
+    FRoGGeR's ``l_star`` at ``mu_nom`` (the baseline).
+``"risk_min_weight"``
+    the paper's ``l_star^(beta)``: the same program at the risk-adjusted friction ``v_beta``.
+``"risk_l1"``
+    ours: the largest L1 ball (torques scaled by the object's size) inscribed in the wrench
+    space at ``v_beta``, ``max r  s.t.  r d_k in conv W(v_beta)`` for the 12 directions ``d_k``
+    (a lower bound of ``eps_beta`` up to the scale; it keeps depending on ``mu`` where ``l_star``
+    saturates at ``1/m`` because the normals balance). Solved after a ``risk_min_weight`` phase
+    that makes the grasp force-closed, warm-started from ray-shooting LPs.
+
+Decision variables: the palm position (3) and a quaternion (4, unit norm as a constraint: a
+well-posed, singularity-free parameterization of SO(3)), the actuated joint angles, the weights.
+Contacts: every fingertip contact sphere on the object (signed distance of its centre = radius,
+down to ``d_pen`` of penetration), the contact normal from the SDF gradient, the contact point
+the projection of the centre. Collision: Coal signed distances between the hand's other shapes
+and the object (``>= d_min``; ``>= 0`` for shapes on a fingertip's link) and between the hand's
+self-collision pairs, exact Jacobians from witness points; an optional table plane. Every
+expression is built once per problem and compiled; solving again only changes the numbers.
+
+Users add their own terms before :meth:`GraspSynthesis.solve`, CasADi ``Opti`` style::
+
+    prob = GraspSynthesis(hand, obj, prior=fo.friction.ADVERSE, beta=0.9)
+    prob.subject_to(prob.palm_position[2] >= 0.02)      # palm above the object's centre
+    prob.minimize(1e-2 * casadi.sumsqr(prob.q - hand.q_open))
+    result = prob.solve(seed=0)
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import casadi as ca
+import numpy as np
+
+from firmopt.certificate import Certificate, certify
+from firmopt.friction import NOMINAL, Prior, check_beta, parse_prior
+from firmopt.grasp import Grasp
+from firmopt.solvers.ipopt_ import NLPResult, ipopt_solver, solve_nlp
+from firmopt.wrench import ContactSet, check_mu
+
+from .checks import FeasibilityReport, check_grasp
+from .samplers import SamplerConfig, sample_initial, sampler_for
+
+__all__ = ["GraspSynthesis", "SynthesisResult", "AttemptRecord", "OBJECTIVES", "STATUSES"]
+
+OBJECTIVES = ("min_weight", "risk_min_weight", "risk_l1")
+STATUSES = ("converged", "infeasible", "budget_exhausted", "error")
+
+
+@dataclass(frozen=True)
+class AttemptRecord:
+    """One sampled initial condition and what became of it."""
+
+    attempt: int
+    nlp_status: str
+    iterations: int
+    wall_time: float
+    accepted: bool
+    failed_checks: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class SynthesisResult:
+    """Outcome of :meth:`GraspSynthesis.solve`.
+
+    Attributes
+    ----------
+    status : str
+        ``"converged"`` (an accepted grasp), ``"infeasible"`` (every attempt failed its checks),
+        ``"budget_exhausted"`` (the time limit stopped the attempts) or ``"error"``.
+    grasp : Grasp or None
+        The accepted grasp (contacts and inward normals in the object frame, q, palm pose).
+    certificate : Certificate or None
+        Its certificate under the problem's prior and beta (computed post hoc at the true contacts).
+    checks : FeasibilityReport or None
+        The independent feasibility check of the accepted grasp.
+    attempts : int
+    iterations : int
+        Ipopt iterations over all attempts.
+    wall_time : float
+        Seconds, all attempts included.
+    log : tuple of AttemptRecord
+    seed : int
+    message : str
+    """
+
+    status: str
+    grasp: Grasp | None
+    certificate: Certificate | None
+    checks: FeasibilityReport | None
+    attempts: int
+    iterations: int
+    wall_time: float
+    log: tuple[AttemptRecord, ...]
+    seed: int
+    message: str = ""
+
+    @property
+    def success(self) -> bool:
+        return self.status == "converged"
+
+
+def _quat_to_rot(q):
+    """Rotation matrix of the (normalized) quaternion ``q = (w, x, y, z)``."""
+    q = q / ca.sqrt(ca.sumsqr(q) + 1e-12)
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return ca.vertcat(
+        ca.horzcat(1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        ca.horzcat(2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        ca.horzcat(2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )
+
+
+def _rot_to_quat(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
+    tr = np.trace(R)
+    if tr > 0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * math.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q = np.zeros(4)
+        q[0] = (R[k, j] - R[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (R[j, i] + R[i, j]) / s
+        q[1 + k] = (R[k, i] + R[i, k]) / s
+    q = np.asarray(q, dtype=float)
+    return q / np.linalg.norm(q)
+
+
+def quat_rotation(q: np.ndarray) -> np.ndarray:
+    """Numeric rotation matrix of a quaternion (normalized first)."""
+    return np.asarray(ca.DM(_quat_to_rot(ca.DM(q))), dtype=float)
+
+
+def _wrench_function(n_tips: int, n_edges: int) -> ca.Function:
+    """SX function (centres, sdf values, sdf gradients, mu, reference axes) -> (W, points, normals).
+
+    Contact point = centre projected onto the surface, inward normal = -gradient (normalized),
+    tangents from the reference axis (fixed per solve, so they vary smoothly with the normal).
+    """
+    c = ca.SX.sym("c", 3, n_tips)
+    d = ca.SX.sym("d", n_tips)
+    g = ca.SX.sym("g", 3, n_tips)
+    mu = ca.SX.sym("mu")
+    a = ca.SX.sym("a", 3, n_tips)
+    ang = 2.0 * np.pi * np.arange(n_edges) / n_edges
+    cols, points, normals = [], [], []
+    for i in range(n_tips):
+        gi = g[:, i] / ca.sqrt(ca.sumsqr(g[:, i]) + 1e-16)
+        p = c[:, i] - d[i] * gi
+        n = -gi
+        tx = a[:, i] - ca.dot(a[:, i], n) * n
+        tx = tx / ca.sqrt(ca.sumsqr(tx) + 1e-16)
+        ty = ca.cross(n, tx)
+        for th in ang:
+            f = n + mu * (math.cos(th) * tx + math.sin(th) * ty)
+            cols.append(ca.vertcat(f, ca.cross(p, f)))
+        points.append(p)
+        normals.append(n)
+    return ca.Function(
+        "grasp_wrenches", [c, d, g, mu, a], [ca.horzcat(*cols), ca.horzcat(*points), ca.horzcat(*normals)],
+        ["c", "d", "g", "mu", "a"], ["W", "points", "normals"], {"cse": True},
+    )
+
+
+class GraspSynthesis:
+    """A grasp-synthesis problem for one hand and one object (see the module docstring).
+
+    Parameters
+    ----------
+    hand : firmopt.robots.Hand or str
+    obj : firmopt.objects.Object or str
+    prior : Prior or str
+        Friction prior of the risk objectives and of the certificate.
+    beta : float
+        Confidence level in (0, 1).
+    objective : {"min_weight", "risk_min_weight", "risk_l1"}
+    n_edges : int
+        Friction-cone edges (also of the certificate).
+    mu_nom : float
+        Nominal friction (the ``min_weight`` objective and ``eps_nom``).
+    d_min : float
+        Clearance (m) between the object and hand shapes not on a fingertip link.
+    d_pen : float
+        Largest fingertip penetration (m) of a contact sphere into the object.
+    self_margin : float
+        Clearance (m) of the self-collision pairs.
+    table_height : float, optional
+        z (object frame) of a table plane every hand shape must stay above.
+    sampler : SamplerConfig, optional
+        Initial-condition settings (default: the hand's, :data:`problems.samplers.HAND_SAMPLERS`).
+    ipopt_options : dict, optional
+        Overrides of :data:`firmopt.solvers.ipopt_.DEFAULT_IPOPT_OPTIONS`.
+    sdf_backend : str, optional
+        Mesh SDF back end (``obj.casadi_sdf(backend)``).
+    accept_l_star : float
+        Smallest normalized min weight ``m l_star`` (at ``mu_nom``) accepted as force-closed.
+    qp_solver : str
+        Back end of the post-hoc certificate.
+    """
+
+    def __init__(
+        self,
+        hand: Any,
+        obj: Any,
+        prior: Prior | str = NOMINAL,
+        beta: float = 0.9,
+        objective: str = "risk_min_weight",
+        n_edges: int = 8,
+        mu_nom: float = 0.7,
+        d_min: float = 0.002,
+        d_pen: float = 0.002,
+        self_margin: float = 0.0,
+        table_height: float | None = None,
+        sampler: SamplerConfig | None = None,
+        ipopt_options: dict | None = None,
+        sdf_backend: str | None = None,
+        accept_l_star: float = 1e-3,
+        qp_solver: str = "proxsuite",
+    ):
+        import firmopt.objects as objects
+        import firmopt.robots as robots
+
+        self.hand = robots.load(hand) if isinstance(hand, str) else hand
+        self.obj = objects.get(obj) if isinstance(obj, str) else obj
+        if not isinstance(self.hand, robots.Hand):
+            raise ValueError(f"hand must be a firmopt.robots.Hand or a hand name, got {type(hand).__name__}")
+        if not isinstance(self.obj, objects.Object):
+            raise ValueError(f"obj must be a firmopt.objects.Object or an object name, got {type(obj).__name__}")
+        self.prior = parse_prior(prior)
+        self.beta = check_beta(beta)
+        if objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+        self.objective = objective
+        if int(n_edges) != n_edges or n_edges < 3:
+            raise ValueError(f"n_edges must be an integer >= 3, got {n_edges!r}")
+        self.n_edges = int(n_edges)
+        self.mu_nom = check_mu(mu_nom, "mu_nom")
+        for name, value in (("d_min", d_min), ("d_pen", d_pen), ("self_margin", self_margin)):
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite distance >= 0 m, got {value!r}")
+        self.d_min, self.d_pen, self.self_margin = float(d_min), float(d_pen), float(self_margin)
+        self.table_height = None if table_height is None else float(table_height)
+        self.sampler = sampler_for(self.hand.name) if sampler is None else sampler
+        self.ipopt_options = dict(ipopt_options or {})
+        self.sdf_backend = sdf_backend
+        self.accept_l_star = float(accept_l_star)
+        self.qp_solver = qp_solver
+        self.v_beta = self.prior.cvar(self.beta)
+        #: friction at which the objective's wrench space is built
+        self.mu_objective = self.mu_nom if objective == "min_weight" else self.v_beta
+        self._check_span()
+        self._user_constraints: list[tuple[ca.MX, np.ndarray, np.ndarray]] = []
+        self._user_costs: list[ca.MX] = []
+        self._compiled: dict[Any, Any] = {}
+        self._verbose = False
+        self._declare()
+
+    # ------------------------------------------------------------------ declaration
+    def _check_span(self) -> None:
+        width = float(np.min(self.obj.extents))
+        if width > self.hand.max_aperture:
+            raise ValueError(
+                f"object {self.obj.id!r} is {1000 * width:.0f} mm across at its narrowest, more than hand "
+                f"{self.hand.name!r} can span ({1000 * self.hand.max_aperture:.0f} mm)"
+            )
+
+    def _declare(self) -> None:
+        hand, n_tips = self.hand, self.hand.n_tips
+        self.m = n_tips * self.n_edges
+        #: decision variables (MX symbols)
+        self.palm_position = ca.MX.sym("palm_position", 3)
+        self.palm_quaternion = ca.MX.sym("palm_quaternion", 4)
+        self.q = ca.MX.sym("q", hand.n_act)
+        self.alpha = ca.MX.sym("alpha", self.m)
+        self.l = ca.MX.sym("l")
+        #: parameters: the objective's friction and the tangent reference axes
+        self.mu = ca.MX.sym("mu")
+        self._axes = ca.MX.sym("axes", 3, n_tips)
+
+        R = _quat_to_rot(self.palm_quaternion)
+        self.palm_rotation = R
+        T = ca.vertcat(ca.horzcat(R, self.palm_position), ca.DM([[0, 0, 0, 1]]))
+        tips, _, shape_p, shape_R = hand.casadi_fk()(T, self.q)
+        self.tips = tips
+        sdf = self.obj.casadi_sdf(self.sdf_backend)
+        p_sym = ca.MX.sym("p", 3)
+        sdf_grad = ca.Function("sdf_grad", [p_sym], [sdf(p_sym), ca.gradient(sdf(p_sym), p_sym)])
+        d, g = [], []
+        for i in range(n_tips):
+            di, gi = sdf_grad(tips[:, i])
+            d.append(di)
+            g.append(gi)
+        self.tip_sdf = ca.vertcat(*d)
+        W, points, normals = _wrench_function(n_tips, self.n_edges)(tips, self.tip_sdf, ca.horzcat(*g), self.mu, self._axes)
+        #: contact points (3 x n_tips), inward normals, primitive wrenches (6 x m) at ``mu``
+        self.contact_points, self.normals, self.W = points, normals, W
+        self._shape_p, self._shape_R = shape_p, shape_R
+
+    @property
+    def variables(self) -> dict[str, ca.MX]:
+        """The decision variables by name."""
+        return {"palm_position": self.palm_position, "palm_quaternion": self.palm_quaternion, "q": self.q,
+                "alpha": self.alpha, "l": self.l}
+
+    def subject_to(self, expr: ca.MX, lower: Any = None, upper: Any = None) -> None:
+        """Add a constraint: a CasADi relation (``a <= b``, ``a >= b``, ``a == b``) of the problem's
+        symbols, or ``lower <= expr <= upper``. Must be called before :meth:`solve` compiles the
+        problem (later calls recompile it)."""
+        if lower is None and upper is None:
+            if not isinstance(expr, ca.MX) or expr.n_dep() != 2 or not (
+                expr.is_op(ca.OP_LE) or expr.is_op(ca.OP_LT) or expr.is_op(ca.OP_EQ)
+            ):
+                raise ValueError("subject_to needs a relation (a <= b, a >= b, a == b) or explicit lower/upper bounds")
+            lhs, rhs = expr.dep(0), expr.dep(1)
+            e = lhs - rhs
+            lo = 0.0 if expr.is_op(ca.OP_EQ) else -np.inf
+            self._add_constraint(e, lo, 0.0)
+            return
+        e = ca.MX(expr)
+        lo = -np.inf if lower is None else lower
+        up = np.inf if upper is None else upper
+        self._add_constraint(e, lo, up)
+
+    def _add_constraint(self, e: ca.MX, lo: Any, up: Any) -> None:
+        e = ca.vec(e)
+        n = e.shape[0]
+        lo = np.broadcast_to(np.asarray(lo, dtype=float), (n,)).copy()
+        up = np.broadcast_to(np.asarray(up, dtype=float), (n,)).copy()
+        if np.any(lo > up):
+            raise ValueError("constraint lower bound exceeds its upper bound")
+        self._user_constraints.append((e, lo, up))
+        self._compiled.clear()
+
+    def minimize(self, expr: ca.MX) -> None:
+        """Add a scalar cost term (minimized together with the objective)."""
+        e = ca.MX(expr)
+        if e.numel() != 1:
+            raise ValueError(f"a cost term must be scalar, got shape {e.shape}")
+        self._user_costs.append(e)
+        self._compiled.clear()
+
+    # ------------------------------------------------------------------ compilation
+    def _collision_terms(self):
+        """Coal distances (hand shapes vs object, self-collision pairs) as CasADi callbacks."""
+        from firmopt.objects import HandObjectDistance
+
+        hand = self.hand
+        tip_joints = {hand.model.frames[hand.model.getFrameId(t.frame)].parentJoint for t in hand.fingertips}
+        others = [k for k, s in enumerate(hand.collision_shapes) if not s.is_fingertip]
+        terms = []
+        if others:
+            dist = HandObjectDistance([hand.collision_shapes[k].geometry for k in others], self.obj,
+                                      cutoff=max(0.02, 2 * self.d_min))
+            self._compiled.setdefault("keepalive", []).append(dist)  # CasADi does not own Python callbacks
+            sp = ca.horzcat(*[self._shape_p[:, k] for k in others])
+            sR = ca.horzcat(*[self._shape_R[:, 3 * k:3 * k + 3] for k in others])
+            lo = np.array([
+                0.0 if hand.model.frames[hand.model.getFrameId(hand.collision_shapes[k].frame)].parentJoint in tip_joints
+                else self.d_min for k in others
+            ])
+            terms.append((dist.casadi_function()(sp, sR), lo, np.full(len(others), np.inf)))
+        pairs = self._self_collision_term()
+        if pairs is not None:
+            terms.append(pairs)
+        if self.table_height is not None:
+            terms.append(self._table_term())
+        return terms
+
+    def _run_attempt(self, x0: np.ndarray, p: np.ndarray, phase: str) -> NLPResult:
+        """Fast (SX) solve; if only collisions fail the independent check, the exact (Coal) phase
+        re-solves from there."""
+        solver, lbx, ubx, lbg, ubg = self._compile(phase)
+        nlp = solve_nlp(solver, x0, p, lbx, ubx, lbg, ubg)
+        if nlp.status == "error":
+            return nlp
+        T, q = self._unpack(nlp.x)
+        report = check_grasp(self.hand, self.obj, np.clip(q, self.hand.lower, self.hand.upper), T, d_min=self.d_min,
+                             d_pen=self.d_pen, self_margin=self.self_margin, table_height=self.table_height)
+        collisions = [f for f in report.failed if "collision" in f]
+        if not collisions or len(collisions) < len(report.failed):
+            return nlp
+        solver, lbx, ubx, lbg, ubg = self._compile(phase, exact=True)
+        exact = solve_nlp(solver, nlp.x, p, lbx, ubx, lbg, ubg)
+        if exact.status == "error":
+            return nlp
+        return NLPResult(exact.x, exact.f, exact.g, exact.status, exact.return_status,
+                         nlp.iterations + exact.iterations, nlp.wall_time + exact.wall_time)
+
+    def _self_collision_term(self):
+        try:
+            from firmopt.objects.distance import PairDistance
+        except ImportError:
+            return None
+        hand = self.hand
+        if not hand.self_collision_pairs:
+            return None
+        pd = PairDistance(hand)
+        self._compiled.setdefault("keepalive", []).append(pd)
+        n = len(hand.self_collision_pairs)
+        return pd.casadi_function()(self._shape_p, self._shape_R), np.full(n, self.self_margin), np.full(n, np.inf)
+
+    def _table_term(self):
+        hand = self.hand
+        lows = []
+        for k, s in enumerate(hand.collision_shapes):
+            c = self._shape_p[:, k]
+            z_axis = self._shape_R[:, 3 * k + 2]
+            if s.kind == "sphere":
+                lows.append(c[2] - s.size[0])
+            elif s.kind in ("capsule", "cylinder"):
+                r, length = s.size
+                lows += [c[2] + sgn * 0.5 * length * z_axis[2] - r for sgn in (-1.0, 1.0)]
+            else:
+                half = np.asarray(s.size) / 2.0
+                reach = sum(half[a] * ca.fabs(self._shape_R[2, 3 * k + a]) for a in range(3))
+                lows.append(c[2] - reach)
+        e = ca.vertcat(*lows)
+        return e, np.full(e.shape[0], self.table_height), np.full(e.shape[0], np.inf)
+
+    def _compile(self, phase: str, exact: bool = False):
+        """Build (once) the NLP of a phase: ``"min_weight"`` (l_star at the objective's friction) or
+        ``"l1"`` (the inscribed L1 ball); ``exact`` adds the Coal collision callbacks (otherwise the
+        program is pure SX and expanded for speed)."""
+        key = (phase, exact)
+        if key in self._compiled:
+            return self._compiled[key]
+        hand, n_tips = self.hand, self.hand.n_tips
+        g_terms = [
+            (ca.sumsqr(self.palm_quaternion) - 1.0, np.zeros(1), np.zeros(1)),
+            (self.tip_sdf - ca.DM([t.radius for t in hand.fingertips]), np.full(n_tips, -self.d_pen), np.zeros(n_tips)),
+        ]
+        if phase == "min_weight":
+            extra = ca.vertcat(self.alpha, self.l)
+            g_terms += [
+                (ca.mtimes(self.W, self.alpha), np.zeros(6), np.zeros(6)),
+                (ca.sum1(self.alpha) - 1.0, np.zeros(1), np.zeros(1)),
+                (self.alpha - self.l, np.zeros(self.m), np.full(self.m, np.inf)),
+            ]
+            objective = -self.m * self.l
+            extra_lb = np.concatenate([np.full(self.m, -1.0), [-1.0]])
+            extra_ub = np.concatenate([np.full(self.m, 1.0), [1.0 / self.m]])
+        else:
+            alphas = ca.MX.sym("alphas", self.m, 12)
+            r = ca.MX.sym("r")
+            D = self._l1_directions()
+            extra = ca.vertcat(ca.vec(alphas), r)
+            for k in range(12):
+                g_terms.append((ca.mtimes(self.W, alphas[:, k]) - r * ca.DM(D[:, k]), np.zeros(6), np.zeros(6)))
+            g_terms.append((ca.sum1(alphas).T - 1.0, np.zeros(12), np.zeros(12)))
+            objective = -r / self._l1_scale()
+            extra_lb = np.concatenate([np.zeros(12 * self.m), [-1.0]])
+            extra_ub = np.concatenate([np.ones(12 * self.m), [1.0]])
+        if exact:
+            g_terms += self._collision_terms()
+        elif self.table_height is not None:
+            g_terms.append(self._table_term())
+        g_terms += self._user_constraints
+        objective = objective + sum(self._user_costs, ca.MX(0))
+        x = ca.vertcat(self.palm_position, self.palm_quaternion, self.q, extra)
+        p = ca.vertcat(self.mu, ca.vec(self._axes))
+        g = ca.vertcat(*[t[0] for t in g_terms])
+        lbg = np.concatenate([np.atleast_1d(t[1]) for t in g_terms])
+        ubg = np.concatenate([np.atleast_1d(t[2]) for t in g_terms])
+        reach = float(self.obj.bounding_radius) + 0.35
+        lbx = np.concatenate([np.full(3, -reach), np.full(4, -1.01), self.hand.lower, extra_lb])
+        ubx = np.concatenate([np.full(3, reach), np.full(4, 1.01), self.hand.upper, extra_ub])
+        nlp = {"x": x, "p": p, "f": objective, "g": g}
+        name = f"grasp_{phase}{'_exact' if exact else ''}"
+        try:  # pure-SX graphs evaluate several times faster once expanded
+            solver = ipopt_solver(nlp, name=name, options=self.ipopt_options, verbose=self._verbose, expand=not exact)
+        except RuntimeError:
+            solver = ipopt_solver(nlp, name=name, options=self.ipopt_options, verbose=self._verbose, expand=False)
+        compiled = (solver, lbx, ubx, lbg, ubg)
+        self._compiled[key] = compiled
+        return compiled
+
+    def _l1_scale(self) -> float:
+        """Characteristic length of the L1 ball's torque axes: the object's bounding radius."""
+        return max(float(self.obj.bounding_radius), 1e-3)
+
+    def _l1_directions(self) -> np.ndarray:
+        """The 12 vertex directions of the L1 ball (6 x 12): +-e_i for forces, +-L e_i for torques."""
+        L = self._l1_scale()
+        D = np.zeros((6, 12))
+        for i in range(6):
+            D[i, 2 * i], D[i, 2 * i + 1] = (1.0, -1.0) if i < 3 else (L, -L)
+        return D
+
+    # ------------------------------------------------------------------ solving
+    def _axes_for(self, normals: np.ndarray) -> np.ndarray:
+        """Tangent reference axes (3 x n_tips): the world axis least aligned with each normal."""
+        axes = np.zeros((3, normals.shape[0]))
+        axes[np.argmin(np.abs(normals), axis=1), np.arange(normals.shape[0])] = 1.0
+        return axes
+
+    def _initial_x(self, guess) -> tuple[np.ndarray, np.ndarray]:
+        """x0 of the min-weight phase and the tangent reference axes for an initial guess."""
+        from firmopt.robots import forward_kinematics
+
+        tips = forward_kinematics(self.hand, self.hand.data(), guess.q, palm_pose=guess.palm_pose).tips
+        axes = self._axes_for(self.obj.normal(tips))
+        x0 = np.concatenate([guess.palm_pose[:3, 3], _rot_to_quat(guess.palm_pose[:3, :3]), guess.q,
+                             np.full(self.m, 1.0 / self.m), [0.0]])
+        return x0, axes
+
+    def _unpack(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = self.hand.n_act
+        T = np.eye(4)
+        T[:3, :3] = quat_rotation(x[3:7])
+        T[:3, 3] = x[:3]
+        return T, x[7:7 + n]
+
+    def _l1_warm_start(self, x_mw: np.ndarray, axes: np.ndarray) -> np.ndarray:
+        """x0 of the L1 phase from a min-weight solution: ray-shooting LPs along the 12 directions."""
+        from firmopt.solvers.programs import min_weight, ray_shoot
+
+        W = self._numeric_W(x_mw, axes)
+        D = self._l1_directions()
+        base = min_weight(W, "daqp")
+        a0 = base.weights if base.weights is not None and base.value > 0 else np.full(self.m, 1.0 / self.m)
+        a0 = np.clip(a0, 0.0, None)
+        a0 /= a0.sum()
+        shots = [ray_shoot(W, D[:, k] / np.linalg.norm(D[:, k]), "daqp") for k in range(12)]
+        t = np.array([max(s.t, 0.0) / np.linalg.norm(D[:, k]) for k, s in enumerate(shots)])
+        r0 = float(t.min())
+        alphas = np.zeros((self.m, 12))
+        for k, s in enumerate(shots):
+            if t[k] > 0 and s.found:
+                # r0 d_k = (r0/t_k) (t_k d_k) + (1 - r0/t_k) 0: mix the ray's weights with the origin's
+                sol_w = self._ray_weights(W, D[:, k] * t[k])
+                lam = r0 / t[k]
+                alphas[:, k] = lam * sol_w + (1 - lam) * a0
+            else:
+                alphas[:, k] = a0
+        n = 7 + self.hand.n_act
+        return np.concatenate([x_mw[:n], alphas.ravel(order="F"), [r0]])
+
+    @staticmethod
+    def _ray_weights(W: np.ndarray, point: np.ndarray) -> np.ndarray:
+        from firmopt.solvers.programs import simplex_distance
+
+        shifted = W - point[:, None]
+        return simplex_distance(shifted, "daqp").weights
+
+    def _numeric_W(self, x: np.ndarray, axes: np.ndarray) -> np.ndarray:
+        if "W_num" not in self._compiled:
+            xs = ca.vertcat(self.palm_position, self.palm_quaternion, self.q)
+            self._compiled["W_num"] = ca.Function("W_num", [xs, self.mu, self._axes], [self.W])
+        n = 7 + self.hand.n_act
+        return np.asarray(self._compiled["W_num"](x[:n], self.mu_objective, axes), dtype=float)
+
+    def _make_grasp(self, T: np.ndarray, q: np.ndarray, seed: int, attempt: int, nlp: NLPResult) -> tuple[Grasp, FeasibilityReport]:
+        report = check_grasp(self.hand, self.obj, q, T, d_min=self.d_min, d_pen=self.d_pen,
+                             self_margin=self.self_margin, table_height=self.table_height)
+        contacts = ContactSet(report.contact_points, report.contact_normals)
+        grasp = Grasp(
+            contacts,
+            hand=self.hand.name,
+            q=q,
+            palm_pose=T,
+            object=self.obj.id,
+            contact_names=self.hand.fingertip_names,
+            provenance={
+                "source": "firmopt.problems.GraspSynthesis",
+                "objective": self.objective,
+                "mu_objective": self.mu_objective,
+                "prior": self.prior.to_dict(),
+                "beta": self.beta,
+                "seed": seed,
+                "attempt": attempt,
+                "nlp_status": nlp.status,
+                "iterations": nlp.iterations,
+            },
+            meta={"stand_in": bool(getattr(self.obj, "stand_in", False))},
+            id=f"{self.hand.name}/{self.obj.id}/{self.objective}/seed-{seed}",
+        )
+        return grasp, report
+
+    def solve(self, seed: int = 0, max_attempts: int = 10, time_limit: float | None = None, verbose: bool = False) -> SynthesisResult:
+        """Sample initial conditions and solve until a grasp passes every independent check.
+
+        Parameters
+        ----------
+        seed : int
+            Seeds the sampler (attempt ``k`` uses ``numpy.random.default_rng([seed, k])``): the same
+            seed gives the same result.
+        max_attempts : int
+            Largest number of sampled initial conditions.
+        time_limit : float, optional
+            Wall-clock budget (s) over all attempts (checked between attempts and passed to Ipopt).
+        verbose : bool
+            Print Ipopt's log.
+        """
+        if int(max_attempts) != max_attempts or max_attempts < 1:
+            raise ValueError(f"max_attempts must be an integer >= 1, got {max_attempts!r}")
+        if time_limit is not None and not time_limit > 0:
+            raise ValueError(f"time_limit must be > 0 s, got {time_limit!r}")
+        if int(seed) != seed:
+            raise ValueError(f"seed must be an integer, got {seed!r}")
+        seed = int(seed)
+        if verbose != self._verbose:
+            self._compiled.clear()
+        self._verbose = bool(verbose)
+        t0 = time.perf_counter()
+        log: list[AttemptRecord] = []
+        iterations = 0
+        try:
+            self._compile("min_weight")
+            if self.objective == "risk_l1":
+                self._compile("l1")
+        except Exception as exc:  # a problem that cannot be built is an error status, not a traceback
+            return SynthesisResult("error", None, None, None, 0, 0, time.perf_counter() - t0, (), seed,
+                                   f"could not build the NLP: {type(exc).__name__}: {exc}")
+        for attempt in range(int(max_attempts)):
+            elapsed = time.perf_counter() - t0
+            if time_limit is not None and elapsed >= time_limit:
+                return SynthesisResult("budget_exhausted", None, None, None, attempt, iterations, elapsed,
+                                       tuple(log), seed, f"time limit of {time_limit:g} s reached")
+            rng = np.random.default_rng([seed, attempt])
+            guess = sample_initial(self.hand, self.obj, rng, self.sampler)
+            x0, axes = self._initial_x(guess)
+            p = np.concatenate([[self.mu_objective], axes.ravel(order="F")])
+            nlp = self._run_attempt(x0, p, "min_weight")
+            iterations += nlp.iterations
+            x = nlp.x
+            if self.objective == "risk_l1" and nlp.status != "error":
+                nlp_l1 = self._run_attempt(self._l1_warm_start(x, axes), p, "l1")
+                iterations += nlp_l1.iterations
+                if nlp_l1.status != "error":
+                    nlp, x = nlp_l1, nlp_l1.x
+            T, q = self._unpack(x)
+            q = np.clip(q, self.hand.lower, self.hand.upper)
+            grasp, report = self._make_grasp(T, q, seed, attempt, nlp)
+            cert = None
+            failed = list(report.failed)
+            if not failed:
+                cert = certify(grasp, self.prior, beta=self.beta, mu_nom=self.mu_nom, n_edges=self.n_edges,
+                               qp_solver=self.qp_solver, q_beta_method=None)
+                if not (cert.eps_nom > cert.tol and self.m * cert.l_star >= self.accept_l_star):
+                    failed.append(f"not force-closed at mu_nom (eps_nom {cert.eps_nom:.3g}, m*l_star {self.m * cert.l_star:.3g})")
+            log.append(AttemptRecord(attempt, nlp.status, nlp.iterations, nlp.wall_time, not failed, tuple(failed)))
+            if not failed:
+                return SynthesisResult("converged", grasp, cert, report, attempt + 1, iterations,
+                                       time.perf_counter() - t0, tuple(log), seed, "")
+        reasons = sorted({f.split(" (")[0] for rec in log for f in rec.failed_checks})
+        return SynthesisResult("infeasible", None, None, None, int(max_attempts), iterations, time.perf_counter() - t0,
+                               tuple(log), seed, f"no attempt passed the checks ({'; '.join(reasons)})")
