@@ -55,3 +55,17 @@ def test_errors_are_one_line(tmp_path, capsys, argv, needle):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("firmopt import dexgraspnet: error:") and needle in err
     assert not (tmp_path / "p.jsonl").exists()
+
+
+def test_dispatcher_import_then_certify(tmp_path, capsys):
+    """Through the ``firmopt`` dispatcher: an imported pool is certified as it is."""
+    from firmopt.cli import main
+
+    out = tmp_path / "dgn.jsonl"
+    assert main(["import", "dexgraspnet", str(SAMPLE), "--out", str(out), "--objects", BOTTLE,
+                 "--max-per-object", "3", "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["certify", str(out), "--q-beta", "none", "--out", str(tmp_path / "table")]) == 0
+    text = capsys.readouterr().out
+    assert "nominal" in text and "adverse" in text and f"dexgraspnet/{BOTTLE}/2" in text
+    assert (tmp_path / "table.csv").read_text().count(f"dexgraspnet/{BOTTLE}/") == 6  # 3 grasps x 2 priors
