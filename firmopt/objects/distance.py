@@ -257,7 +257,7 @@ class _DistanceCallback(ca.Callback):
         rotations = np.asarray(args[1], dtype=float)
         q = self.query(positions, rotations)
         if self.order == 0:
-            return [ca.DM(q.distance)]
+            return [q.distance]  # numpy: CasADi converts it faster than a DM built here
         k = self.k
         grad_t, grad_R = q.jacobians(positions.T, rotations.reshape(3, k, 3).transpose(1, 0, 2))
         jac_p = ca.DM(self._blocks[3], grad_t.ravel())  # shape i, entry a

@@ -91,11 +91,13 @@ def test_bench_hand_object_distance_with_jacobian(benchmark, mustard, allegro_pl
     hand, shape_p, shape_R = allegro_placements
     dist = HandObjectDistance([s.geometry for s in hand.collision_shapes], mustard)
     f = dist.casadi_function()
-    P, R = ca.MX.sym("P", 3, dist.n_shapes), ca.MX.sym("R", 3, 3 * dist.n_shapes)
-    d = f(P, R)
-    both = ca.Function("dJ", [P, R], [d, ca.jacobian(d, P), ca.jacobian(d, R)])
-    out = benchmark(both, shape_p, shape_R)
-    assert np.all(np.isfinite(np.asarray(out[0])))
+    k = dist.n_shapes
+    x = ca.MX.sym("x", 12 * k)  # placements as one vector, as an NLP's chain rule sees them
+    d = f(ca.reshape(x[: 3 * k], 3, k), ca.reshape(x[3 * k :], 3, 3 * k))
+    both = ca.Function("dJ", [x], [d, ca.jacobian(d, x)])
+    x0 = np.concatenate([shape_p.ravel(order="F"), shape_R.ravel(order="F")])
+    out = benchmark(both, x0)
+    assert np.all(np.isfinite(np.asarray(out[0]))) and out[1].nnz() == 12 * k
 
 
 def solve_on_offset_surface(f: ca.Function, inits: np.ndarray, targets: np.ndarray, radius: float, hessian: str):
