@@ -123,6 +123,7 @@ def check_grasp(
     if others:
         dist = HandObjectDistance([hand.collision_shapes[k].geometry for k in others], obj, cutoff=None)
         shape_d = dist(positions=P.shape_positions[others], rotations=P.shape_rotations[others]).distance
+        shape_d = np.maximum(shape_d, -1.0)  # Coal reports -DBL_MAX when EPA fails on a deep overlap
         tip_joints = {hand.model.frames[hand.model.getFrameId(t.frame)].parentJoint for t in hand.fingertips}
         on_tip = np.array([
             hand.model.frames[hand.model.getFrameId(hand.collision_shapes[k].frame)].parentJoint in tip_joints

@@ -56,6 +56,10 @@ from .samplers import SamplerConfig, sample_initial, sampler_for
 __all__ = ["GraspSynthesis", "SynthesisResult", "AttemptRecord", "OBJECTIVES", "STATUSES"]
 
 OBJECTIVES = ("min_weight", "risk_min_weight", "risk_l1")
+
+#: Ipopt settings of synthesis (measured on Allegro/cylinder, 8 seeds: L-BFGS Hessians halve the
+#: iterations of the exact Hessian here and cost far less per iteration).
+SYNTHESIS_IPOPT_OPTIONS = {"hessian_approximation": "limited-memory"}
 STATUSES = ("converged", "infeasible", "budget_exhausted", "error")
 
 
@@ -205,7 +209,7 @@ class GraspSynthesis:
     sampler : SamplerConfig, optional
         Initial-condition settings (default: the hand's, :data:`problems.samplers.HAND_SAMPLERS`).
     ipopt_options : dict, optional
-        Overrides of :data:`firmopt.solvers.ipopt_.DEFAULT_IPOPT_OPTIONS`.
+        Overrides of :data:`SYNTHESIS_IPOPT_OPTIONS` and :data:`firmopt.solvers.ipopt_.DEFAULT_IPOPT_OPTIONS`.
     sdf_backend : str, optional
         Mesh SDF back end (``obj.casadi_sdf(backend)``).
     accept_l_star : float
@@ -257,7 +261,7 @@ class GraspSynthesis:
         self.d_min, self.d_pen, self.self_margin = float(d_min), float(d_pen), float(self_margin)
         self.table_height = None if table_height is None else float(table_height)
         self.sampler = sampler_for(self.hand.name) if sampler is None else sampler
-        self.ipopt_options = dict(ipopt_options or {})
+        self.ipopt_options = {**SYNTHESIS_IPOPT_OPTIONS, **(ipopt_options or {})}
         self.sdf_backend = sdf_backend
         self.accept_l_star = float(accept_l_star)
         self.qp_solver = qp_solver

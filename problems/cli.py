@@ -1,0 +1,79 @@
+"""Synthesize grasps for a hand and an object with CasADi + Ipopt, certify them, write the records.
+
+Defaults: the Allegro hand on the built-in cylinder, the paper's risk-adjusted min-weight objective
+under the adverse prior at beta = 0.9, one grasp. Accepted grasps go to ``--out`` (JSONL pool,
+resumable), one line per seed to ``<out>.runs.jsonl``; the certificate of each grasp is printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["add_arguments", "run"]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from .synthesis import OBJECTIVES
+
+    parser.add_argument("--hand", default="allegro", help="allegro, leap, realhand_l6 or shadow (default allegro)")
+    parser.add_argument("--object", default="cylinder",
+                        help="a built-in object (sphere, cube, box, cylinder, tennis_ball, ...), a YCB name "
+                             "(006_mustard_bottle; set FIRMOPT_YCB_DIR or --ycb-root) or a mesh file")
+    parser.add_argument("--ycb-root", type=Path, default=None, help="YCB folder (default FIRMOPT_YCB_DIR)")
+    parser.add_argument("--objective", choices=OBJECTIVES, default="risk_min_weight")
+    parser.add_argument("--prior", default="adverse", help="nominal, adverse, normal:M,S, ... (default adverse)")
+    parser.add_argument("--beta", type=float, default=0.9)
+    parser.add_argument("-n", "--n", dest="n", type=int, default=1, help="number of seeds (default 1)")
+    parser.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    parser.add_argument("--max-attempts", type=int, default=10)
+    parser.add_argument("--time-limit", type=float, default=None, help="seconds per seed")
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--out", type=Path, default=None,
+                        help="pool file (default firmopt_out/<hand>_<object>_<objective>.jsonl)")
+    parser.add_argument("--render", action="store_true", help="write a PNG picture of each accepted grasp")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def resolve_object(name: str, ycb_root: Path | None = None):
+    """A built-in object, a YCB object or a mesh file, by name."""
+    import firmopt.objects as objects
+
+    path = Path(name)
+    if path.suffix.lower() in (".obj", ".stl", ".ply") and path.exists():
+        return objects.Mesh.load(path)
+    if name in objects.available():
+        return objects.get(name)
+    return objects.ycb(name, root=ycb_root)
+
+
+def run(args: argparse.Namespace) -> int:
+    from firmopt.certificate import Certificate
+    from firmopt.friction import parse_prior
+
+    from .pool import synthesize_pool
+
+    obj = resolve_object(args.object, args.ycb_root)
+    prior = parse_prior(args.prior)
+    out = args.out or Path("firmopt_out") / f"{args.hand}_{obj.name}_{args.objective}.jsonl"
+    seeds = range(args.seed, args.seed + args.n)
+    result = synthesize_pool(args.hand, obj, prior=prior, objective=args.objective, workers=args.workers, out=out,
+                             seeds=seeds, max_attempts=args.max_attempts, time_limit=args.time_limit,
+                             progress=not args.quiet, beta=args.beta)
+    for run_ in result.runs:
+        print(f"seed {run_['seed']}: {run_['status']} after {run_['attempts']} attempt(s), "
+              f"{run_['iterations']} Ipopt iterations, {run_['wall_time']:.2f} s"
+              + (f" ({run_['message']})" if run_["status"] != "converged" and run_.get("message") else ""))
+    for g in result.grasps:
+        print(f"\n{g.id}")
+        print(Certificate.from_dict(g.meta["certificate"]))
+        if args.render:
+            from firmopt.validate.render import render_grasp
+
+            picture = render_grasp(g, obj, out.with_name(f"{out.stem}_{g.id.rsplit('/', 1)[-1]}.png"))
+            print(f"picture: {picture.path} ({picture.backend}{'; ' + picture.note if picture.note else ''})")
+    accepted = sum(r["status"] == "converged" for r in result.runs)
+    print(f"\n{accepted}/{len(result.runs)} seeds accepted; pool: {out} (log: {out.with_name(out.stem + '.runs.jsonl')})",
+          file=sys.stderr)
+    return 0 if accepted else 1
