@@ -7,12 +7,15 @@
 """
 
 from .checks import FeasibilityReport, check_grasp
+from .pool import PoolResult, synthesize_pool
 from .samplers import HAND_SAMPLERS, InitialGuess, SamplerConfig, sample_initial, sampler_for
 from .synthesis import OBJECTIVES, STATUSES, AttemptRecord, GraspSynthesis, SynthesisResult
 
 __all__ = [
     "GraspSynthesis",
     "SynthesisResult",
+    "synthesize_pool",
+    "PoolResult",
     "AttemptRecord",
     "OBJECTIVES",
     "STATUSES",

@@ -1,0 +1,232 @@
+"""Grasp synthesis: accepted grasps re-checked by independent code, objectives, user terms, seeds.
+
+The re-checks do not use the synthesis' own check module: fingertip centres come from Pinocchio's
+``forwardKinematics`` directly, fingertip gaps from trimesh's signed distance to the object mesh,
+collisions from ``coal.distance`` on the hand's shapes, and force closure from the certifier at
+the contacts trimesh finds.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+import trimesh
+
+import firmopt as fo
+from firmopt.problems import GraspSynthesis, synthesize_pool
+
+PRIOR = fo.friction.ADVERSE
+
+
+@pytest.fixture(scope="module")
+def allegro():
+    return fo.robots.load("allegro")
+
+
+@pytest.fixture(scope="module")
+def cylinder():
+    return fo.objects.get("cylinder")
+
+
+@pytest.fixture(scope="module")
+def problem(allegro, cylinder):
+    return GraspSynthesis(allegro, cylinder, prior=PRIOR, beta=0.9)
+
+
+@pytest.fixture(scope="module")
+def solved(problem):
+    result = problem.solve(seed=0, max_attempts=10)
+    assert result.status == "converged", result.message
+    return result
+
+
+def _tips_by_pinocchio(hand, q, palm_pose):
+    """Fingertip sphere centres with Pinocchio's own forward kinematics (not firmopt's)."""
+    model = hand.model
+    data = model.createData()
+    pin.forwardKinematics(model, data, hand.q_full(q))
+    pin.updateFramePlacements(model, data)
+    root = pin.SE3(palm_pose[:3, :3], palm_pose[:3, 3]) * hand.palm_frame.inverse()
+    out = []
+    for tip in hand.fingertips:
+        M = root * data.oMf[model.getFrameId(tip.frame)]
+        out.append(M.act(tip.offset))
+    return np.array(out)
+
+
+def _placement(hand, data, q, palm_pose, shape):
+    model = hand.model
+    pin.forwardKinematics(model, data, hand.q_full(q))
+    pin.updateFramePlacements(model, data)
+    root = pin.SE3(palm_pose[:3, :3], palm_pose[:3, 3]) * hand.palm_frame.inverse()
+    M = root * data.oMf[model.getFrameId(shape.frame)] * shape.placement
+    return coal.Transform3s(M.rotation, M.translation)
+
+
+def test_accepted_grasp_satisfies_every_constraint_by_independent_code(solved, allegro, cylinder, problem):
+    g = solved.grasp
+    assert g.hand == "allegro" and g.object == cylinder.id and g.n_contacts == allegro.n_tips
+    q, T = g.q, g.palm_pose
+    # joint limits
+    assert np.all(q >= allegro.lower - 1e-6) and np.all(q <= allegro.upper + 1e-6)
+    # fingertip spheres on the surface (trimesh's signed distance: positive inside)
+    tips = _tips_by_pinocchio(allegro, q, T)
+    radii = np.array([t.radius for t in allegro.fingertips])
+    mesh = cylinder.mesh
+    gap = -trimesh.proximity.signed_distance(mesh, tips) - radii
+    # the cylinder mesh is a polygonal approximation: allow its chordal error
+    assert np.all(gap <= 1e-3) and np.all(gap >= -problem.d_pen - 1e-3), gap
+    # contacts of the record: on the surface, inward normals, under the fingertips
+    closest, dist, _ = trimesh.proximity.closest_point(mesh, g.contacts.points)
+    assert np.max(dist) < 1e-3
+    assert np.all(np.linalg.norm(g.contacts.points - tips, axis=1) <= radii + problem.d_pen + 1e-3)
+    assert np.all(np.sum(g.contacts.normals * (tips - g.contacts.points), axis=1) < 0)  # inward = away from the tip
+    # no collision of the other shapes with the object, no self-collision (coal directly)
+    data = allegro.model.createData()
+    request = coal.DistanceRequest()
+    obj_geom, obj_tf = coal.Cylinder(cylinder.radius, cylinder.height), coal.Transform3s()
+    for s in allegro.collision_shapes:
+        if s.is_fingertip:
+            continue
+        d = coal.distance(s.geometry, _placement(allegro, data, q, T, s), obj_geom, obj_tf, request, coal.DistanceResult())
+        assert d >= -2e-4, (s.name, d)
+    for i, j in allegro.self_collision_pairs:
+        a, b = allegro.collision_shapes[i], allegro.collision_shapes[j]
+        d = coal.distance(a.geometry, _placement(allegro, data, q, T, a), b.geometry, _placement(allegro, data, q, T, b),
+                          request, coal.DistanceResult())
+        assert d >= -2e-4, (a.name, b.name, d)
+    # force-closed at the contacts trimesh finds (normals from the mesh faces)
+    _, _, faces = trimesh.proximity.closest_point(mesh, tips)
+    contacts = fo.ContactSet(closest, -mesh.face_normals[faces])
+    assert fo.metrics.eps(contacts, 0.7) > 0
+    # the stored certificate is the certifier's at the record's contacts
+    again = fo.certify(g, PRIOR, beta=0.9, q_beta_method=None)
+    assert again.eps_nom == pytest.approx(solved.certificate.eps_nom, rel=1e-9)
+    assert again.eps_beta == pytest.approx(solved.certificate.eps_beta, rel=1e-9)
+
+
+def test_risk_objective_is_built_at_v_beta(allegro, cylinder):
+    risk = GraspSynthesis(allegro, cylinder, prior=PRIOR, beta=0.9, objective="risk_min_weight")
+    base = GraspSynthesis(allegro, cylinder, prior=PRIOR, beta=0.9, objective="min_weight")
+    assert risk.mu_objective == pytest.approx(PRIOR.cvar(0.9)) == pytest.approx(0.12)
+    assert base.mu_objective == pytest.approx(0.7)
+    # the NLP's wrench matrix is W(v_beta): its tangential part scales with the parameter
+    x = ca.vertcat(risk.palm_position, risk.palm_quaternion, risk.q)
+    f = ca.Function("W", [x, risk.mu, risk._axes], [risk.W])
+    x0 = np.concatenate([[0, 0, 0.15], [1, 0, 0, 0], allegro.q_open])
+    axes = np.tile(np.array([[1.0], [0.0], [0.0]]), (1, allegro.n_tips))
+    W1, W2 = np.asarray(f(x0, 0.12, axes)), np.asarray(f(x0, 0.24, axes))
+    W0 = np.asarray(f(x0, 0.0, axes))
+    np.testing.assert_allclose(W2 - W0, 2 * (W1 - W0), atol=1e-12)
+
+
+def test_solution_l_matches_l_star_at_the_objective_friction(solved, problem):
+    """The lifted min weight at the NLP optimum is the LP's l_star at v_beta (same contacts)."""
+    g = solved.grasp
+    l_lp = fo.metrics.l_star(g.contacts, problem.mu_objective)
+    assert solved.certificate.l_star_beta == pytest.approx(l_lp, rel=1e-6)
+    assert l_lp > 0
+
+
+def test_user_constraint_is_honoured(allegro, cylinder):
+    prob = GraspSynthesis(allegro, cylinder, prior=PRIOR)
+    prob.subject_to(prob.palm_position[2] >= 0.04)  # palm above the cylinder's upper half
+    r = prob.solve(seed=1, max_attempts=15)
+    assert r.status == "converged", r.message
+    assert r.grasp.palm_pose[2, 3] >= 0.04 - 1e-6
+
+
+def test_user_cost_changes_the_solution(allegro, cylinder, solved):
+    prob = GraspSynthesis(allegro, cylinder, prior=PRIOR)
+    prob.minimize(10.0 * ca.sumsqr(prob.q - allegro.q_closed))
+    r = prob.solve(seed=0, max_attempts=10)
+    assert r.status == "converged"
+    d_new = np.linalg.norm(r.grasp.q - allegro.q_closed)
+    d_old = np.linalg.norm(solved.grasp.q - allegro.q_closed)
+    assert d_new < d_old
+
+
+def test_relation_and_bounds_forms_of_subject_to(problem):
+    with pytest.raises(ValueError, match="relation"):
+        problem.subject_to(problem.palm_position[0] + 1.0)
+    with pytest.raises(ValueError, match="lower bound"):
+        problem.subject_to(problem.palm_position[0], 1.0, 0.0)
+
+
+def test_same_seed_same_grasp(problem, solved):
+    again = problem.solve(seed=0, max_attempts=10)
+    assert again.status == solved.status
+    np.testing.assert_array_equal(again.grasp.q, solved.grasp.q)
+    np.testing.assert_array_equal(again.grasp.palm_pose, solved.grasp.palm_pose)
+
+
+def test_ipopt_is_silent_by_default(problem, capfd):
+    problem.solve(seed=2, max_attempts=1)
+    out, err = capfd.readouterr()
+    assert "Ipopt" not in out and "EXIT" not in out and "iter" not in out
+
+
+def test_time_limit_gives_budget_status(problem):
+    r = problem.solve(seed=5, max_attempts=50, time_limit=1e-3)
+    assert r.status in ("budget_exhausted", "converged")
+    assert r.status == "budget_exhausted" or r.attempts == 1
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"objective": "max_eps"}, "objective"),
+        ({"beta": 1.0}, "beta"),
+        ({"beta": 0.0}, "beta"),
+        ({"d_min": -0.001}, "d_min"),
+        ({"n_edges": 2}, "n_edges"),
+    ],
+)
+def test_bad_options(allegro, cylinder, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        GraspSynthesis(allegro, cylinder, prior=PRIOR, **kwargs)
+
+
+def test_unknown_names_and_too_large_object(allegro):
+    with pytest.raises(ValueError, match="available|unknown|hand"):
+        GraspSynthesis("robotiq", "cylinder")
+    with pytest.raises(ValueError):
+        GraspSynthesis(allegro, "teapot")
+    with pytest.raises(ValueError, match="span"):
+        GraspSynthesis(allegro, fo.objects.Box(extents=(0.4, 0.4, 0.4)))
+
+
+def test_pool_resumes(tmp_path, allegro, cylinder):
+    out = tmp_path / "pool.jsonl"
+    first = synthesize_pool(allegro, cylinder, prior=PRIOR, n=1, out=out, progress=False)
+    assert len(first.runs) == 1
+    second = synthesize_pool(allegro, cylinder, prior=PRIOR, n=2, out=out, progress=False)
+    assert [r["seed"] for r in second.runs] == [0, 1]
+    from firmopt.problems.pool import read_runs
+
+    assert len(read_runs(out)) == 2  # seed 0 was not solved again
+    assert all(g.meta["certificate"]["eps_nom"] > 0 for g in second.grasps)
+    assert len(fo.load_grasps(out)) == sum(r["status"] == "converged" for r in second.runs)
+
+
+def test_cli_synthesize(tmp_path, capsys):
+    from firmopt.cli import main
+
+    out = tmp_path / "g.jsonl"
+    assert main(["synthesize", "--hand", "allegro", "--object", "cylinder", "-n", "1", "--out", str(out), "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "eps_beta" in text and "certified" in text
+    pool = fo.load_grasps(out)
+    assert len(pool) == 1 and pool[0].hand == "allegro"
+    with pytest.raises(SystemExit):
+        main(["synthesize", "--objective", "nope"])
+
+
+def test_cli_bad_object(capsys):
+    from firmopt.cli import main
+
+    assert main(["synthesize", "--object", "no_such_object", "--quiet"]) == 1
+    assert "error" in capsys.readouterr().err
