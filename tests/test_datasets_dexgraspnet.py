@@ -199,6 +199,7 @@ def test_contacts_lie_on_the_scaled_mesh_with_inward_normals(pool, code):
     for g in grasps:
         s = g.meta["scale"]
         com = np.asarray(g.provenance["conversion"]["com_in_mesh_frame"])
+        assert g.provenance["conversion"]["piece_growth"] == pytest.approx(grow * s)
         x = (g.contacts.points + com) / s  # file units
         # on the boundary of the union of the grown pieces: in the closure of one, inside none
         off = grown.offsets(x).min(axis=1) * s  # metres (facet normals are unit)
@@ -395,3 +396,11 @@ def test_invalid_arguments(tmp_path):
         load_dexgraspnet(SAMPLE, max_per_object=0)
     with pytest.raises(ValueError, match="no grasp file.*available"):
         load_dexgraspnet(SAMPLE, objects=["sem-Nothing"])
+
+
+def test_unreadable_mesh_names_the_file(tmp_path):
+    bad = tmp_path / "garbage.obj"
+    bad.write_text("this is not a mesh\n")
+    root = _fake_root(tmp_path, [_good()], mesh=bad)
+    with pytest.raises(DexGraspNetError, match=r"decomposed\.obj: (the mesh has no faces|cannot read the mesh)"):
+        load_dexgraspnet(root)

@@ -251,7 +251,6 @@ class _UnionSurface:
     path: Path
     mesh: Any  # trimesh.Trimesh, the surface of the solid
     com: np.ndarray
-    volume: float
     grow: float  # how far each piece was grown, file units
     halfspaces: tuple[np.ndarray, ...]  # per grown piece (f, 4): [A | b], A x + b <= 0 inside
     boxes: tuple[np.ndarray, ...]  # per grown piece (2, 3): axis-aligned bounds
@@ -293,7 +292,7 @@ class _UnionSurface:
         com = np.array(mesh.center_mass, dtype=float)
         com.setflags(write=False)
         boxes = tuple(np.array([s.bounding_box()[:3], s.bounding_box()[3:]]) for s in solids)
-        return cls(path=path, mesh=mesh, com=com, volume=float(mesh.volume), grow=grow, halfspaces=tuple(halfspaces),
+        return cls(path=path, mesh=mesh, com=com, grow=grow, halfspaces=tuple(halfspaces),
                    boxes=boxes, bvh=bvh)
 
     def inside(self, points: np.ndarray) -> np.ndarray:
@@ -537,13 +536,13 @@ def _import_file(path: Path, code: str, records: np.ndarray, hand: DexGraspNetHa
     for r, (k, q, palm, s, _) in enumerate(valid):
         com = s * surface.com  # centre of mass of the scaled object, mesh frame
         grasp = _grasp(path, code, k, q, palm, com, s, s * tips_unit[r] - com, s * sd_unit[r], s * closest[r] - com,
-                       -n_out[r], chosen[r], hand, surface.path, tol, off_surface, report)
+                       -n_out[r], chosen[r], hand, surface, tol, off_surface, report)
         if grasp is not None:
             out.append(grasp)
     return out
 
 
-def _grasp(path, code, k, q, palm, com, s, tips, dist, points, normals, chosen, hand, mesh_path, tol, off_surface,
+def _grasp(path, code, k, q, palm, com, s, tips, dist, points, normals, chosen, hand, surface, tol, off_surface,
            report) -> Grasp | None:
     """One grasp from its projected fingertips (object frame, metres), or None after counting the skip."""
     obj_id = f"dexgraspnet:{code}"
@@ -574,13 +573,14 @@ def _grasp(path, code, k, q, palm, com, s, tips, dist, points, normals, chosen, 
             "source": "dexgraspnet",
             "file": str(path),
             "index": k,
-            "mesh": str(mesh_path),
+            "mesh": str(surface.path),
             "conversion": {
                 "hand_model": str(hand.mjcf),
                 "fk": "pinocchio",
                 "wrist_euler": "sxyz",
                 "fingertip": "distal contact candidate with the smallest signed distance",
-                "surface": f"union of the convex pieces grown by {CRACK_CLOSING:g} of the extent (manifold3d), scaled",
+                "surface": "union of the convex pieces, each grown to close cracks (manifold3d), scaled",
+                "piece_growth": s * surface.grow,
                 "normal": "inward, minus the signed-distance gradient",
                 "frame": "centre of mass of the scaled solid (uniform density)",
                 "com_in_mesh_frame": com,
