@@ -13,7 +13,7 @@ import trimesh
 import firmopt.objects as fo_obj
 from firmopt.objects import Mesh
 from firmopt.objects.mesh import MeshError
-from firmopt.objects.sdf import MeshDistanceField, _project_onto_triangles
+from firmopt.objects.sdf import MeshDistanceField, _barycentric, _project_onto_triangles
 
 YCB = Path("/work/shared/assets/ycb")
 needs_ycb = pytest.mark.skipif(not YCB.is_dir(), reason="shared YCB assets not available")
@@ -358,3 +358,24 @@ def test_ycb_official_layout_and_env_root(tmp_path, monkeypatch):
         fo_obj.ycb("rubiks_cube")
     with pytest.raises(FileNotFoundError, match="not found"):
         fo_obj.ycb("rubiks_cube", root=tmp_path / "nowhere")
+
+
+def test_needle_triangles_keep_the_field_finite():
+    """A tetrahedron whose front face is split at a vertex 1e-10 outside edge 0-1: the gap is
+    closed by a needle triangle (0, 1, 4) with collinear-to-1e-10 corners; the field stays exact."""
+    v = np.array([[0, 0, 0], [0.05, 0, 0], [0, 0.05, 0], [0, 0, 0.05], [0.025, -1e-10, 0]], dtype=float)
+    faces = np.array([[0, 2, 1], [0, 4, 3], [4, 1, 3], [0, 1, 4], [0, 3, 2], [1, 2, 3]])
+    needle = trimesh.Trimesh(v, faces, process=False)
+    assert needle.is_watertight and needle.is_winding_consistent
+    obj = Mesh.from_trimesh(needle, name="needle", collision="hull")
+    tet = trimesh.Trimesh(v[:4], [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]], process=False)
+    tet.apply_translation(-obj.com_in_source)  # the object frame
+    rng = np.random.default_rng(8)
+    edge_middle = v[4] - obj.com_in_source
+    p = np.vstack([rng.uniform(-0.05, 0.05, (300, 3)), edge_middle + rng.normal(scale=1e-3, size=(100, 3))])
+    q = obj.field.query(p)
+    assert (q.triangle == 3).any()  # the needle is the closest triangle (ties with its neighbours)
+    assert np.isfinite(q.distance).all() and np.isfinite(q.normal).all()
+    np.testing.assert_allclose(q.distance, -trimesh.proximity.signed_distance(tet, p), atol=1e-9)
+    corners = obj.mesh.vertices[faces[3]][None]  # the needle alone: barycentrics are ill-posed,
+    np.testing.assert_array_equal(_barycentric(corners[:, 1], corners), [[0.0, 1.0, 0.0]])  # nearest corner

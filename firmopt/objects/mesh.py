@@ -59,9 +59,12 @@ def _closed_surface(mesh: trimesh.Trimesh, repair: str | None, label: str) -> tr
     """A copy of ``mesh`` that encloses a positive volume, applying the caller's ``repair`` if needed."""
     if repair is not None and repair not in REPAIRS:
         raise ValueError(f"repair must be None or one of {REPAIRS}, got {repair!r}")
-    mesh = trimesh.Trimesh(mesh.vertices, mesh.faces, process=True)  # merges seam-split vertices
     if len(mesh.faces) == 0:
         raise MeshError(f"{label} is empty (no triangles)")
+    given = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+    # as given when that is closed (merging could fuse distinct vertices ~1e-8 apart), else with
+    # coincident vertices merged (OBJ files split them along texture seams)
+    mesh = given if _volume_problem(given) is None else trimesh.Trimesh(mesh.vertices, mesh.faces, process=True)
     problem = _volume_problem(mesh)
     if problem is not None:
         if repair is None:

@@ -159,7 +159,8 @@ class MeshDistanceField:
             pseudo[e_rows] = self.edge_normals[tri[e_rows], local]
             a = corners[e_rows, local]
             b = corners[e_rows, (local + 1) % 3]
-            edge_direction[e_rows] = (b - a) / np.linalg.norm(b - a, axis=1, keepdims=True)
+            length = np.linalg.norm(b - a, axis=1, keepdims=True)
+            edge_direction[e_rows] = (b - a) / np.where(length > 0, length, 1.0)
         v_rows = np.flatnonzero(feature == _VERTEX)
         if len(v_rows):
             corner = np.argmax(bary[v_rows], axis=1)
@@ -209,9 +210,14 @@ def _barycentric(points, corners):
     d00, d01, d11 = dot(v0, v0), dot(v0, v1), dot(v1, v1)
     d20, d21 = dot(v2, v0), dot(v2, v1)
     denom = d00 * d11 - d01 * d01
-    v = (d11 * d20 - d01 * d21) / denom
-    w = (d00 * d21 - d01 * d20) / denom
-    return np.stack([1.0 - v - w, v, w], axis=1)
+    needle = denom <= 1e-12 * d00 * d11  # (near-)collinear corners: classify by the nearest corner
+    safe = np.where(needle, 1.0, denom)
+    bary = np.stack([1.0 - (d11 * d20 - d01 * d21) / safe - (d00 * d21 - d01 * d20) / safe,
+                     (d11 * d20 - d01 * d21) / safe, (d00 * d21 - d01 * d20) / safe], axis=1)  # fmt: skip
+    if needle.any():
+        nearest = np.linalg.norm(points[needle, None, :] - corners[needle], axis=2).argmin(axis=1)
+        bary[needle] = np.eye(3)[nearest]
+    return bary
 
 
 def _project_onto_triangles(points, corners):
