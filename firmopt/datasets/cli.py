@@ -1,4 +1,4 @@
-"""``firmopt import SOURCE ...``: convert an external grasp dataset into a firmopt pool file."""
+"""Convert an external grasp dataset (DexGraspNet) into a firmopt pool file: firmopt import SOURCE ROOT --out POOL."""
 
 from __future__ import annotations
 
