@@ -8,16 +8,19 @@ For primitive wrenches ``W`` (6 x m) the signed Ferrari-Canny radius is
 
 Two methods compute it:
 
+Both start with the simplex-distance QP on the chosen back end (``min ||W a||`` on the simplex):
+when its separating hyperplane certifies a distance above ``tol`` the origin is outside and no hull
+is built (most grasps of an adverse-prior pool). Flat inputs are detected by SVD (the polytope's
+width along the last singular vector is at most ``sigma_6``, so ``sigma_6 <= tol`` means
+``|eps| <= tol`` on the inside) and never reach qhull. Then:
+
 ``method="qhull"`` (default)
-    Facets from qhull (scipy ``ConvexHull``, no joggle). qhull alone decides the sign: all facet
-    offsets below ``-tol`` = interior (the radius is the smallest offset); one above ``+tol`` =
-    exterior, and that offset is a certified lower bound on the distance, whose value comes from
-    the simplex-distance QP on the chosen back end. Flat inputs are detected first by SVD (the
-    polytope's width along the last singular vector is at most ``sigma_6``, so ``sigma_6 <= tol``
-    means ``|eps| <= tol`` on the inside) and never reach qhull; if qhull still fails, the LP
-    method takes over.
+    Facets from qhull (scipy ``ConvexHull``, no joggle). All facet offsets ``<= 0``: the origin is
+    inside and the radius is the smallest facet distance (0 on the boundary, within ``tol``); a
+    positive offset is a certified lower bound of the outside distance (the QP gives its value).
+    If qhull fails, the LP method takes over.
 ``method="lp"`` (facet-free, exact)
-    Membership and the outside distance from the QP; the interior radius as the minimum of the
+    The interior radius as the minimum of the
     radial function ``rho(d)`` over unit directions, by simplicial branch and bound on the
     sphere with ray-shooting LPs. A node (a spherical simplex of 6 directions) is bounded below
     by ``min_i rho(d_i) * min_i c'd_i`` (``c`` its unit centroid) and exactly by a facet distance
@@ -158,17 +161,19 @@ def signed_radius(
         return RadiusResult(0.0 if status == "boundary" else float(value), float(lower), float(upper), status,
                             bool(upper - lower <= accuracy), method_used, qp, lp, rank, n_lps)
 
-    def from_distance(method_used: str, inside_upper: float, known_lower: float = 0.0) -> RadiusResult:
-        """eps from the simplex-distance QP: outside it is -dist; if the origin may be inside, eps
-        is at most ``inside_upper``."""
-        d = simplex_distance(Wu, qp)
+    def exterior(d, method_used: str, known_lower: float = 0.0, inside_upper: float = np.inf) -> RadiusResult:
+        """eps = -dist from the simplex-distance QP; if the origin may be inside, eps <= inside_upper."""
         lower_dist = max(d.lower, known_lower)
         upper = -lower_dist if lower_dist > 0.0 else inside_upper
         return result(-d.distance, upper, -d.distance, method_used)
 
+    # The QP first: a separating hyperplane certifies the exterior case without any hull.
+    d = simplex_distance(Wu, qp)
     if sigma6 <= tol:
         # Flat hull: no interior, and inside it |eps| <= width/2 <= sigma_6 <= tol.
-        return from_distance(method, sigma6)
+        return exterior(d, method, inside_upper=sigma6)
+    if d.lower > tol:
+        return exterior(d, method)
 
     if method == "qhull":
         try:
@@ -180,13 +185,11 @@ def signed_radius(
             if worst <= 0.0:  # origin inside the closed hull: eps = smallest facet distance
                 return result(-worst, -worst, -worst, "qhull")
             # outside: the violated facet certifies dist >= worst; the QP gives the value
-            return from_distance("qhull", -worst, known_lower=worst)
+            return exterior(d, "qhull", known_lower=worst, inside_upper=-worst)
         method = "lp"  # qhull could not build the hull: fall back to the facet-free method
 
-    d = simplex_distance(Wu, qp)
-    if d.distance > tol:  # outside, or the back end could not show that the origin is inside
-        upper = -d.lower if d.lower > 0.0 else np.inf
-        return result(-d.distance, upper, -d.distance, "lp")
+    if d.distance > tol:  # the back end could not show that the origin is inside (nor outside)
+        return exterior(d, "lp")
     lower, upper, n_lps = _bnb_inradius(Wu, lp, tol, max_lps)
     return result(max(lower, -d.distance), upper, upper, "lp", n_lps)
 
