@@ -205,10 +205,13 @@ def test_mesh_object_matches_analytic_sphere(tmp_path):
 # -- CasADi back ends -------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def ring_object(tmp_path_factory):
-    os.environ.setdefault("FIRMOPT_CACHE_DIR", str(tmp_path_factory.mktemp("cache")))
-    path = tmp_path_factory.mktemp("ring") / "ring.obj"
-    annulus().export(path)
-    return Mesh.load(path, collision="hull")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("FIRMOPT_CACHE_DIR", str(tmp_path_factory.mktemp("cache")))
+        path = tmp_path_factory.mktemp("ring") / "ring.obj"
+        annulus().export(path)
+        obj = Mesh.load(path, collision="hull")
+        obj.casadi_sdf("bspline", spacing=0.003, margin=0.03)  # built (and cached) in the private dir
+        yield obj
 
 
 def band_points(obj, n, seed, low=0.0, high=0.02):
