@@ -39,10 +39,12 @@ def convex_decomposition(mesh: trimesh.Trimesh, **params) -> list[trimesh.Trimes
     **params
         Overrides of :data:`COACD_PARAMS` (see ``coacd.run_coacd``).
     """
+    from importlib.metadata import version
+
     import coacd
 
     options = {**COACD_PARAMS, **params}
-    key = geometry_key(mesh.vertices, mesh.faces, method="coacd", version=coacd.__name__, **options)
+    key = geometry_key(mesh.vertices, mesh.faces, method="coacd", version=version("coacd"), **options)
     cached = load_arrays("convex", key)
     if cached is None:
         coacd.set_log_level("error")
