@@ -1,0 +1,252 @@
+"""Shared test cases of the wrench-space programs: named wrench matrices with reference answers.
+
+Every case is a primitive wrench matrix ``W`` (6 x m) with its reference signed inscribed radius
+``eps``, origin-to-hull distance ``dist`` and min-weight value ``l_star``, computed here by
+implementations independent of :mod:`firmopt.solvers`:
+
+- the interior radius from a bare ``scipy.spatial.ConvexHull`` (no joggle);
+- the outside distance by Wolfe's min-norm-point algorithm (written here, exact and finite),
+  cross-checked by ``scipy.optimize.nnls`` on the augmented system in the tests;
+- the min-weight and ray-shooting LPs by ``scipy.optimize.linprog`` (its own HiGHS build);
+- rank and flatness by SVD.
+
+``tests/test_solvers.py`` runs every case against every installed back end (qpsolvers' style);
+``tests/test_metrics.py`` reuses the contact sets and the references.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linprog
+from scipy.spatial import ConvexHull
+
+from firmopt.examples import example
+from firmopt.wrench import ContactSet
+
+#: Below this a reference value counts as exactly 0 (the origin on the boundary).
+REF_ZERO = 1e-12
+#: The sign tolerance of the classification (firmopt's documented default, DESIGN.md section 3).
+CLASSIFY_TOL = 1e-10
+
+
+# -- independent reference implementations ----------------------------------------------------
+
+def min_norm_point(P: np.ndarray, tol: float = 1e-15, max_iter: int = 10_000) -> tuple[float, np.ndarray]:
+    """Wolfe's algorithm: the point of ``conv(columns of P)`` nearest the origin.
+
+    Returns ``(distance, weights)``. Major cycles add the column most violating optimality
+    (``x'p_k < x'x``); minor cycles move to the affine minimizer of the current corral, stepping
+    back to the corral's boundary while the affine minimizer has non-positive weights.
+    """
+    P = np.asarray(P, dtype=float)
+    m = P.shape[1]
+    scale = max(1.0, float(np.max(np.sum(P * P, axis=0))))
+    S = [int(np.argmin(np.sum(P * P, axis=0)))]
+    lam = np.array([1.0])
+    for _ in range(max_iter):
+        x = P[:, S] @ lam
+        k = int(np.argmin(x @ P))
+        if x @ x - x @ P[:, k] <= tol * scale or k in S:
+            break
+        S.append(k)
+        lam = np.append(lam, 0.0)
+        while True:  # minor cycle
+            Q = P[:, S]
+            n = len(S)
+            K = np.zeros((n + 1, n + 1))
+            K[:n, :n] = Q.T @ Q
+            K[:n, n] = 1.0
+            K[n, :n] = 1.0
+            rhs = np.zeros(n + 1)
+            rhs[n] = 1.0
+            w = np.linalg.lstsq(K, rhs, rcond=None)[0][:n]
+            if np.all(w > 1e-15):
+                lam = w
+                break
+            neg = w <= 1e-15
+            theta = min(1.0, float(np.min(lam[neg] / (lam[neg] - w[neg]))))
+            lam = theta * w + (1 - theta) * lam
+            keep = lam > 1e-15
+            S = [s for s, kp in zip(S, keep) if kp]
+            lam = lam[keep] / lam[keep].sum()
+    a = np.zeros(m)
+    a[S] = lam
+    return float(np.linalg.norm(P @ a)), a
+
+
+def ref_distance(W: np.ndarray) -> float:
+    """Distance from the origin to ``conv(W)`` (0 when inside)."""
+    d, _ = min_norm_point(W)
+    return 0.0 if d <= REF_ZERO else d
+
+
+def ref_signed_radius(W: np.ndarray) -> float:
+    """Signed Ferrari-Canny radius: a bare qhull decides the sign of a full-dimensional hull and
+    gives the interior radius; Wolfe's distance gives the outside value (at least the violated
+    facet's offset); an affinely flat hull (dimension < 6) has no interior, so it is 0 inside and
+    minus the distance outside."""
+    Wu = np.unique(W, axis=1)
+    centred = Wu - Wu.mean(axis=1, keepdims=True)
+    if Wu.shape[1] < 7 or np.linalg.svd(centred, compute_uv=False)[-1] <= 1e-12:  # affinely flat
+        return -ref_distance(Wu)
+    worst = float(ConvexHull(Wu.T).equations[:, -1].max())
+    if worst <= REF_ZERO:
+        return 0.0 if abs(worst) <= REF_ZERO else -worst
+    dist = ref_distance(Wu)
+    assert dist >= worst - 1e-12, (dist, worst)  # a violated facet bounds the distance from below
+    return -dist
+
+
+def ref_min_weight(W: np.ndarray) -> float:
+    """FRoGGeR's LP ``max l s.t. W a = 0, 1'a = 1, a >= l`` by scipy's linprog (-inf if infeasible)."""
+    m = W.shape[1]
+    c = np.zeros(m + 1)
+    c[-1] = -1.0
+    A_eq = np.zeros((7, m + 1))
+    A_eq[:6, :m] = W
+    A_eq[6, :m] = 1.0
+    b_eq = np.zeros(7)
+    b_eq[6] = 1.0
+    A_ub = np.hstack([-np.eye(m), np.ones((m, 1))])
+    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(m), A_eq=A_eq, b_eq=b_eq, bounds=[(None, None)] * (m + 1),
+                  method="highs")
+    if res.status == 2:
+        return -math.inf
+    assert res.status == 0, res.message
+    return float(res.x[-1])
+
+
+def ref_ray(W: np.ndarray, d: np.ndarray) -> float:
+    """Radial function ``max{t : t d in conv(W)}`` by scipy's linprog."""
+    m = W.shape[1]
+    c = np.zeros(m + 1)
+    c[-1] = -1.0
+    A_eq = np.zeros((7, m + 1))
+    A_eq[:6, :m] = W
+    A_eq[:6, m] = -d
+    A_eq[6, :m] = 1.0
+    b_eq = np.zeros(7)
+    b_eq[6] = 1.0
+    res = linprog(c, A_eq=A_eq, b_eq=b_eq, bounds=[(0, None)] * m + [(None, None)], method="highs")
+    assert res.status == 0, res.message
+    return float(res.x[-1])
+
+
+def sign(x: float, tol: float = 1e-10) -> int:
+    return 0 if abs(x) <= tol else (1 if x > 0 else -1)
+
+
+# -- contact sets with known geometry --------------------------------------------------------
+
+def sphere_ring(elevation: float, n: int = 3, radius: float = 0.033, azimuth0: float = 0.0) -> ContactSet:
+    """``n`` contacts on a sphere's circle of latitude ``elevation`` (radians), inward normals,
+    first tangent along the meridian (upwards). The cone edge ``j = 0`` is then the steepest
+    force, and the grasp is force-closed exactly for ``mu > tan(elevation)`` (``mu_star = tan e``):
+    at ``mu = tan e`` those edges sum to zero force and, by symmetry, zero torque."""
+    az = azimuth0 + 2 * np.pi * np.arange(n) / n
+    ce, se = math.cos(elevation), math.sin(elevation)
+    d = np.stack([ce * np.cos(az), ce * np.sin(az), np.full(n, se)], axis=1)
+    up = np.stack([-se * np.cos(az), -se * np.sin(az), np.full(n, ce)], axis=1)
+    return ContactSet(radius * d, -d, tangents=up)
+
+
+def box_top_face(n: int = 4, half: float = 0.03) -> ContactSet:
+    """All contacts on the top face of a box, pushing down: never force-closed."""
+    rng = np.random.default_rng(11)
+    pts = np.column_stack([rng.uniform(-half, half, (n, 2)), np.full(n, half)])
+    return ContactSet(pts, np.tile([0.0, 0.0, -1.0], (n, 1)))
+
+
+def single_contact() -> ContactSet:
+    return ContactSet([[0.0, 0.0, 0.03]], [[0.0, 0.0, -1.0]])
+
+
+def random_sphere_grasp(seed: int, n: int = 4, radius: float = 0.04, spread: float = 0.35) -> ContactSet:
+    """Random contacts on a sphere with inward normals tilted by up to ``spread`` radians."""
+    rng = np.random.default_rng(seed)
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    tilt = rng.normal(size=(n, 3)) * spread
+    nrm = -(d + tilt)  # mostly inward, not through the centre
+    return ContactSet(radius * d, nrm, center=rng.normal(size=3) * 0.004)
+
+
+def near_pinch(offset: float) -> ContactSet:
+    """An antipodal pinch along x plus a third contact pushing -y at ``offset`` from the pinch
+    axis: its friction resists rotation about the axis with a lever of ``offset`` only."""
+    return ContactSet([[0.03, 0, 0], [-0.03, 0, 0], [0, offset, 0]], [[-1.0, 0, 0], [1.0, 0, 0], [0, -1.0, 0]])
+
+
+def duplicated(cs: ContactSet) -> ContactSet:
+    return ContactSet(np.vstack([cs.points, cs.points]), np.vstack([cs.normals, cs.normals]), cs.center,
+                      tangents=np.vstack([cs.tx, cs.tx]))
+
+
+# -- the case matrix ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Case:
+    """A wrench matrix with reference answers (``kind`` is the expected sign class)."""
+
+    name: str
+    W: np.ndarray
+    kind: str  # "interior", "boundary" (|eps| <= CLASSIFY_TOL), "exterior"
+    eps: float
+    dist: float
+    l_star: float
+
+    @property
+    def sign(self) -> int:
+        return {"interior": 1, "boundary": 0, "exterior": -1}[self.kind]
+
+
+E_RING = math.radians(20.0)
+
+
+def _contacts_and_mu() -> dict[str, tuple]:
+    """name -> (contacts, mu, n_edges[, torque_scale])."""
+    ring = sphere_ring(E_RING)
+    t = math.tan(E_RING)
+    return {
+        "tripod_interior": (example("sphere_tripod").contacts, 0.5, 8),
+        "ring_above_exterior": (example("sphere_ring_above").contacts, 0.3, 8),
+        "ring_at_critical_friction": (ring, t, 8),  # origin exactly on the boundary, full rank
+        "ring_just_above_critical": (ring, t + 1e-6, 8),  # tiny positive radius
+        "ring_just_below_critical": (ring, t - 1e-6, 8),  # tiny negative radius
+        "pinch_flat": (example("box_pinch").contacts, 0.7, 8),  # rank 5: eps = 0
+        "tripod_mu_zero": (example("sphere_tripod").contacts, 0.0, 8),  # rank 3, origin inside: 0
+        "single_contact": (single_contact(), 0.5, 8),  # outside its affine hull
+        "one_side": (box_top_face(), 0.5, 8),  # all contacts on one face
+        "cylinder_duplicated": (duplicated(example("cylinder_opposed").contacts), 0.7, 8),
+        "cube_five": (example("cube_five").contacts, 0.7, 8),
+        "random_4x8_a": (random_sphere_grasp(0), 0.6, 8),
+        "random_4x8_b": (random_sphere_grasp(1), 0.3, 8),
+        "random_3x4": (random_sphere_grasp(2, n=3), 0.8, 4),
+        "random_5x6": (random_sphere_grasp(3, n=5), 0.4, 6),
+        # a third contact 1e-9 m off the pinch axis: rank 6, eps ~ 2.5e-10 (just above the tolerance)
+        "nearly_flat_above_tol": (near_pinch(1e-9), 0.7, 8),
+        # 1e-11 m off the axis: eps ~ 2.5e-12, inside the tolerance band: boundary
+        "nearly_flat_within_tol": (near_pinch(1e-11), 0.7, 8),
+        # torques scaled by 1e-4: a thin hull (sigma_6 ~ 1e-6), interior, eps ~ 6.5e-7
+        "thin_torque_scaled": (example("cube_five").contacts, 0.7, 8, 1e-4),
+    }
+
+
+@functools.lru_cache(maxsize=None)
+def cases() -> dict[str, Case]:
+    """All named cases with their reference answers (computed once per session)."""
+    out = {}
+    for name, (cs, mu, n_s, *ts) in _contacts_and_mu().items():
+        W = cs.basis(n_s, torque_scale=ts[0] if ts else 1.0).W(mu)
+        W.setflags(write=False)
+        eps = ref_signed_radius(W)
+        kind = {1: "interior", 0: "boundary", -1: "exterior"}[sign(eps, CLASSIFY_TOL)]
+        out[name] = Case(name, W, kind, eps, max(0.0, -eps), ref_min_weight(W))
+    return out
+
+
+CASE_NAMES = tuple(_contacts_and_mu())

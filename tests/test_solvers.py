@@ -1,0 +1,310 @@
+"""Every installed QP/LP back end on the same case matrix (``tests/solver_cases.py``), qpsolvers' style.
+
+The contract (issue 2, section 6): a back end either matches the reference to the stated accuracy
+or says it did not (``accurate=False``, status ``"uncertain"``, ``found=False``, a wide certified
+interval) -- it never returns a wrong sign, and every certified interval contains the truth.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from qpsolvers import Problem
+from scipy.optimize import nnls
+
+import solver_cases as sc
+from firmopt.solvers import (
+    DEFAULT_QP_SOLVER,
+    SolverNotFound,
+    available_solvers,
+    check_solver,
+    lp_solvers,
+    solve_problem,
+)
+from firmopt.solvers.inscribed import DEFAULT_TOL, METHODS, default_lp_solver, signed_radius
+from firmopt.solvers.programs import min_weight, ray_shoot, simplex_distance
+
+CASES = sc.cases()
+#: Slack on certified bounds for floating-point round-off in the reference itself.
+ROUND = 1e-12
+#: The accuracy ``signed_radius`` promises when it reports ``accurate=True``.
+ACCURACY = 1e-9
+
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")  # qpsolvers' sparse-conversion notes
+
+
+def test_the_usual_back_ends_are_installed():
+    """pyproject.toml declares all six; a missing one would silently shrink the test matrix."""
+    assert set(available_solvers) == {"proxsuite", "daqp", "clarabel", "highs", "osqp", "quadprog"}
+    assert DEFAULT_QP_SOLVER == "proxsuite"
+    assert set(lp_solvers) <= set(available_solvers)
+
+
+# -- the references themselves ----------------------------------------------------------------
+
+@pytest.mark.parametrize("name", sc.CASE_NAMES)
+def test_reference_distance_agrees_with_nnls(name):
+    """Wolfe's min-norm point against scipy's NNLS on the augmented system (two independent
+    references), and against the expected sign class."""
+    c = CASES[name]
+    m = c.W.shape[1]
+    big = 1e4
+    a, _ = nnls(np.vstack([c.W, big * np.ones((1, m))]), np.r_[np.zeros(6), big], maxiter=50 * m)
+    a /= a.sum()
+    assert np.linalg.norm(c.W @ a) == pytest.approx(c.dist, abs=1e-8)
+    assert (c.eps < 0) == (c.dist > 0)
+
+
+def test_reference_classes_cover_every_regime():
+    kinds = {c.kind for c in CASES.values()}
+    assert kinds == {"interior", "boundary", "exterior"}
+    assert any(math.isinf(c.l_star) for c in CASES.values())
+
+
+# -- signed radius on every back end ---------------------------------------------------------
+
+@pytest.mark.parametrize("solver", available_solvers)
+@pytest.mark.parametrize("name", sc.CASE_NAMES)
+def test_signed_radius(name, solver):
+    c = CASES[name]
+    r = signed_radius(c.W, qp_solver=solver)
+    assert r.qp_solver == solver and r.method in METHODS and r.lp_solver == default_lp_solver(solver)
+    # the certified interval always contains the truth
+    assert r.lower - ROUND <= c.eps <= r.upper + ROUND, (r.lower, c.eps, r.upper)
+    assert r.lower <= r.value <= r.upper or r.status == "boundary"
+    # never a wrong sign: either the right class or an honest "uncertain"
+    if r.status != "uncertain":
+        assert r.status == c.kind, (r.status, c.kind)
+        assert r.sign == c.sign
+    else:
+        assert r.sign is None and not r.accurate
+    if r.accurate:
+        assert r.value == pytest.approx(c.eps, abs=ACCURACY)
+    if r.status == "boundary":
+        assert r.value == 0.0
+
+
+@pytest.mark.parametrize("name", ["tripod_interior", "cube_five", "cylinder_duplicated", "random_4x8_a",
+                                  "ring_above_exterior", "pinch_flat", "single_contact"])
+def test_signed_radius_default_back_end_is_accurate(name):
+    """On well-posed cases the default back end must actually reach the accuracy, not just be honest."""
+    c = CASES[name]
+    r = signed_radius(c.W)
+    assert r.accurate and r.status == c.kind
+    assert r.value == pytest.approx(c.eps, abs=ACCURACY)
+
+
+@pytest.mark.parametrize("name", ["ring_at_critical_friction", "nearly_flat_within_tol"])
+def test_origin_on_the_boundary_is_zero_not_a_random_sign(name):
+    r = signed_radius(CASES[name].W)
+    assert r.status == "boundary" and r.value == 0.0 and r.sign == 0
+
+
+def test_flat_hull_never_reaches_qhull_and_reports_rank():
+    r = signed_radius(CASES["pinch_flat"].W)
+    assert r.rank == 5 and r.status == "boundary"
+    assert signed_radius(CASES["tripod_mu_zero"].W).rank == 2  # 3 distinct normal wrenches, balanced
+
+
+def test_tolerance_moves_the_boundary_band():
+    W = CASES["nearly_flat_above_tol"].W  # eps ~ 2.5e-10
+    assert signed_radius(W, tol=1e-10).status == "interior"
+    assert signed_radius(W, tol=1e-9).status == "boundary"
+
+
+# -- the facet-free method --------------------------------------------------------------------
+
+def test_lp_method_exact_on_a_small_random_grasp():
+    """3 contacts x 4 edges: the branch and bound closes its gap and matches qhull."""
+    W = sc.random_sphere_grasp(2, n=3).basis(4).W(1.5)
+    ref = sc.ref_signed_radius(W)
+    r = signed_radius(W, method="lp")
+    assert ref > 0 and r.method == "lp" and r.status == "interior" and r.n_lps > 12
+    assert r.accurate and r.value == pytest.approx(ref, abs=ACCURACY)
+    assert r.lower - ROUND <= ref <= r.upper + ROUND
+
+
+def test_lp_method_interval_on_a_symmetric_grasp_with_a_small_budget():
+    """On a symmetric polytope the gap closes slowly; within a budget the interval stays certified."""
+    W = sc.sphere_ring(math.radians(20)).basis(4).W(0.6)
+    ref = sc.ref_signed_radius(W)
+    r = signed_radius(W, method="lp", max_lps=300)
+    assert r.status == "interior" and r.n_lps <= 300 + 2
+    assert r.lower - ROUND <= ref <= r.upper + ROUND
+    assert r.value == pytest.approx(ref, abs=ACCURACY)  # the best facet found is the true one
+    assert r.accurate == (r.upper - r.lower <= ACCURACY)
+
+
+@pytest.mark.parametrize("name", ["ring_above_exterior", "pinch_flat", "single_contact", "random_3x4"])
+def test_lp_method_outside_and_flat(name):
+    c = CASES[name]
+    r = signed_radius(c.W, method="lp")
+    assert r.status == c.kind and r.lower - ROUND <= c.eps <= r.upper + ROUND
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="method='lp' branch and bound does not close its gap on a symmetric "
+                                       "3x4 ring within 2000 ray-shooting LPs (its lower bound stays more than 15% below the radius)")
+def test_lp_method_closes_the_gap_on_a_symmetric_grasp():
+    W = sc.sphere_ring(math.radians(20)).basis(4).W(0.6)
+    r = signed_radius(W, method="lp", max_lps=2000)
+    assert r.accurate
+
+
+# -- simplex distance -------------------------------------------------------------------------
+
+@pytest.mark.parametrize("solver", available_solvers)
+@pytest.mark.parametrize("name", sc.CASE_NAMES)
+def test_simplex_distance(name, solver):
+    c = CASES[name]
+    d = simplex_distance(c.W, solver)
+    assert d.solver == solver
+    a = d.weights
+    assert np.all(a >= 0.0) and a.sum() == pytest.approx(1.0, abs=1e-12)
+    assert d.distance == pytest.approx(float(np.linalg.norm(c.W @ a)), abs=1e-15)
+    # certified interval [lower, distance] contains the reference distance
+    assert d.lower - ROUND <= c.dist <= d.distance + ROUND, (d.lower, c.dist, d.distance)
+    assert d.gap >= 0.0
+
+
+# -- min-weight LP ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("fallback", [True, False], ids=["fallback", "no_fallback"])
+@pytest.mark.parametrize("solver", available_solvers)
+@pytest.mark.parametrize("name", sc.CASE_NAMES)
+def test_min_weight(name, solver, fallback):
+    c = CASES[name]
+    r = min_weight(c.W, solver, fallback=fallback)
+    assert r.solver.split("->")[0] == solver
+    if r.status == "optimal":
+        assert r.value == pytest.approx(c.l_star, abs=1e-7), (r.value, c.l_star)
+        # the decision taken on l_star (force closure, mu_star's root): positive beyond the tolerance
+        assert (r.value > DEFAULT_TOL) == (c.l_star > DEFAULT_TOL)
+        if abs(c.l_star) > 1e-7:
+            assert np.sign(r.value) == np.sign(c.l_star)
+        assert r.residual <= 1e-8
+        assert r.weights.min() == pytest.approx(r.value, abs=1e-7)
+    elif r.status == "infeasible":
+        assert math.isinf(c.l_star) and r.value == -math.inf
+    else:
+        assert r.status == "failed" and math.isnan(r.value)
+        assert not fallback or solver == "highs", "with the HiGHS fallback an LP must not fail"
+    if math.isinf(c.l_star):
+        assert r.status in ("infeasible", "failed")
+
+
+def test_min_weight_saturates_when_normals_balance():
+    """DESIGN.md section 4: l_star = 1/m whenever sum_i [n_i; p_i x n_i] = 0."""
+    c = CASES["tripod_interior"]
+    assert min_weight(c.W).value == pytest.approx(1.0 / c.W.shape[1], abs=1e-12)
+
+
+# -- ray shooting ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("solver", lp_solvers)
+@pytest.mark.parametrize("name", ["tripod_interior", "cube_five", "random_4x8_a", "cylinder_duplicated"])
+def test_ray_shoot(name, solver):
+    c = CASES[name]
+    rng = np.random.default_rng(0)
+    dirs = rng.normal(size=(4, 6))
+    for d in np.vstack([np.eye(6)[:2], dirs / np.linalg.norm(dirs, axis=1, keepdims=True)]):
+        r = ray_shoot(c.W, d, solver)
+        assert np.linalg.norm(r.normal) == pytest.approx(1.0, abs=1e-12)
+        assert np.max(r.normal @ c.W) <= r.offset + 1e-14  # a valid supporting hyperplane
+        assert r.offset >= c.eps - ROUND  # so it bounds the inscribed radius from above
+        if r.found:
+            assert r.t == pytest.approx(sc.ref_ray(c.W, d), abs=1e-8)
+            assert r.normal @ r.point <= r.offset + 1e-9
+
+
+# -- dispatch and failure statuses ------------------------------------------------------------
+
+def _known_failure(solver: str, bad: str, reason: str):
+    """``solver`` as a parameter, marked strict-xfail when it is the back end ``bad``."""
+    marks = [pytest.mark.xfail(strict=True, reason=reason)] if solver == bad else []
+    return pytest.param(solver, marks=marks, id=solver)
+
+
+INFEASIBLE = {
+    # x1 + x2 = 1 and x1 + x2 = 2
+    "inconsistent_equalities": Problem(np.eye(2), np.zeros(2), None, None, np.array([[1.0, 1.0], [1.0, 1.0]]),
+                                       np.array([1.0, 2.0]), np.zeros(2), None),
+    # x1 + x2 = 1 with 0 <= x <= 0.2
+    "infeasible_bounds": Problem(np.eye(2), np.zeros(2), None, None, np.ones((1, 2)), np.ones(1), np.zeros(2),
+                                 np.full(2, 0.2)),
+}
+
+
+@pytest.mark.parametrize("solver", [
+    _known_failure(s, "daqp", "DAQP reports found=True on inconsistent equalities (x = (0.75, 0.75), "
+                              "residual 0.5) and solve_problem passes it on")
+    for s in available_solvers])
+def test_inconsistent_equalities_return_a_status(solver):
+    sol = solve_problem(INFEASIBLE["inconsistent_equalities"], solver)
+    assert sol.extras["solver"] == solver
+    assert not sol.found
+
+
+@pytest.mark.parametrize("solver", available_solvers)
+def test_infeasible_bounds_return_a_status(solver):
+    sol = solve_problem(INFEASIBLE["infeasible_bounds"], solver)
+    assert sol.extras["solver"] == solver
+    assert not sol.found
+
+
+@pytest.mark.parametrize("solver", [
+    _known_failure(s, "highs", "HiGHS's QP answer x = (1 - 5e-8, 5e-8) is not polished: solve_problem skips "
+                               "polishing for 'exact' back ends whenever the answer is feasible")
+    for s in available_solvers])
+def test_a_simple_qp_to_round_off(solver):
+    """min 1/2 |x|^2 - x1 on the simplex: x = (1, 0) (unique; one active bound). solve_problem
+    promises agreement to round-off once the right active set is found."""
+    problem = Problem(np.eye(2), np.array([-1.0, 0.0]), None, None, np.ones((1, 2)), np.ones(1), np.zeros(2), None)
+    sol = solve_problem(problem, solver)
+    assert sol.found
+    np.testing.assert_allclose(sol.x, [1.0, 0.0], atol=1e-12)
+
+
+def test_unknown_back_end_lists_the_installed_ones():
+    with pytest.raises(SolverNotFound) as err:
+        check_solver("gurobi")
+    assert isinstance(err.value, ValueError)
+    for name in available_solvers:
+        assert name in str(err.value)
+    assert "gurobi" in str(err.value)
+    for call in (lambda: signed_radius(CASES["cube_five"].W, qp_solver="nope"),
+                 lambda: signed_radius(CASES["cube_five"].W, lp_solver="nope"),
+                 lambda: simplex_distance(CASES["cube_five"].W, "nope"),
+                 lambda: min_weight(CASES["cube_five"].W, "nope")):
+        with pytest.raises(SolverNotFound, match="installed back ends"):
+            call()
+
+
+@pytest.mark.parametrize("alias, name", [("proxqp", "proxsuite"), ("highspy", "highs"), ("DAQP", "daqp")])
+def test_aliases(alias, name):
+    assert check_solver(alias) == name
+
+
+def test_lp_pairing():
+    """Exact LP engines answer their own LPs; the others hand LPs to DAQP (HiGHS if missing)."""
+    for name in available_solvers:
+        lp = default_lp_solver(name)
+        assert lp in lp_solvers
+        assert lp == name if name in ("daqp", "highs") else lp == "daqp"
+
+
+@pytest.mark.parametrize("W, kwargs, match", [
+    (np.zeros((5, 8)), {}, "shape"),
+    (np.zeros((6, 0)), {}, "shape"),
+    (np.full((6, 8), np.nan), {}, "finite"),
+    (np.eye(6), {"method": "facets"}, "method"),
+])
+def test_signed_radius_rejects(W, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        signed_radius(W, **kwargs)
+
+
+def test_default_tolerance_is_documented():
+    assert DEFAULT_TOL == sc.CLASSIFY_TOL == 1e-10
