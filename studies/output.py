@@ -106,7 +106,10 @@ class StudyOutput:
 
     def table(self, name: str, rows: Sequence[Mapping], columns: Sequence[str] | None = None, title: str | None = None,
               floatfmt: str = ".4g") -> Path:
-        """Write ``tables/<name>.md`` and ``.csv``; returns the Markdown path."""
+        """Write ``tables/<name>.md`` and ``.csv`` (columns: ``columns``, else every key of the rows in
+        order of first appearance); returns the Markdown path."""
+        if columns is None:
+            columns = list(dict.fromkeys(k for r in rows for k in r))
         md, csv = _write_table(self.root / "tables" / name, rows, columns, floatfmt=floatfmt, title=title)
         self.tables += [md, csv]
         return md
