@@ -222,6 +222,8 @@ def _contacts_and_mu() -> dict[str, tuple]:
         "single_contact": (single_contact(), 0.5, 8),  # outside its affine hull
         "one_side": (box_top_face(), 0.5, 8),  # all contacts on one face
         "cylinder_duplicated": (duplicated(example("cylinder_opposed").contacts), 0.7, 8),
+        # closed for every mu > 0 (mu_star = 0); at mu = 3e-7: eps ~ 6.5e-9, l_star ~ 7.5e-8
+        "cylinder_tiny_friction": (example("cylinder_opposed").contacts, 3e-7, 8),
         "cube_five": (example("cube_five").contacts, 0.7, 8),
         "random_4x8_a": (random_sphere_grasp(0), 0.6, 8),
         "random_4x8_b": (random_sphere_grasp(1), 0.3, 8),

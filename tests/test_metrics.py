@@ -189,6 +189,22 @@ def test_random_grasp_properties(seed, n, mu1, mu2):
     assert e_hi <= np.min(np.max(d @ W, axis=1)) + 1e-12
 
 
+@pytest.mark.xfail(strict=True, reason="default LP back end (DAQP) returns l_star = 9.0e-11 < tol for "
+                   "cylinder_opposed at mu = 3e-7 (linprog: 7.5e-8) while eps = 6.5e-9 > tol: force_closed says "
+                   "False for a force-closed grasp")
+def test_force_closed_agrees_with_eps_at_tiny_friction():
+    g = example("cylinder_opposed")  # mu_star = 0: closed for every mu > 0
+    assert M.eps(g, 3e-7) > TOL
+    assert M.force_closed(g, 3e-7)
+
+
+def test_force_closed_at_tiny_friction_with_highs():
+    g = example("cylinder_opposed")
+    assert M.force_closed(g, 3e-7, lp_solver="highs")
+    assert M.l_star(g, 3e-7, lp_solver="highs") == pytest.approx(
+        sc.ref_min_weight(g.contacts.basis(8).W(3e-7)), rel=1e-6)
+
+
 # -- l_star ------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("mu", [0.0, 0.1, 0.5, 2.0])

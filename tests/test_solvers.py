@@ -171,9 +171,23 @@ def test_simplex_distance(name, solver):
 
 # -- min-weight LP ----------------------------------------------------------------------------
 
+#: (case, back end) -> why the min-weight answer is known to be wrong (strict xfail).
+MIN_WEIGHT_KNOWN_WRONG = {
+    ("cylinder_tiny_friction", "daqp"): "DAQP's proximal-point LP stops early and reports 'optimal' with "
+    "l_star = 9.0e-11 (below the 1e-10 tolerance) where linprog finds 7.5e-8: force closure is missed",
+}
+
+
+def _min_weight_params():
+    for name in sc.CASE_NAMES:
+        for solver in available_solvers:
+            reason = MIN_WEIGHT_KNOWN_WRONG.get((name, solver))
+            marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
+            yield pytest.param(name, solver, marks=marks, id=f"{name}-{solver}")
+
+
 @pytest.mark.parametrize("fallback", [True, False], ids=["fallback", "no_fallback"])
-@pytest.mark.parametrize("solver", available_solvers)
-@pytest.mark.parametrize("name", sc.CASE_NAMES)
+@pytest.mark.parametrize("name, solver", _min_weight_params())
 def test_min_weight(name, solver, fallback):
     c = CASES[name]
     r = min_weight(c.W, solver, fallback=fallback)
