@@ -1,0 +1,240 @@
+"""certify() and the Certificate record: consistency with the metrics, the examples' regimes,
+provenance, back-end agreement, serialization and bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import solver_cases as sc
+from firmopt import Certificate, certify
+from firmopt import friction as F
+from firmopt import metrics as M
+from firmopt.examples import example, example_grasps, example_names
+from firmopt.records import to_jsonable
+from firmopt.solvers import SolverNotFound, available_solvers
+
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")  # qpsolvers' sparse-conversion notes
+
+
+@pytest.fixture(scope="module")
+def certificates():
+    """name -> prior name -> certificate (with exact Q_beta), computed once."""
+    return {g.id.split("/")[1]: {p: certify(g, F.PRESETS[p]) for p in ("nominal", "adverse")}
+            for g in example_grasps()}
+
+
+@pytest.mark.parametrize("prior_name", ["nominal", "adverse"])
+@pytest.mark.parametrize("name", example_names())
+def test_fields_match_the_metrics(certificates, name, prior_name):
+    g, prior, c = example(name), F.PRESETS[prior_name], certificates[name][prior_name]
+    v = prior.cvar(0.9)
+    assert c.v_beta == v and c.beta == 0.9 and c.mu_nom == 0.7
+    assert c.eps_nom == pytest.approx(M.eps(g, 0.7), abs=1e-12)
+    assert c.eps_beta == pytest.approx(M.eps(g, v), abs=1e-12)
+    assert c.l_star == pytest.approx(M.l_star(g, 0.7), abs=1e-10)
+    assert c.l_star_beta == pytest.approx(M.l_star(g, v), abs=1e-10)
+    assert c.mu_star == pytest.approx(M.mu_star(g), abs=1e-9) or c.mu_star == M.mu_star(g) == math.inf
+    assert c.beta_c == pytest.approx(M.beta_c_from_mu_star(prior, c.mu_star), abs=1e-12)
+    assert c.q_beta == pytest.approx(M.q_beta(g, prior, 0.9), abs=1e-9)
+    assert c.certified == (c.eps_beta > c.tol)
+    assert c.status == "ok" and c.notes == ()
+    # the independent reference agrees with the sign and the value
+    assert c.eps_nom == pytest.approx(sc.ref_signed_radius(g.contacts.basis(8).W(0.7)), abs=1e-9)
+
+
+#: name -> (certified nominal, certified adverse, force-closed at 0.7, mu_star reference or None)
+REGIMES = {
+    "sphere_tripod": (True, True, True, 0.0),
+    "sphere_ring_above": (False, False, True, None),  # ~0.61 with these tangent frames
+    "sphere_ring_low": (True, False, True, None),  # ~0.27
+    "cylinder_opposed": (True, True, True, 0.0),  # closed for every mu > 0 (see test_metrics)
+    "box_pinch": (False, False, False, math.inf),
+    "cube_five": (True, True, True, 0.0),
+}
+
+
+@pytest.mark.parametrize("name", example_names())
+def test_example_regimes(certificates, name):
+    cert_nom, cert_adv, closed, ms = REGIMES[name]
+    c_nom, c_adv = certificates[name]["nominal"], certificates[name]["adverse"]
+    assert c_nom.certified == cert_nom and c_adv.certified == cert_adv
+    assert c_nom.force_closed_nominal == closed
+    assert c_adv.friction_sensitive == (closed and not cert_adv)
+    if ms is not None:
+        assert c_nom.mu_star == ms
+    # certified under a prior means v_beta above mu_star, and beta_c >= beta
+    for c in (c_nom, c_adv):
+        assert c.certified == (c.v_beta > c.mu_star)
+        assert c.certified == (c.beta_c >= c.beta) or c.beta_c == pytest.approx(c.beta, abs=1e-9)
+
+
+def test_ring_regimes_against_geometry(certificates):
+    """The ring examples' critical friction lies between the circular-cone bound tan(e) and the
+    value at which the certificate flips."""
+    above, low = certificates["sphere_ring_above"]["nominal"], certificates["sphere_ring_low"]["nominal"]
+    assert math.tan(math.radians(30)) <= above.mu_star < 0.7
+    assert math.tan(math.radians(15)) <= low.mu_star < F.NOMINAL.cvar(0.9)
+    assert above.eps_nom > 0 > above.eps_beta
+
+
+def test_box_pinch_is_zero_and_never_certified(certificates):
+    for c in certificates["box_pinch"].values():
+        assert c.eps_nom == c.eps_beta == c.q_beta == 0.0
+        assert not c.certified and c.mu_star == math.inf and c.beta_c == 0.0
+        assert c.l_star == pytest.approx(1 / 16, abs=1e-9)  # relative interior, yet not closed
+
+
+def test_provenance_is_recorded(certificates):
+    c = certificates["cube_five"]["adverse"]
+    assert c.prior == F.ADVERSE.to_dict()
+    assert c.convention == {"n_edges": 8, "normalization": "unit_normal", "torque_scale": 1.0}
+    assert (c.method, c.qp_solver, c.lp_solver, c.tol, c.q_beta_method) == ("qhull", "proxsuite", "daqp", 1e-10, "exact")
+    assert (c.grasp_id, c.object, c.hand, c.n_contacts) == ("example/cube_five", "cube", None, 5)
+    assert c.elapsed > 0
+
+
+def test_conventions_change_the_numbers_and_are_recorded():
+    g = example("cube_five")
+    a = certify(g, "adverse", q_beta_method=None)
+    b = certify(g, "adverse", n_edges=4, normalization="unit_edge", torque_scale=10.0, q_beta_method=None)
+    assert b.convention == {"n_edges": 4, "normalization": "unit_edge", "torque_scale": 10.0}
+    assert b.eps_nom == pytest.approx(M.eps(g, 0.7, n_edges=4, normalization="unit_edge", torque_scale=10.0), abs=1e-12)
+    assert b.eps_nom != a.eps_nom
+    assert math.isnan(a.q_beta) and a.q_beta_method is None
+
+
+def test_contact_set_and_prior_spec_accepted():
+    cs = example("sphere_ring_low").contacts
+    c = certify(cs, "normal:0.7,0.1", beta=0.8, mu_nom=0.5, q_beta_method=None)
+    assert c.grasp_id is None and c.prior == F.NOMINAL.to_dict()
+    assert c.v_beta == F.NOMINAL.cvar(0.8) and c.mu_nom == 0.5
+    assert c.eps_nom == pytest.approx(M.eps(cs, 0.5), abs=1e-12)
+
+
+@pytest.mark.slow  # certify's MC uses 2e5 samples: ~2e4 hulls
+def test_q_beta_by_monte_carlo():
+    g = example("sphere_ring_low")
+    c = certify(g, F.ADVERSE, q_beta_method="mc")
+    assert c.q_beta_method == "mc"
+    assert c.q_beta == pytest.approx(M.q_beta(g, F.ADVERSE, 0.9), abs=3e-3)
+
+
+@pytest.mark.parametrize("solver", available_solvers)
+def test_back_ends_agree(certificates, solver):
+    for name in ("sphere_ring_above", "cylinder_opposed", "box_pinch"):
+        ref = certificates[name]["adverse"]
+        c = certify(example(name), F.ADVERSE, qp_solver=solver, q_beta_method=None)
+        assert c.qp_solver == solver
+        assert c.certified == ref.certified
+        if c.status == "ok":
+            assert c.eps_nom == pytest.approx(ref.eps_nom, abs=1e-9)
+            assert c.eps_beta == pytest.approx(ref.eps_beta, abs=1e-9)
+        assert c.mu_star == pytest.approx(ref.mu_star, abs=1e-8) or c.mu_star == ref.mu_star
+        assert c.l_star == pytest.approx(ref.l_star, abs=1e-8)
+
+
+def test_lp_back_end_choice():
+    c = certify(example("sphere_ring_low"), F.ADVERSE, lp_solver="highs", q_beta_method=None)
+    assert c.lp_solver == "highs"
+    assert c.mu_star == pytest.approx(certify(example("sphere_ring_low"), F.ADVERSE, q_beta_method=None).mu_star,
+                                      abs=1e-9)
+
+
+def test_facet_free_method():
+    cs = sc.random_sphere_grasp(2, n=3)
+    a = certify(cs, F.NOMINAL, n_edges=4, mu_nom=1.5, q_beta_method=None)
+    b = certify(cs, F.NOMINAL, n_edges=4, mu_nom=1.5, q_beta_method=None, method="lp")
+    assert b.method == "lp" and b.eps_nom == pytest.approx(a.eps_nom, abs=1e-9)
+    assert b.certified == a.certified
+
+
+def test_uncertain_sign_is_reported_not_guessed():
+    """A back end that cannot certify the sign says so: status 'uncertain' with a note; the others
+    find the boundary (eps = 0). Never certified either way."""
+    cs = sc.near_pinch(1e-11)  # eps ~ 2.5e-12, inside the tolerance band
+    statuses = set()
+    for solver in available_solvers:
+        c = certify(cs, F.PointMass(0.7), qp_solver=solver, q_beta_method=None)
+        assert not c.certified
+        statuses.add(c.status)
+        if c.status == "uncertain":
+            assert any("eps_nom: back end" in n and "could not certify the sign" in n for n in c.notes)
+            assert "uncertain" in str(c)
+        else:
+            assert c.status == "ok" and c.eps_nom == 0.0
+    assert statuses == {"ok", "uncertain"}  # both paths are exercised (DAQP and HiGHS are ~1e-7 off here)
+
+
+def test_tolerance_is_used_for_the_classification():
+    g = example("cube_five")
+    assert certify(g, F.ADVERSE, q_beta_method=None).certified
+    c = certify(g, F.ADVERSE, q_beta_method=None, tol=0.01)
+    assert c.tol == 0.01 and not c.certified
+
+
+# -- the record --------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["box_pinch", "sphere_ring_above", "cube_five"])
+def test_to_dict_from_dict_round_trip_through_json(certificates, name):
+    c = certificates[name]["adverse"]
+    text = json.dumps(to_jsonable(c.to_dict()))
+    back = Certificate.from_dict(json.loads(text))
+    assert back == c  # elapsed is not compared
+    assert back.mu_star == c.mu_star and back.notes == c.notes
+
+
+def test_from_dict_with_missing_q_beta():
+    d = certify(example("cube_five"), F.NOMINAL, q_beta_method=None).to_dict()
+    d["q_beta"] = None
+    d["extra_field_from_a_newer_version"] = 1
+    back = Certificate.from_dict(d)
+    assert math.isnan(back.q_beta)
+
+
+def test_str_lists_every_metric(certificates):
+    text = str(certificates["sphere_ring_low"]["adverse"])
+    for key in ("v_beta", "eps_nom", "eps_beta", "q_beta", "l_star", "l_star_beta", "mu_star", "beta_c", "certified"):
+        assert key in text
+    assert "certified   no" in text and "qhull/proxsuite/daqp" in text
+    assert "inf" in str(certificates["box_pinch"]["adverse"])
+
+
+def test_certificate_is_immutable(certificates):
+    import dataclasses
+
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        certificates["cube_five"]["adverse"].certified = False  # type: ignore[misc]
+
+
+# -- bad input ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kwargs, error, match", [
+    ({"beta": 0.0}, ValueError, "beta"),
+    ({"beta": 1.0}, ValueError, "beta"),
+    ({"beta": -0.1}, ValueError, "beta"),
+    ({"beta": 1.5}, ValueError, "beta"),
+    ({"beta": float("nan")}, ValueError, "beta"),
+    ({"mu_nom": -0.7}, ValueError, "mu_nom"),
+    ({"mu_nom": float("inf")}, ValueError, "mu_nom"),
+    ({"prior": "slippery"}, ValueError, "prior"),
+    ({"method": "facets"}, ValueError, "method"),
+    ({"q_beta_method": "quadrature"}, ValueError, "q_beta_method"),
+    ({"qp_solver": "gurobi"}, SolverNotFound, "installed back ends"),
+    ({"lp_solver": "glpk"}, SolverNotFound, "installed back ends"),
+    ({"n_edges": 2}, ValueError, "n_edges"),
+    ({"normalization": "unit"}, ValueError, "normalization"),
+    ({"torque_scale": 0.0}, ValueError, "torque_scale"),
+])
+def test_bad_input(kwargs, error, match):
+    kw = {"prior": F.ADVERSE, **kwargs}
+    with pytest.raises(error, match=match):
+        certify(example("cube_five"), **kw)
+
+
+def test_bad_contacts():
+    with pytest.raises(ValueError, match="contacts must be"):
+        certify(np.zeros((3, 3)), F.ADVERSE)
