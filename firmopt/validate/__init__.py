@@ -1,4 +1,4 @@
-"""MuJoCo validation of grasp records: contact-pad lift and shake, full-hand lift, friction sweeps.
+"""MuJoCo validation of grasp records: contact-pad lift and shake, full-hand lift, friction sweeps, pictures.
 
 >>> import firmopt as fo
 >>> obj = fo.objects.get("cylinder")
@@ -6,6 +6,7 @@
 >>> trial = fo.validate.shake(grasp, obj, mu=0.3)       # directions_held out of 6
 >>> trial = fo.validate.hand_lift(grasp, obj, mu=0.7)   # the real hand (a demo, not friction-exact)
 >>> trials = fo.validate.sweep(grasps, obj, mus=(0.2, 0.3, 0.4, 0.7), out="trials.jsonl", workers=2)
+>>> picture = fo.validate.render_grasp(grasp, obj, "grasp.png")  # hand, object, contact arrows
 
 The simulator settings that make Coulomb friction faithful live in :mod:`firmopt.validate.physics`.
 """
@@ -26,7 +27,7 @@ from .pads import lift, shake
 from .physics import DEFAULT_PHYSICS, Physics
 from .protocol import STANDARD, STRICT, LiftProtocol, ShakeProtocol, Tolerance
 from .records import PhaseResult, TrialRecord
-from .render import render_trial
+from .render import render_grasp, render_trial
 from .scene import Shape, SimObject, sim_object
 from .sweep import sweep
 
@@ -36,6 +37,7 @@ __all__ = [
     "hand_lift",
     "sweep",
     "render_trial",
+    "render_grasp",
     "Physics",
     "DEFAULT_PHYSICS",
     "LiftProtocol",

@@ -1,17 +1,19 @@
-"""Pictures of a trial: PNG frames and a contact sheet (MuJoCo offscreen, or a matplotlib drawing).
+"""Pictures: a grasp (hand, object, contacts) and the frames of a trial, MuJoCo offscreen or matplotlib.
 
 Offscreen MuJoCo rendering needs an OpenGL backend. On a machine without a display use EGL
 (``MUJOCO_GL=egl``, Debian packages ``libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri``);
 ``firmopt.validate`` selects it by default when no display is set and it is imported before
-``mujoco``. Without any GL backend the frames are drawn with matplotlib instead (pads, the object's
-centre-of-mass path and the hand mount, in 3-D) and the result says why.
+``mujoco``. Without any GL backend the same compiled scene is drawn with matplotlib instead (every
+visible geom as a shaded triangle mesh, the same camera) and the result says why.
 
+>>> picture = render_grasp(grasp, obj, "grasp.png")      # RenderResult(path, backend, note)
 >>> result = render_trial(grasp, obj, mu=0.3, trial="lift", out="frames/")
->>> result.sheet, result.backend, result.message
+>>> result.sheet, result.backend, result.note
 """
 
 from __future__ import annotations
 
+import io
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -19,13 +21,32 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from ..grasp import Grasp
 from ..records import atomic_write_bytes
-from .hand_lift import HAND_PREFIX, hand_lift
+from ..robots.render import BACKENDS, RenderResult
+from ..wrench import ContactSet
+from .hand_lift import hand_lift
 from .pads import lift, shake
 from .protocol import LiftProtocol, ShakeProtocol
 from .records import TrialRecord
+from .scene import OBJECT_RGBA, Shape, add_shape_geom, sim_object
 
-__all__ = ["render_trial", "RenderResult", "Frame"]
+__all__ = ["render_grasp", "grasp_scene", "render_trial", "RenderResult", "TrialRender", "Frame", "View"]
+
+CONTACT_RGBA = (0.85, 0.1, 0.1, 1.0)
+_FIT = 1.1  # camera distance per unit of the scene's bounding-box diagonal
+_NO_GL = (mujoco.FatalError, ImportError, RuntimeError, OSError, AttributeError)  # what a missing GL backend raises
+
+
+@dataclass(frozen=True)
+class View:
+    """A camera looking at ``lookat`` from ``distance`` (m) at ``azimuth`` / ``elevation`` (degrees, MuJoCo's
+    convention: elevation < 0 looks down)."""
+
+    lookat: np.ndarray
+    distance: float
+    azimuth: float = 135.0
+    elevation: float = -25.0
 
 
 @dataclass(frozen=True)
@@ -36,21 +57,268 @@ class Frame:
     time: float
     qpos: np.ndarray = field(repr=False)
     object_pos: np.ndarray = field(repr=False)
-    finger_pos: np.ndarray = field(repr=False)
-    mount_pos: np.ndarray = field(repr=False)
 
 
 @dataclass(frozen=True)
-class RenderResult:
-    """What :func:`render_trial` wrote: the frame PNGs, the contact sheet, the backend and any message."""
+class TrialRender:
+    """What :func:`render_trial` wrote: the frame PNGs, the contact sheet, the backend and why it fell back."""
 
     trial: TrialRecord
     frames: tuple[Path, ...]
     sheet: Path
     backend: str  # "mujoco" or "matplotlib"
-    message: str = ""
+    note: str = ""
 
 
+# -- drawing a compiled scene -------------------------------------------------------------------------------
+def _png(image: np.ndarray, path: Path) -> Path:
+    import matplotlib.image as mpimg
+
+    buf = io.BytesIO()
+    mpimg.imsave(buf, image, format="png")
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def _mujoco_images(model: mujoco.MjModel, states: list[tuple[np.ndarray, View]], width: int,
+                   height: int) -> list[np.ndarray]:
+    renderer = mujoco.Renderer(model, height, width)
+    try:
+        data = mujoco.MjData(model)
+        camera = mujoco.MjvCamera()
+        images = []
+        for qpos, view in states:
+            data.qpos[:] = qpos
+            mujoco.mj_forward(model, data)
+            camera.lookat[:] = view.lookat
+            camera.distance, camera.azimuth, camera.elevation = view.distance, view.azimuth, view.elevation
+            renderer.update_scene(data, camera)
+            images.append(renderer.render().copy())
+        return images
+    finally:
+        renderer.close()
+
+
+def _geom_triangles(model: mujoco.MjModel, g: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """Vertices (geom frame) and faces of geom ``g``; ``None`` for kinds not drawn (planes, height fields)."""
+    import trimesh.creation as tc
+
+    G = mujoco.mjtGeom
+    kind, size = G(int(model.geom_type[g])), model.geom_size[g]
+    if kind == G.mjGEOM_MESH:
+        m = model.geom_dataid[g]
+        v0, nv, f0, nf = model.mesh_vertadr[m], model.mesh_vertnum[m], model.mesh_faceadr[m], model.mesh_facenum[m]
+        return model.mesh_vert[v0:v0 + nv], model.mesh_face[f0:f0 + nf]
+    shapes = {
+        G.mjGEOM_SPHERE: lambda: tc.icosphere(subdivisions=2, radius=size[0]),
+        G.mjGEOM_ELLIPSOID: lambda: tc.icosphere(subdivisions=2).apply_scale(size),
+        G.mjGEOM_CAPSULE: lambda: tc.capsule(height=2 * size[1], radius=size[0], count=[12, 12]),
+        G.mjGEOM_CYLINDER: lambda: tc.cylinder(radius=size[0], height=2 * size[1], sections=24),
+        G.mjGEOM_BOX: lambda: tc.box(extents=2 * size),
+    }
+    if kind not in shapes:
+        return None
+    mesh = shapes[kind]()
+    return mesh.vertices, mesh.faces
+
+
+def _rgba(model: mujoco.MjModel, g: int) -> np.ndarray:
+    mat = model.geom_matid[g]
+    return model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[g]
+
+
+def _visible(model: mujoco.MjModel) -> list[int]:
+    """Geoms MuJoCo's default scene shows: groups 0-2, not fully transparent."""
+    return [g for g in range(model.ngeom) if model.geom_group[g] <= 2 and _rgba(model, g)[3] > 0]
+
+
+def _matplotlib_images(model: mujoco.MjModel, states: list[tuple[np.ndarray, View]], width: int,
+                       height: int) -> list[np.ndarray]:
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    data = mujoco.MjData(model)
+    triangles = {g: t for g in _visible(model) if (t := _geom_triangles(model, g)) is not None}
+    images = []
+    for qpos, view in states:
+        data.qpos[:] = qpos
+        mujoco.mj_forward(model, data)
+        fig = plt.figure(figsize=(width / 100, height / 100), dpi=100)
+        ax = fig.add_axes((0, 0, 1, 1), projection="3d")
+        for g, (v, f) in triangles.items():
+            world = v @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
+            ax.add_collection3d(Poly3DCollection(world[f], facecolors=tuple(_rgba(model, g)), shade=True,
+                                                 linewidths=0))
+        half = 0.32 * view.distance / _FIT  # about MuJoCo's framing: the scene's box diagonal is distance / _FIT
+        for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), view.lookat):
+            setter(c - half, c + half)
+        ax.set_box_aspect((1, 1, 1), zoom=1.25)
+        ax.view_init(elev=-view.elevation, azim=view.azimuth + 180.0)  # camera position vs viewing direction
+        ax.set_axis_off()
+        fig.canvas.draw()
+        images.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+        plt.close(fig)
+    return images
+
+
+def _images(model: mujoco.MjModel, states: list[tuple[np.ndarray, View]], width: int, height: int,
+            backend: str) -> tuple[list[np.ndarray], str, str]:
+    """Images of the states, the backend used and why it fell back to matplotlib ('' if it did not)."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if int(width) != width or int(height) != height or width < 16 or height < 16:
+        raise ValueError(f"width and height must be whole numbers of pixels >= 16, got {width}x{height}")
+    width, height = int(width), int(height)
+    note = ""
+    if backend in ("auto", "mujoco"):
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, height)
+        try:
+            return _mujoco_images(model, states, width, height), "mujoco", ""
+        except _NO_GL as exc:
+            reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            if backend == "mujoco":
+                raise RuntimeError(f"MuJoCo offscreen rendering is unavailable ({reason}); try MUJOCO_GL=egl") from None
+            note = f"no OpenGL backend for MuJoCo ({reason}); drew the scene with matplotlib (set MUJOCO_GL=egl)"
+    return _matplotlib_images(model, states, width, height), "matplotlib", note
+
+
+def _frame_scene(model: mujoco.MjModel, qpos: np.ndarray, azimuth: float, elevation: float) -> View:
+    """A view of every visible geom: aimed at their bounding box, far enough for its diagonal to fit."""
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos
+    mujoco.mj_forward(model, data)
+    geoms = _visible(model)
+    r = model.geom_rbound[geoms][:, None]
+    lo, hi = (data.geom_xpos[geoms] - r).min(axis=0), (data.geom_xpos[geoms] + r).max(axis=0)
+    extent = max(float(np.linalg.norm(hi - lo)), 0.02)
+    # the box's bounding sphere (diameter `extent`, a generous bound) fits MuJoCo's default 45-degree
+    # field of view from 1.31 x extent; the scene itself fills it from about 1.1 x
+    return View(0.5 * (lo + hi), _FIT * extent, float(azimuth), float(elevation))
+
+
+# -- a grasp ---------------------------------------------------------------------------------------------------
+def _picture_shapes(obj: Any) -> tuple[Shape, ...]:
+    """The object as drawn: a mesh object's own surface (not its convex pieces), primitives as geoms."""
+    if getattr(obj, "kind", None) == "mesh" and hasattr(obj, "mesh"):
+        return (Shape("mesh", vertices=np.asarray(obj.mesh.vertices), faces=np.asarray(obj.mesh.faces)),)
+    return sim_object(obj).shapes
+
+
+def _drawn_hand(grasp: Grasp | ContactSet, hand: Any) -> tuple[Any, str]:
+    """The hand to draw (or None) and a note when the record names a hand that cannot be drawn."""
+    if not isinstance(grasp, Grasp) or (hand is None and not grasp.hand):
+        return None, ""
+    missing = [name for name, value in (("q", grasp.q), ("palm_pose", grasp.palm_pose)) if value is None]
+    if missing:
+        label = getattr(hand, "name", hand) or grasp.hand
+        return None, f"hand {label!r} not drawn: the record has no {' or '.join(missing)}"
+    if hand is None or isinstance(hand, str):
+        from .. import robots
+
+        hand = robots.load(hand or grasp.hand)
+    if grasp.q.shape != (hand.n_act,):
+        raise ValueError(f"grasp.q has {grasp.q.size} values; {hand.name} has {hand.n_act} actuated joints")
+    return hand, ""
+
+
+def grasp_scene(grasp: Grasp | ContactSet, obj: Any, hand: Any = None) -> tuple[mujoco.MjModel, np.ndarray, str]:
+    """A MuJoCo model of a grasp for pictures: the object, the hand at ``q`` and the palm pose, the contacts.
+
+    World frame = the object frame. The hand (``hand.to_mjspec(base="fixed", palm_pose=...)``) is
+    drawn when the record has a hand, ``q`` and ``palm_pose``; each contact is a red sphere at
+    ``p_i`` with a shaft from it along its inward normal ``n_i`` into the object (length half the
+    contacts' spread about the centre, 1 to 6 cm). The object is translucent so the shafts and
+    the contacts behind it show. Nothing collides (``contype = conaffinity = 0``).
+
+    Returns
+    -------
+    model : mujoco.MjModel
+    qpos : ndarray
+        The hand's joint angles (``qpos0`` without a hand).
+    note : str
+        Why a hand the record names was not drawn ('' otherwise).
+    """
+    if isinstance(grasp, Grasp):
+        contacts = grasp.contacts
+    elif isinstance(grasp, ContactSet):
+        contacts = grasp
+    else:
+        raise ValueError(f"grasp must be a firmopt.Grasp or a ContactSet, got {type(grasp).__name__}")
+    hand, note = _drawn_hand(grasp, hand)
+    spec = hand.to_mjspec(base="fixed", palm_pose=grasp.palm_pose) if hand is not None else mujoco.MjSpec()
+    spec.modelname = "firmopt_grasp"
+    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                     rgb1=[0.95, 0.95, 0.97], rgb2=[0.6, 0.65, 0.75], width=64, height=64)
+    world = spec.worldbody
+    for pos, direction in (([0, 0, 1.5], [0, 0, -1]), ([1, -1, 1], [-1, 1, -1])):
+        world.add_light(pos=pos, dir=direction, type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    body = world.add_body(name="object")
+    for k, shape in enumerate(_picture_shapes(obj)):
+        add_shape_geom(spec, body, f"object_{k}", shape, contype=0, conaffinity=0, rgba=[*OBJECT_RGBA[:3], 0.45])
+    spread = float(np.max(np.linalg.norm(contacts.points - contacts.center, axis=1)))
+    length = float(np.clip(0.5 * spread, 0.01, 0.06))
+    radius = max(0.1 * length, 0.0015)
+    for i, (p, n) in enumerate(zip(contacts.points, contacts.normals)):
+        world.add_geom(name=f"contact_{i}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius, 0, 0], pos=p.tolist(),
+                       contype=0, conaffinity=0, rgba=list(CONTACT_RGBA))
+        world.add_geom(name=f"contact_{i}_normal", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[0.4 * radius, 0, 0],
+                       fromto=[*p, *(p + length * n)], contype=0, conaffinity=0, rgba=list(CONTACT_RGBA))
+    try:
+        model = spec.compile()
+    except ValueError as exc:
+        raise ValueError(f"MuJoCo could not compile the grasp picture's scene: {exc}") from None
+    qpos = np.array(model.qpos0)
+    if hand is not None:
+        from ..robots.mjcf import mj_names
+
+        for joint, value in zip(mj_names(hand, base="fixed").joints, hand.q_full(grasp.q)):
+            qpos[model.jnt_qposadr[model.joint(joint).id]] = value
+    return model, qpos, note
+
+
+def render_grasp(grasp: Grasp | ContactSet, obj: Any, path: str | Path = "grasp.png", *, width: int = 640,
+                 height: int = 480, backend: str = "auto", hand: Any = None, azimuth: float = 135.0,
+                 elevation: float = -25.0) -> RenderResult:
+    """Write a PNG of a grasp: the hand at the grasp's ``q`` and palm pose, the object, the contacts.
+
+    Parameters
+    ----------
+    grasp : Grasp or ContactSet
+        A record without a hand (or without ``q`` / ``palm_pose``) draws the object and the contacts.
+    obj : firmopt.objects.Object or SimObject
+        Mesh objects are drawn with their own surface, primitives exactly.
+    path : path
+        The ``.png`` file (folders are created).
+    width, height : int
+        Pixels (>= 16).
+    backend : {"auto", "mujoco", "matplotlib"}
+        ``"auto"`` tries MuJoCo offscreen rendering and falls back to a matplotlib drawing of the same
+        scene, saying why in ``note``; ``"mujoco"`` raises RuntimeError without a GL backend.
+    hand : firmopt.robots.Hand or str, optional
+        Default: ``firmopt.robots.load(grasp.hand)``.
+    azimuth, elevation : float
+        Camera angles (degrees); the camera frames the whole scene.
+
+    Returns
+    -------
+    RenderResult
+        ``path``, ``backend`` (``"mujoco"`` or ``"matplotlib"``) and ``note`` (a fallback, or a hand
+        the record names but cannot be drawn).
+    """
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise ValueError(f"path must be a .png file, got {path}")
+    model, qpos, note = grasp_scene(grasp, obj, hand)
+    view = _frame_scene(model, qpos, azimuth, elevation)
+    images, used, why = _images(model, [(qpos, view)], width, height, backend)
+    _png(images[0], path)
+    return RenderResult(path, used, "; ".join(s for s in (why, note) if s))
+
+
+# -- a trial ---------------------------------------------------------------------------------------------------
 class _Recorder:
     """Observer keeping the first state seen and the last state of every phase."""
 
@@ -58,14 +326,11 @@ class _Recorder:
         self.frames: list[Frame] = []
         self.model: mujoco.MjModel | None = None
         self._phase: str | None = None
-        self._fingers: list[int] = []
 
     def __call__(self, phase: str, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         if self.model is None:
             self.model = model
-            self._fingers = [g for g in range(model.ngeom) if model.geom(g).name.startswith(("pad_", HAND_PREFIX))]
-        frame = Frame(phase, float(data.time), data.qpos.copy(), data.xpos[model.body("object").id].copy(),
-                      data.geom_xpos[self._fingers].copy(), data.xpos[model.body("mount").id].copy())
+        frame = Frame(phase, float(data.time), data.qpos.copy(), data.xpos[model.body("object").id].copy())
         if not self.frames:
             self.frames.append(replace(frame, phase="start"))
         if phase == self._phase:
@@ -75,61 +340,7 @@ class _Recorder:
             self._phase = phase
 
 
-def _png(image: np.ndarray, path: Path) -> Path:
-    import io
-
-    import matplotlib.image as mpimg
-
-    buf = io.BytesIO()
-    mpimg.imsave(buf, image, format="png")
-    return atomic_write_bytes(path, buf.getvalue())
-
-
-def _mujoco_images(model: mujoco.MjModel, frames: list[Frame], width: int, height: int) -> list[np.ndarray]:
-    renderer = mujoco.Renderer(model, height, width)
-    try:
-        data = mujoco.MjData(model)
-        camera = mujoco.MjvCamera()
-        camera.distance = max(0.2, 1.5 * float(model.stat.extent))
-        camera.azimuth, camera.elevation = 135.0, -20.0
-        images = []
-        for f in frames:
-            data.qpos[:] = f.qpos
-            mujoco.mj_forward(model, data)
-            camera.lookat[:] = f.object_pos
-            renderer.update_scene(data, camera)
-            images.append(renderer.render().copy())
-        return images
-    finally:
-        renderer.close()
-
-
-def _matplotlib_images(frames: list[Frame], width: int, height: int) -> list[np.ndarray]:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    path = np.array([f.object_pos for f in frames])
-    images = []
-    for f in frames:
-        fig = plt.figure(figsize=(width / 100, height / 100), dpi=100)
-        ax = fig.add_subplot(projection="3d")
-        ax.plot(*path.T, color="0.6", lw=1)
-        ax.scatter(*f.object_pos, color="tab:orange", s=60, label="object COM")
-        if len(f.finger_pos):
-            ax.scatter(*f.finger_pos.T, color="tab:blue", s=25, label="pads / hand geoms")
-        ax.scatter(*f.mount_pos, color="0.3", marker="s", s=30, label="mount")
-        ax.tick_params(labelsize=5)
-        fig.canvas.draw()
-        images.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
-        plt.close(fig)
-    return images
-
-
 def _sheet(images: list[np.ndarray], frames: list[Frame], title: str, path: Path) -> Path:
-    import io
-
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -153,7 +364,7 @@ def _sheet(images: list[np.ndarray], frames: list[Frame], title: str, path: Path
 
 def render_trial(grasp: Any, obj: Any, mu: float, trial: str | LiftProtocol | ShakeProtocol = "lift",
                  out: str | Path = ".", *, width: int = 320, height: int = 240, backend: str = "auto",
-                 **trial_kwargs) -> RenderResult:
+                 **trial_kwargs) -> TrialRender:
     """Run one trial and write a PNG per graded phase (its last state, plus the start) and a contact sheet.
 
     Parameters
@@ -165,7 +376,7 @@ def render_trial(grasp: Any, obj: Any, mu: float, trial: str | LiftProtocol | Sh
     out : path
         Folder for ``<grasp>_<trial>_mu<mu>_<k>.png`` and ``..._sheet.png``.
     backend : {"auto", "mujoco", "matplotlib"}
-        ``"auto"`` tries MuJoCo offscreen rendering and falls back to matplotlib with a message.
+        ``"auto"`` tries MuJoCo offscreen rendering and falls back to matplotlib with a note.
     **trial_kwargs
         Passed on to the trial function (``protocol=``, ``physics=``, ``grip=``, ``hand=`` ...).
     """
@@ -174,26 +385,18 @@ def render_trial(grasp: Any, obj: Any, mu: float, trial: str | LiftProtocol | Sh
     runs = {"lift": lift, "shake": shake, "hand_lift": hand_lift}
     if trial not in runs:
         raise ValueError(f"trial must be one of {sorted(runs)} or a pad protocol, got {trial!r}")
-    if backend not in ("auto", "mujoco", "matplotlib"):
-        raise ValueError(f"backend must be 'auto', 'mujoco' or 'matplotlib', got {backend!r}")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     recorder = _Recorder()
     record = runs[trial](grasp, obj, mu, observer=recorder, **trial_kwargs)
     if not recorder.frames:
         raise ValueError(f"nothing to render: the trial ended before any graded phase ({record.outcome}: {record.reason})")
+    model = recorder.model
+    distance = max(0.2, 1.5 * float(model.stat.extent))
+    states = [(f.qpos, View(f.object_pos, distance, 135.0, -20.0)) for f in recorder.frames]
+    images, used, note = _images(model, states, width, height, backend)
     out = Path(out)
-    stem = f"{record.grasp_id}_{trial}_mu{mu:g}"
-    message, used = "", "matplotlib"
-    images = None
-    if backend in ("auto", "mujoco"):
-        try:
-            images = _mujoco_images(recorder.model, recorder.frames, width, height)
-            used = "mujoco"
-        except (mujoco.FatalError, ImportError, RuntimeError, OSError, AttributeError) as exc:  # no GL backend
-            if backend == "mujoco":
-                raise RuntimeError(f"MuJoCo offscreen rendering is unavailable ({exc}); try MUJOCO_GL=egl") from None
-            message = f"no OpenGL backend for MuJoCo ({str(exc).splitlines()[0]}); drew the trial with matplotlib (set MUJOCO_GL=egl)"
-    if images is None:
-        images = _matplotlib_images(recorder.frames, width, height)
+    stem = f"{record.grasp_id}_{trial}_mu{mu:g}".replace("/", "_")
     paths = tuple(_png(img, out / f"{stem}_{k}.png") for k, img in enumerate(images))
     sheet = _sheet(images, recorder.frames, record.summary(), out / f"{stem}_sheet.png")
-    return RenderResult(record, paths, sheet, used, message)
+    return TrialRender(record, paths, sheet, used, note)

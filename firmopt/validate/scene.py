@@ -24,8 +24,9 @@ from ..wrench import ContactSet
 from .physics import Physics, apply_physics, geom_friction
 from .protocol import GRAVITY
 
-__all__ = ["Shape", "SimObject", "sim_object", "Rig", "build_pad_rig", "mount_pose", "ScenePlacementError", "new_spec", "add_object",
-           "add_mount", "add_monitor_sensors", "monitor_addresses", "pad_gaps", "finger_map"]
+__all__ = ["Shape", "SimObject", "sim_object", "Rig", "build_pad_rig", "mount_pose", "ScenePlacementError", "new_spec",
+           "add_shape_geom", "add_object", "add_mount", "add_monitor_sensors", "monitor_addresses", "finger_gaps",
+           "finger_map", "OBJECT_RGBA"]
 
 _GEOM = {
     "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
@@ -34,6 +35,9 @@ _GEOM = {
     "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE,
     "mesh": mujoco.mjtGeom.mjGEOM_MESH,
 }
+
+
+OBJECT_RGBA = (0.85, 0.55, 0.3, 1.0)
 
 
 class ScenePlacementError(ValueError):
@@ -218,6 +222,23 @@ def new_spec(physics: Physics, gravity: float) -> mujoco.MjSpec:
     return spec
 
 
+def add_shape_geom(spec: mujoco.MjSpec, body: mujoco.MjsBody, name: str, shape: Shape, **geom) -> mujoco.MjsGeom:
+    """A geom ``name`` of ``body`` for ``shape`` (a mesh shape adds its mesh asset ``<name>_mesh``).
+
+    ``geom`` keyword arguments (``contype``, ``rgba`` ...) are passed to ``MjsBody.add_geom``.
+    """
+    g = body.add_geom(name=name, type=_GEOM[shape.kind], **geom)
+    if shape.kind == "mesh":
+        mesh = spec.add_mesh(name=f"{name}_mesh")
+        mesh.uservert = shape.vertices.ravel().tolist()
+        mesh.userface = shape.faces.ravel().tolist()
+        mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL  # geometry only; masses are explicit
+        g.meshname = mesh.name
+    else:
+        g.size = list(shape.size) + [0.0] * (3 - len(shape.size))
+    return g
+
+
 def add_object(spec: mujoco.MjSpec, obj: SimObject, physics: Physics, mu: float) -> None:
     """The object as a free body named ``object`` at the world origin, with its weld ``hold``."""
     body = spec.worldbody.add_body(name="object")
@@ -227,16 +248,7 @@ def add_object(spec: mujoco.MjSpec, obj: SimObject, physics: Physics, mu: float)
     body.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
     body.explicitinertial = True
     for k, shape in enumerate(obj.shapes):
-        geom = body.add_geom(name=f"object_{k}", type=_GEOM[shape.kind], contype=1, conaffinity=0,
-                             rgba=[0.85, 0.55, 0.3, 1.0])
-        if shape.kind == "mesh":
-            mesh = spec.add_mesh(name=f"object_piece_{k}")
-            mesh.uservert = shape.vertices.ravel().tolist()
-            mesh.userface = shape.faces.ravel().tolist()
-            mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL  # geometry only; mass is explicit
-            geom.meshname = mesh.name
-        else:
-            geom.size = list(shape.size) + [0.0] * (3 - len(shape.size))
+        geom = add_shape_geom(spec, body, f"object_{k}", shape, contype=1, conaffinity=0, rgba=OBJECT_RGBA)
         _contact_params(geom, physics, mu)
     weld = spec.add_equality(name="hold", type=mujoco.mjtEq.mjEQ_WELD, objtype=mujoco.mjtObj.mjOBJ_BODY,
                              name1="object")
@@ -314,7 +326,7 @@ def build_pad_rig(contacts: ContactSet, obj: SimObject, mu: float, physics: Phys
         touch_finger=np.arange(contacts.n),
         finger_names=tuple(f"pad_{i}" for i in range(contacts.n)),
     )
-    gaps = pad_gaps(rig)
+    gaps = finger_gaps(rig)
     worst = int(np.argmax(np.abs(gaps)))
     if abs(gaps[worst]) > surface_tol:
         where = "outside" if gaps[worst] > 0 else "inside"
@@ -357,13 +369,26 @@ def finger_map(model: mujoco.MjModel, finger_geoms) -> np.ndarray:
     return out
 
 
-def pad_gaps(rig: Rig) -> np.ndarray:
-    """Signed distance (m) from each pad to the object at the initial configuration (> 0: gap)."""
-    data = mujoco.MjData(rig.model)
-    mujoco.mj_forward(rig.model, data)
+def finger_gaps(rig: Rig, data: mujoco.MjData | None = None, geoms=None, distmax: float = 0.1) -> np.ndarray:
+    """Signed distance (m) from each finger to the object (> 0: a gap; ``distmax`` when farther).
+
+    Parameters
+    ----------
+    data : mujoco.MjData, optional
+        The state to measure (default: the initial configuration).
+    geoms : sequence of int, optional
+        Which finger geoms count (default: every geom of every finger); a finger without one of
+        them gets ``nan``.
+    """
+    if data is None:
+        data = mujoco.MjData(rig.model)
+        mujoco.mj_forward(rig.model, data)
+    finger = rig.finger_of_geom
+    geoms = np.flatnonzero(finger >= 0) if geoms is None else np.asarray(geoms, dtype=np.int64)
     gaps = np.full(rig.n_fingers, np.inf)
-    for g in np.flatnonzero(rig.finger_of_geom >= 0):
-        i = rig.finger_of_geom[g]
+    gaps[np.setdiff1d(np.arange(rig.n_fingers), finger[geoms])] = np.nan
+    for g in geoms:
         for o in rig.object_geoms:
-            gaps[i] = min(gaps[i], mujoco.mj_geomDistance(rig.model, data, int(g), int(o), 0.1, None))
+            d = mujoco.mj_geomDistance(rig.model, data, int(g), int(o), distmax, None)
+            gaps[finger[g]] = min(gaps[finger[g]], d)
     return gaps
