@@ -1,22 +1,17 @@
-"""Sweeps (order, resume, parallel = serial), the ``firmopt validate`` command and ``--render``."""
+"""Sweeps (order, resume, parallel = serial, inferred drops), the ``firmopt validate`` command."""
 
 from __future__ import annotations
 
 import csv
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
-import numpy as np
 import pytest
 
 import firmopt.validate as fv
-from _validate_cases import BOX, HALF, pinch
+from _validate_cases import BALL, BOX, HALF, pinch, ring
 from firmopt.grasp import Grasp, save_grasps
 from firmopt.cli import main as firmopt_main
-from firmopt.validate.render import render_trial
+from firmopt.records import to_jsonable
 from firmopt.wrench import ContactSet
 
 FAST_LIFT = fv.LiftProtocol(pull_multiples=(1.0, 3.0), pull_hold=0.3, raise_time=0.5, dwell=0.1)
@@ -104,7 +99,7 @@ def test_cli_writes_records_and_tables(tmp_path, capsys):
     assert all(int(r["trials"]) == 2 and int(r["invalid"]) == 0 for r in rows)
     trials = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
     assert len(trials) == 4 and all(t["schema"] == "firmopt.trial/1" for t in trials)
-    assert (out / "summary.md").read_text().startswith("**firmopt validate pool.jsonl: 2 grasps**")
+    assert (out / "summary.md").read_text().startswith("**firmopt validate pool.jsonl: 2 grasps, 4 trials, 0 inferred")
     assert len(list(csv.DictReader((out / "trials.csv").open()))) == 4
 
 
@@ -130,57 +125,94 @@ def test_cli_rejects_unknown_protocol_names(tmp_path):
         main([str(tmp_path / "p.jsonl"), "--protocol", "spin"])
 
 
-# -- render -----------------------------------------------------------------------------------------------
-def _png_size(path: Path) -> tuple[int, int]:
-    head = path.read_bytes()[:24]
-    assert head[:8] == b"\x89PNG\r\n\x1a\n"
-    return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+# -- early exit across frictions --------------------------------------------------------------------------
+RAISE = fv.LiftProtocol(pull_multiples=(), raise_time=0.5, dwell=0.1)
+IN_PLANE = fv.ShakeProtocol(accel=1.5 * 9.81, hold=0.2, directions=("+z", "-z"))  # the pinch needs mu > 0.3
+LADDER = (0.1, 0.2, 0.4, 0.6, 0.9)
 
 
-def test_render_with_matplotlib_writes_a_frame_per_phase_and_a_sheet(tmp_path):
-    res = render_trial(pinch(), BOX, 0.7, FAST_LIFT, tmp_path, backend="matplotlib")
-    assert res.backend == "matplotlib" and res.trial.outcome == "held"
-    assert len(res.frames) == 1 + len(res.trial.phases)  # the start, then the end of every phase
-    assert all(_png_size(p) == (320, 240) for p in res.frames)
-    assert _png_size(res.sheet)[0] > 320
+def analytic_pool() -> list[Grasp]:
+    """The closed-form cases (needed mu over the raise, grip 5): pinch 0.26, rings at the equator 0.26,
+    25 deg above 0.75, 25 deg below ~0.33; none within 25 % of a friction of LADDER."""
+    return [Grasp(pinch(), object=BOX.id, id="pinch"), Grasp(ring(0.0), object=BALL.id, id="equator"),
+            Grasp(ring(25.0), object=BALL.id, id="above"), Grasp(ring(-25.0), object=BALL.id, id="below")]
 
 
-def _render_in_subprocess(tmp_path: Path, mujoco_gl: str, backend: str) -> list[str]:
-    """Render a short lift in a fresh interpreter (the GL backend is chosen when mujoco is imported)."""
-    code = (
-        "import sys; sys.path.insert(0, %r)\n"
-        "from _validate_cases import BOX, pinch\n"
-        "import firmopt.validate as fv\n"
-        "from firmopt.validate.render import render_trial\n"
-        "p = fv.LiftProtocol(pull_multiples=(), raise_time=0.3, dwell=0.0)\n"
-        "r = render_trial(pinch(), BOX, 0.7, p, %r, backend=%r)\n"
-        "print(r.backend); print(len(r.frames)); print(r.message)\n"
-    ) % (str(Path(__file__).parent), str(tmp_path), backend)
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env=dict(os.environ, MUJOCO_GL=mujoco_gl), timeout=120)
-    assert res.returncode == 0, res.stderr
-    return res.stdout.strip().splitlines()
+def analytic_sweep(**kw):
+    return fv.sweep(analytic_pool(), {BOX.id: BOX, BALL.id: BALL}, LADDER, lift_protocol=RAISE,
+                    shake_protocol=IN_PLANE, progress=False, **kw)
 
 
-def test_render_without_any_gl_backend_degrades_with_a_message(tmp_path):
-    backend, n_frames, message = _render_in_subprocess(tmp_path, "disable", "auto")[:3]
-    assert backend == "matplotlib" and n_frames == "2"
-    assert "no OpenGL backend" in message and "MUJOCO_GL=egl" in message
+def _outcome(r):
+    return (r.key, r.outcome, r.success, r.success_strict, r.pull_held, r.directions_held, r.directions_held_strict)
 
 
-def _egl_available() -> bool:
-    code = "import mujoco; m = mujoco.MjModel.from_xml_string('<mujoco/>'); mujoco.Renderer(m, 8, 8)"
-    env = dict(os.environ, MUJOCO_GL="egl")
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, env=env, timeout=60).returncode == 0
+def test_inferred_drops_agree_with_simulating_every_friction():
+    inferred = analytic_sweep(infer_lower=True)
+    simulated = analytic_sweep(infer_lower=False)
+    assert [_outcome(r) for r in inferred] == [_outcome(r) for r in simulated]
+    assert not any(r.inferred for r in simulated)
+    guessed = [r for r in inferred if r.inferred]
+    assert {r.protocol for r in guessed} == {"lift", "shake"}
+    assert {r.grasp_id for r in guessed if r.protocol == "lift"} == {"pinch", "equator", "above", "below"}
+    assert len(guessed) >= 8
+    for r in guessed:  # never simulated, and backed by a simulated drop at a higher friction
+        assert r.outcome == "dropped" and r.phases == () and r.sim_time == 0.0 and "inferred: dropped at mu=" in r.reason
+        assert any(s.grasp_id == r.grasp_id and s.protocol == r.protocol and s.mu > r.mu and s.outcome == "dropped"
+                   and not s.inferred for s in inferred)
+    # the grades the closed forms predict: the ring above the equator needs 0.75, the others ~0.26-0.33
+    held = {(r.grasp_id, r.mu) for r in simulated if r.protocol == "lift" and r.success}
+    assert held == {(g, m) for g in ("pinch", "equator", "below") for m in (0.4, 0.6, 0.9)} | {("above", 0.9)}
 
 
-@pytest.mark.skipif(not _egl_available(), reason="no EGL: install libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri")
-def test_render_with_mujoco_offscreen(tmp_path):
-    assert _render_in_subprocess(tmp_path, "egl", "mujoco")[:2] == ["mujoco", "2"]
-    frames = sorted(tmp_path.glob("*_lift_mu0.7_[0-9].png"))
-    assert [_png_size(f) for f in frames] == [(320, 240)] * 2
-    import matplotlib.image as mpimg
+def test_resume_without_inference_simulates_the_inferred_trials(tmp_path):
+    out = tmp_path / "trials.jsonl"
+    grasps = analytic_pool()[:1]
+    first = fv.sweep(grasps, BOX, LADDER, ("lift",), out=out, lift_protocol=RAISE, progress=False)
+    n_inferred = sum(r.inferred for r in first)
+    assert n_inferred == 1  # the pinch drops at 0.2, so 0.1 is inferred
+    lines = len(out.read_text().splitlines())
+    again = fv.sweep(grasps, BOX, LADDER, ("lift",), out=out, lift_protocol=RAISE, infer_lower=False, progress=False)
+    assert len(out.read_text().splitlines()) == lines + n_inferred and not any(r.inferred for r in again)
+    assert [_outcome(r) for r in again] == [_outcome(r) for r in first]
+    # the simulated record now supersedes the inferred one, also when resumed with inference on
+    later = fv.sweep(grasps, BOX, LADDER, ("lift",), out=out, lift_protocol=RAISE, progress=False)
+    assert not any(r.inferred for r in later) and len(out.read_text().splitlines()) == lines + n_inferred
 
-    img = mpimg.imread(frames[0])
-    assert img[..., :3].std() > 0.01  # not a blank frame
-    assert np.any(img[..., 0] > img[..., 2] + 0.1)  # the orange object is in view
+
+def test_a_resumed_drop_settles_lower_frictions_added_later(tmp_path):
+    out = tmp_path / "trials.jsonl"
+    grasps = analytic_pool()[:1]
+    fv.sweep(grasps, BOX, (0.2, 0.6), ("lift",), out=out, lift_protocol=RAISE, progress=False)
+    more = fv.sweep(grasps, BOX, (0.1, 0.2, 0.6), ("lift",), out=out, lift_protocol=RAISE, progress=False)
+    assert [(r.mu, r.outcome, r.inferred) for r in more] == [(0.1, "dropped", True), (0.2, "dropped", False),
+                                                              (0.6, "held", False)]
+
+
+def test_only_a_simulated_drop_implies_lower_frictions():
+    held = fv.lift(pinch(), BOX, 0.6, protocol=RAISE)
+    dropped = fv.lift(pinch(), BOX, 0.2, protocol=RAISE)
+    with pytest.raises(ValueError, match="only a simulated drop"):
+        held.inferred_at(0.1)
+    with pytest.raises(ValueError, match="below the drop's mu"):
+        dropped.inferred_at(0.3)
+    guess = dropped.inferred_at(0.1)
+    with pytest.raises(ValueError, match="only a simulated drop"):
+        guess.inferred_at(0.05)
+    back = fv.TrialRecord.from_dict(json.loads(json.dumps(to_jsonable(guess.to_dict()))))
+    assert back.inferred and back.mu == 0.1 and back.grip == to_jsonable(dropped.grip)
+
+
+def test_cli_counts_inferred_outcomes_and_no_infer_simulates_them(tmp_path):
+    pool_file = save_grasps(tmp_path / "pool.jsonl", pool()[:1])
+    args = [str(pool_file), "--mus", "0.1,0.3,0.7", "--protocol", "lift", "--grip", "2", "--quiet"]
+    assert main(args + ["--out", str(tmp_path / "a")]) == 0  # grip 2: the pinch needs mu > 0.55
+    rows = {float(r["mu"]): r for r in csv.DictReader((tmp_path / "a" / "summary.csv").open())}
+    assert {m: int(r["inferred"]) for m, r in rows.items()} == {0.1: 1, 0.3: 0, 0.7: 0}
+    assert "1 inferred" in (tmp_path / "a" / "summary.md").read_text().splitlines()[0]
+    trials = list(csv.DictReader((tmp_path / "a" / "trials.csv").open()))
+    assert [(float(t["mu"]), t["outcome"], t["inferred"]) for t in trials] == [
+        (0.1, "dropped", "True"), (0.3, "dropped", "False"), (0.7, "held", "False")]
+    assert main(args + ["--out", str(tmp_path / "b"), "--no-infer"]) == 0
+    rows = list(csv.DictReader((tmp_path / "b" / "summary.csv").open()))
+    assert [int(r["inferred"]) for r in rows] == [0, 0, 0] and float(rows[0]["success"]) == 0.0

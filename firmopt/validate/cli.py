@@ -47,13 +47,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="total pad force in multiples of the object's weight (default 5)")
     parser.add_argument("--limit", type=int, default=None, metavar="N", help="first N grasps only")
     parser.add_argument("--restart", action="store_true", help="discard earlier trials in --out instead of resuming")
+    parser.add_argument("--no-infer", dest="infer", action="store_false",
+                        help="simulate every friction (default: once lift or shake drops a grasp at some mu, record "
+                        "its lower frictions as dropped without simulating, flagged inferred)")
     parser.add_argument("--render", action="store_true",
-                        help="also write PNG frames and a contact sheet of the first grasp's trials")
+                        help="also write a picture of the first grasp, and PNG frames and a contact sheet of its trials")
     parser.add_argument("--quiet", action="store_true", help="no progress bar or table on stdout")
 
 
 def summarize(records: list[TrialRecord]) -> list[dict]:
-    """Rows per (protocol, mu): trials, invalid, success rates (standard, strict), mean graded outcome."""
+    """Rows per (protocol, mu): trials, how many inferred / invalid / without grip, success rates (standard,
+    strict), mean graded outcome."""
     rows = []
     keys = sorted({(r.protocol, r.mu) for r in records})
     for protocol, mu in keys:
@@ -67,6 +71,7 @@ def summarize(records: list[TrialRecord]) -> list[dict]:
             "protocol": protocol,
             "mu": mu,
             "trials": len(group),
+            "inferred": sum(r.inferred for r in group),
             "invalid": len(group) - n,
             "no_grip": sum(r.outcome == "no_grip" for r in valid),
             "success": sum(r.success for r in valid) / n if n else float("nan"),
@@ -76,16 +81,17 @@ def summarize(records: list[TrialRecord]) -> list[dict]:
     return rows
 
 
-_TRIAL_COLUMNS = ["grasp_id", "object_id", "protocol", "mu", "outcome", "success", "success_strict", "pull_held",
-                  "pull_held_strict", "directions_held", "directions_held_strict", "reason", "wall_time"]
-_SUMMARY_COLUMNS = ["protocol", "mu", "trials", "invalid", "no_grip", "success", "success_strict", "mean_pull_held",
-                    "mean_directions_held"]
+_TRIAL_COLUMNS = ["grasp_id", "object_id", "protocol", "mu", "outcome", "inferred", "success", "success_strict",
+                  "pull_held", "pull_held_strict", "directions_held", "directions_held_strict", "reason", "wall_time"]
+_SUMMARY_COLUMNS = ["protocol", "mu", "trials", "inferred", "invalid", "no_grip", "success", "success_strict",
+                    "mean_pull_held", "mean_directions_held"]
 
 
 def _render(grasp, objects, mus, protocols, grip, folder: Path) -> list[str]:
-    from .render import render_trial
+    from .render import render_grasp, render_trial
 
-    lines = []
+    picture = render_grasp(grasp, objects[grasp.id], folder / f"{grasp.id.replace('/', '_')}_grasp.png")
+    lines = [f"{picture.path} ({picture.backend}){': ' + picture.note if picture.note else ''}"]
     for name in protocols:
         trial = {"lift": LiftProtocol(grip=grip), "shake": ShakeProtocol(grip=grip), "hand_lift": "hand_lift"}[name]
         for mu in mus:
@@ -94,7 +100,7 @@ def _render(grasp, objects, mus, protocols, grip, folder: Path) -> list[str]:
             except ValueError as exc:  # e.g. an invalid grasp: nothing to draw
                 lines.append(f"{name} mu={mu:g}: not rendered ({exc})")
                 continue
-            lines.append(f"{res.sheet} ({res.backend}){': ' + res.message if res.message else ''}")
+            lines.append(f"{res.sheet} ({res.backend}){': ' + res.note if res.note else ''}")
     return lines
 
 
@@ -120,9 +126,11 @@ def run(args: argparse.Namespace) -> int:
             trials_path.unlink()
         records = sweep(grasps, objects, mus=args.mus, protocols=args.protocol, out=trials_path, resume=True,
                         workers=args.workers, lift_protocol=LiftProtocol(grip=grip),
-                        shake_protocol=ShakeProtocol(grip=grip), progress=not args.quiet)
+                        shake_protocol=ShakeProtocol(grip=grip), infer_lower=args.infer, progress=not args.quiet)
         rows = summarize(records)
-        title = f"firmopt validate {args.records.name}: {len(grasps)} grasps"
+        inferred = sum(r.inferred for r in records)
+        title = (f"firmopt validate {args.records.name}: {len(grasps)} grasps, {len(records)} trials, {inferred} "
+                 f"inferred from a drop at a higher friction")
         write_table(out / "summary", rows, _SUMMARY_COLUMNS, title=title)
         write_table(out / "trials", [r.to_dict() for r in records], _TRIAL_COLUMNS)
         rendered = []

@@ -8,11 +8,15 @@ Outcomes
 ``"no_grip"``   fewer than ``min_pads`` pads touched the object once the grip closed.
 ``"invalid"``   the grasp cannot be tested as given (``reason`` says why: fewer than two contacts,
                 a contact off the object, a scene MuJoCo cannot compile); nothing was simulated.
+
+A sweep may record a ``"dropped"`` outcome it did not simulate: ``inferred`` is then true and
+``reason`` names the higher friction at which the same grasp dropped under the same protocol
+(see :func:`firmopt.validate.sweep`).
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 __all__ = ["PhaseResult", "TrialRecord", "OUTCOMES", "SCHEMA"]
@@ -70,9 +74,12 @@ class TrialRecord:
     settings : dict
         Physics and protocol settings used.
     reason : str
-        Why a trial is invalid or has no grip ('' otherwise).
+        Why a trial is invalid, has no grip or was inferred ('' otherwise).
     sim_time, wall_time : float
         Simulated and elapsed seconds.
+    inferred : bool
+        The outcome was not simulated but follows from a drop at a higher friction (no phases,
+        no contact statistics).
     """
 
     protocol: str
@@ -93,6 +100,7 @@ class TrialRecord:
     reason: str = ""
     sim_time: float = 0.0
     wall_time: float = 0.0
+    inferred: bool = False
 
     def __post_init__(self):
         if self.outcome not in OUTCOMES:
@@ -116,6 +124,19 @@ class TrialRecord:
         kw = {k: v for k, v in d.items() if k != "schema"}
         kw["phases"] = tuple(PhaseResult(**p) for p in kw.get("phases", ()))
         return cls(**kw)
+
+    def inferred_at(self, mu: float) -> "TrialRecord":
+        """The record a lower friction ``mu`` gets without simulating, from this drop.
+
+        A grasp that drops at some friction drops at every lower one under the same protocol:
+        friction only shrinks the forces the contacts can carry (tested on the analytic cases).
+        """
+        if self.outcome != "dropped" or self.inferred:
+            raise ValueError(f"only a simulated drop implies lower frictions, not {self.summary()!r}")
+        if not mu < self.mu:
+            raise ValueError(f"mu must be below the drop's mu = {self.mu:g}, got {mu!r}")
+        return replace(self, mu=float(mu), phases=(), contacts={}, sim_time=0.0, wall_time=0.0, inferred=True,
+                       reason=f"inferred: dropped at mu={self.mu:g}, so at any lower friction")
 
     def summary(self) -> str:
         """One line for humans."""

@@ -4,6 +4,13 @@ Each grasp is one unit of work (its grip forces are solved once and reused for e
 records are appended to a JSONL file as each grasp finishes, so an interrupted sweep restarts where
 it stopped (``resume=True`` skips every ``(grasp_id, protocol, mu)`` already in the file). Each trial
 stops as soon as its outcome is known (the object left the tolerance).
+
+Early exit across frictions (``infer_lower=True``): a grasp's frictions run from the highest down,
+and once a pad protocol (``lift``, ``shake``) drops the object at some mu, every lower mu of that
+protocol is recorded as dropped without simulating (``TrialRecord.inferred``; the drop is
+monotone in mu: friction only shrinks the forces the contacts can carry, and the analytic cases
+agree run both ways). ``hand_lift`` is always simulated: the servos' squeeze and the links'
+contacts are not friction-exact, so one drop says nothing certain about a lower friction.
 """
 
 from __future__ import annotations
@@ -25,11 +32,12 @@ from .protocol import LiftProtocol, ShakeProtocol
 from .records import TrialRecord
 from .scene import SimObject, sim_object
 
-__all__ = ["sweep", "PROTOCOLS", "DEFAULT_PROTOCOLS", "resolve_objects", "DEFAULT_MUS"]
+__all__ = ["sweep", "PROTOCOLS", "DEFAULT_PROTOCOLS", "INFERABLE", "resolve_objects", "DEFAULT_MUS"]
 
 DEFAULT_MUS = (0.2, 0.3, 0.4, 0.7)
 PROTOCOLS = ("lift", "shake", "hand_lift")
 DEFAULT_PROTOCOLS = ("lift", "shake")
+INFERABLE = ("lift", "shake")  # protocols whose drop implies a drop at every lower friction
 
 
 def resolve_objects(grasps: Sequence[Grasp], objects: Any = None) -> dict[str, SimObject]:
@@ -60,8 +68,9 @@ def resolve_objects(grasps: Sequence[Grasp], objects: Any = None) -> dict[str, S
     return out
 
 
-def _context(objects: dict[str, SimObject], lift_protocol, shake_protocol, physics) -> dict[str, Any]:
-    return {"objects": objects, "lift": lift_protocol, "shake": shake_protocol, "physics": physics, "hands": {}}
+def _context(objects: dict[str, SimObject], lift_protocol, shake_protocol, physics, infer_lower: bool) -> dict[str, Any]:
+    return {"objects": objects, "lift": lift_protocol, "shake": shake_protocol, "physics": physics,
+            "infer_lower": infer_lower, "hands": {}}
 
 
 def _hand(ctx: dict[str, Any], name: str | None):
@@ -75,18 +84,37 @@ def _hand(ctx: dict[str, Any], name: str | None):
     return ctx["hands"][name]
 
 
-def _run_grasp(grasp_dict: dict, todo: list[tuple[str, float]], ctx: dict[str, Any]) -> list[dict]:
-    """All pending trials of one grasp; the grip forces are solved once for all of them."""
+def _drop_above(drops: list[TrialRecord], protocol: str, mu: float) -> TrialRecord | None:
+    """The simulated drop under ``protocol`` at the lowest friction above ``mu`` (None if there is none)."""
+    return min((d for d in drops if d.protocol == protocol and d.mu > mu), key=lambda d: d.mu, default=None)
+
+
+def _run_grasp(grasp_dict: dict, todo: list[tuple[str, float]], ctx: dict[str, Any], drops: list[dict]) -> list[dict]:
+    """All pending trials of one grasp, highest friction first; the grip forces are solved once for all.
+
+    ``drops`` are the grasp's simulated drops already recorded (a resumed sweep); with
+    ``ctx["infer_lower"]`` they and every new drop under a protocol of :data:`INFERABLE` settle
+    the lower frictions of that protocol without simulating.
+    """
     grasp = Grasp.from_dict(grasp_dict)
     obj, physics = ctx["objects"][grasp.id], ctx["physics"]
-    grip = internal_grip(grasp.contacts) if grasp.contacts.n >= 2 else None
+    known = [TrialRecord.from_dict(d) for d in drops]
+    grip = None
     records = []
-    for name, mu in todo:
+    for name, mu in sorted(todo, key=lambda t: (PROTOCOLS.index(t[0]), -t[1])):
+        source = _drop_above(known, name, mu) if ctx["infer_lower"] and name in INFERABLE else None
+        if source is not None:
+            records.append(source.inferred_at(mu).to_dict())
+            continue
         if name == "hand_lift":
             r = hand_lift(grasp, obj, mu, hand=_hand(ctx, grasp.hand), protocol=ctx["lift"], physics=physics)
         else:
+            if grip is None and grasp.contacts.n >= 2:
+                grip = internal_grip(grasp.contacts)
             run, protocol = (lift, ctx["lift"]) if name == "lift" else (shake, ctx["shake"])
             r = run(grasp, obj, mu, protocol=protocol, physics=physics, grip=grip)
+        if r.outcome == "dropped":
+            known.append(r)
         records.append(r.to_dict())
     return records
 
@@ -99,8 +127,8 @@ def _init_worker(*args) -> None:
     _WORKER.update(_context(*args))
 
 
-def _run_in_worker(grasp_dict: dict, todo: list[tuple[str, float]]) -> list[dict]:
-    return _run_grasp(grasp_dict, todo, _WORKER)
+def _run_in_worker(grasp_dict: dict, todo: list[tuple[str, float]], drops: list[dict]) -> list[dict]:
+    return _run_grasp(grasp_dict, todo, _WORKER, drops)
 
 
 def sweep(
@@ -115,6 +143,7 @@ def sweep(
     lift_protocol: LiftProtocol | None = None,
     shake_protocol: ShakeProtocol | None = None,
     physics: Physics | None = None,
+    infer_lower: bool = True,
     progress: bool = True,
 ) -> list[TrialRecord]:
     """Run every grasp at every friction under every protocol.
@@ -137,6 +166,10 @@ def sweep(
     lift_protocol, shake_protocol, physics : optional
         Settings (defaults: the paper's protocols and :data:`DEFAULT_PHYSICS`); ``hand_lift`` uses
         ``lift_protocol``.
+    infer_lower : bool
+        Record the frictions below a drop of ``lift`` or ``shake`` as dropped without simulating
+        them (``inferred=True``; see the module docstring). With ``False`` every trial is simulated,
+        and a resumed sweep re-runs the inferred trials of its file.
     progress : bool
         Show a tqdm progress bar over trials.
 
@@ -161,6 +194,7 @@ def sweep(
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     objs = resolve_objects(grasps, objects)
     settings = (lift_protocol or LiftProtocol(), shake_protocol or ShakeProtocol(), physics or DEFAULT_PHYSICS)
+    infer_lower = bool(infer_lower)
 
     done: dict[tuple, TrialRecord] = {}
     path = Path(out) if out is not None else None
@@ -176,12 +210,17 @@ def sweep(
                     f"{path} holds trials run with other protocol or physics settings (grasp {r.grasp_id!r}, "
                     f"{r.protocol}, mu={r.mu:g}); resume it with the same settings, or start a new file"
                 )
-            done[r.key] = r
+            if infer_lower or not r.inferred:
+                done[r.key] = r  # a later line supersedes an earlier one (an inferred trial re-run)
+    drops: dict[str, list[dict]] = {}
+    for r in done.values():
+        if r.outcome == "dropped" and not r.inferred and r.protocol in INFERABLE:
+            drops.setdefault(r.grasp_id, []).append(r.to_dict())
     plan = []
     for g in grasps:
         todo = [(p, m) for p in protocols for m in mus if (g.id, p, round(m, 12)) not in done]
         if todo:
-            plan.append((g, todo))
+            plan.append((g, todo, drops.get(g.id, [])))
 
     def collect(batch: list[dict]) -> int:
         if path is not None:
@@ -191,15 +230,16 @@ def sweep(
             done[r.key] = r
         return len(batch)
 
-    total = sum(len(t) for _, t in plan)
+    total = sum(len(t) for _, t, _ in plan)
     with tqdm(total=total, disable=not progress or total == 0, desc="validate", unit="trial") as bar:
         if workers == 1 or len(plan) <= 1:
-            ctx = _context(objs, *settings)
-            for g, todo in plan:
-                bar.update(collect(_run_grasp(g.to_dict(), todo, ctx)))
+            ctx = _context(objs, *settings, infer_lower)
+            for g, todo, known in plan:
+                bar.update(collect(_run_grasp(g.to_dict(), todo, ctx, known)))
         else:
-            with ProcessPoolExecutor(max_workers=int(workers), initializer=_init_worker, initargs=(objs, *settings)) as pool:
-                futures = [pool.submit(_run_in_worker, g.to_dict(), todo) for g, todo in plan]
+            with ProcessPoolExecutor(max_workers=int(workers), initializer=_init_worker,
+                                     initargs=(objs, *settings, infer_lower)) as pool:
+                futures = [pool.submit(_run_in_worker, g.to_dict(), todo, known) for g, todo, known in plan]
                 for fut in as_completed(futures):
                     bar.update(collect(fut.result()))
     return [done[(g.id, p, round(m, 12))] for g in grasps for p in protocols for m in mus]

@@ -1,9 +1,10 @@
-"""MuJoCo validation speed: one pad lift, one six-axis shake, one full-hand lift, and a friction sweep.
+"""MuJoCo validation speed: one pad lift, one six-axis shake, one full-hand lift, a friction sweep, pictures.
 
 Medians: ``python -m pytest tests/benchmarks/test_bench_validate.py --benchmark-enable``.
 Targets (issue 6): <= 0.1 s per lift and per shake trial; a 100-grasp x 4-friction sweep (lift and
 shake, 800 trials) on 2 workers <= 60 s. The lift and shake benchmarks run the longest timeline
-(every stage and every direction held: no early exit). With ``--benchmark-disable`` (the normal
+(every stage and every direction held: no early exit). The sweep runs with the early exit across
+frictions (``infer_lower``, the default) and without it. With ``--benchmark-disable`` (the normal
 suite) the sweep runs once on 10 grasps as a smoke test.
 """
 
@@ -84,14 +85,16 @@ def random_pool(n: int, seed: int = 0) -> tuple[list[Grasp], dict]:
 
 
 @pytest.mark.slow
-def test_sweep_100_grasps_4_frictions_2_workers(benchmark, tmp_path):
+@pytest.mark.parametrize("infer_lower", [True, False], ids=["infer", "simulate-all"])
+def test_sweep_100_grasps_4_frictions_2_workers(benchmark, tmp_path, infer_lower):
     n = 10 if benchmark.disabled else 100
     grasps, objects = random_pool(n)
     mus = (0.2, 0.3, 0.4, 0.7)
 
     def run(k=[0]):  # a fresh output file per round: nothing resumed
         k[0] += 1
-        return fv.sweep(grasps, objects, mus, out=tmp_path / f"t{k[0]}.jsonl", workers=2, progress=False)
+        return fv.sweep(grasps, objects, mus, out=tmp_path / f"t{k[0]}.jsonl", workers=2, infer_lower=infer_lower,
+                        progress=False)
 
     records = benchmark.pedantic(run, rounds=1, iterations=1)
     assert len(records) == n * len(mus) * 2
@@ -99,9 +102,21 @@ def test_sweep_100_grasps_4_frictions_2_workers(benchmark, tmp_path):
     wall = np.array([r.wall_time for r in records])
     benchmark.extra_info.update(
         trials=len(records),
+        inferred=sum(r.inferred for r in records),
         median_trial_s=float(np.median(wall)),
         median_lift_s=float(np.median([r.wall_time for r in records if r.protocol == "lift"])),
         median_shake_s=float(np.median([r.wall_time for r in records if r.protocol == "shake"])),
         held={f"{p} mu={m:g}": float(np.mean([r.success for r in records if r.protocol == p and r.mu == m]))
               for p in ("lift", "shake") for m in mus},
     )
+
+
+@pytest.mark.parametrize("backend", ["auto", "matplotlib"])
+def test_grasp_picture(benchmark, tmp_path, backend):
+    """A 640x480 picture of the Allegro pinch (``auto``: MuJoCo offscreen where a GL backend works)."""
+    from firmopt.validate.render import render_grasp
+
+    hand, grasp, _ = allegro_pinch()
+    picture = benchmark(render_grasp, grasp, BALL, tmp_path / "grasp.png", hand=hand, backend=backend)
+    benchmark.extra_info["backend"] = picture.backend
+    assert picture.path.is_file()
