@@ -27,7 +27,8 @@ from .pads import check_trial_mu, lift_verdict, raise_and_pull
 from .physics import DEFAULT_PHYSICS, Physics, geom_friction
 from .protocol import GRAVITY, LiftProtocol, min_jerk
 from .records import TrialRecord
-from .scene import Rig, SimObject, add_monitor_sensors, add_mount, add_object, finger_map, monitor_addresses, new_spec, sim_object
+from .scene import (Rig, SimObject, add_monitor_sensors, add_mount, add_object, finger_gaps, finger_map, monitor_addresses,
+                    new_spec, sim_object)
 
 __all__ = ["hand_lift", "build_hand_rig", "HAND_PREFIX"]
 
@@ -129,8 +130,11 @@ def hand_lift(grasp: Grasp, obj: Any, mu: float, *, hand=None, protocol: LiftPro
     Returns
     -------
     TrialRecord
-        As :func:`firmopt.validate.lift`, ``protocol="hand_lift"``; ``contacts`` names the finger
-        groups touching the object after closing and at the end, with their normal forces.
+        As :func:`firmopt.validate.lift`, ``protocol="hand_lift"``. ``contacts["start"]`` holds the
+        signed distances (m, < 0: penetration) at the synthesized ``q`` before closing: ``gap`` of
+        each finger group (fingertip chains, then the palm) and ``tip_gap`` of each fingertip
+        sphere (does the fingertip reach the object?); ``contacts["grip"]`` / ``["final"]`` name
+        the groups touching the object after closing and at the end, with their normal forces.
     """
     t0 = time.perf_counter()
     protocol = LiftProtocol() if protocol is None else protocol
@@ -174,6 +178,8 @@ def hand_lift(grasp: Grasp, obj: Any, mu: float, *, hand=None, protocol: LiftPro
         data.qpos[model.jnt_qposadr[model.joint(joint).id]] = value
     data.ctrl[rig.finger_actuators] = q
     mujoco.mj_forward(model, data)
+    tips = [model.geom(n).id for n in names.fingertip_geoms]
+    start = {"gap": finger_gaps(rig, data).tolist(), "tip_gap": finger_gaps(rig, data, tips)[:hand.n_tips].tolist()}
     n_close = max(1, int(round(close_time / model.opt.timestep)))
     for k in range(n_close):
         data.ctrl[rig.finger_actuators] = q + (target - q) * min_jerk((k + 1) / n_close)
@@ -186,8 +192,8 @@ def hand_lift(grasp: Grasp, obj: Any, mu: float, *, hand=None, protocol: LiftPro
         return TrialRecord(sim_time=float(data.time), wall_time=time.perf_counter() - t0, **base, **fields)
 
     if fingers_in_contact(rig, data) < protocol.min_pads:
-        return finish(outcome="no_grip", contacts={"grip": closed},
+        return finish(outcome="no_grip", contacts={"start": start, "grip": closed},
                       reason=f"fewer than {protocol.min_pads} finger groups touch the object after closing")
     phases = raise_and_pull(rig, data, protocol, sim.weight, pull, observer)
-    return finish(phases=tuple(phases), contacts={"grip": closed, "final": contact_stats(rig, data, mu)},
+    return finish(phases=tuple(phases), contacts={"start": start, "grip": closed, "final": contact_stats(rig, data, mu)},
                   **lift_verdict(phases, protocol))
