@@ -243,6 +243,18 @@ def test_append_and_read_jsonl(tmp_path):
         list(read_jsonl(path, tolerate_torn_tail=False))
 
 
+@pytest.mark.xfail(strict=True, reason="append_jsonl after a torn (newline-less) last line glues the new record "
+                                       "onto the fragment: the record is lost and the file has a malformed line in "
+                                       "the middle, which read_jsonl then refuses")
+def test_append_after_a_torn_line_starts_a_new_line(tmp_path):
+    path = tmp_path / "log.jsonl"
+    append_jsonl(path, [{"a": 1}, {"a": 2}])
+    with open(path, "a") as fh:
+        fh.write('{"a": 3, "b"')  # killed mid-write
+    append_jsonl(path, {"a": 4})
+    assert list(read_jsonl(path)) == [{"a": 1}, {"a": 2}, {"a": 4}]
+
+
 def test_to_jsonable_and_back():
     value = {"x": np.array([1.0, np.inf, -np.inf, np.nan]), "n": np.int64(3), "b": (np.bool_(True),), 1: "k"}
     out = to_jsonable(value)
