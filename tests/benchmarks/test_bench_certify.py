@@ -1,0 +1,68 @@
+"""Certificate speed at 4 contacts x 8 edges (issue 2, section 9).
+
+Medians: ``OMP_NUM_THREADS=1 python -m pytest tests/benchmarks/test_bench_certify.py --benchmark-enable``.
+Targets: ``eps`` within 1.5x of a bare ``scipy.spatial.ConvexHull`` on the same wrenches; a full
+certificate (eps_nom, eps_beta, l_star, l_star_beta, mu_star, beta_c: ``q_beta_method=None``)
+<= 10 ms median on one core. The certificate with the exact Q_beta (adaptive quadrature over the
+prior's tail, one hull per node) is measured for comparison. The grasp is the built-in
+``cylinder_opposed`` (4 contacts, force-closed at mu = 0.7, certified under both presets).
+"""
+
+from __future__ import annotations
+
+import pytest
+from scipy.spatial import ConvexHull
+
+from firmopt import certify
+from firmopt import friction as F
+from firmopt import metrics as M
+from firmopt.examples import example
+from firmopt.solvers.inscribed import signed_radius
+
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
+
+GRASP = example("cylinder_opposed")
+BASIS = GRASP.contacts.basis(8)
+W = BASIS.W(0.7)
+
+
+def test_bare_qhull(benchmark):
+    benchmark.group = "eps 4x8"
+    hull = benchmark(ConvexHull, W.T)
+    assert -hull.equations[:, -1].max() == pytest.approx(M.eps(GRASP, 0.7), abs=1e-12)
+
+
+def test_eps_from_contacts(benchmark):
+    """The public call: basis, W(mu), rank check, hull, classification."""
+    benchmark.group = "eps 4x8"
+    assert benchmark(M.eps, GRASP, 0.7) > 0
+
+
+def test_eps_from_basis(benchmark):
+    benchmark.group = "eps 4x8"
+    assert benchmark(M.eps, BASIS, 0.7) > 0
+
+
+def test_signed_radius_of_W(benchmark):
+    benchmark.group = "eps 4x8"
+    assert benchmark(signed_radius, W).status == "interior"
+
+
+def test_mu_star(benchmark):
+    benchmark.group = "certificate 4x8"
+    assert benchmark(M.mu_star, BASIS) == 0.0
+
+
+@pytest.mark.parametrize("prior", ["nominal", "adverse"])
+def test_full_certificate(benchmark, prior):
+    """eps_nom, eps_beta, l_star, l_star_beta, mu_star, beta_c (no Q_beta)."""
+    benchmark.group = "certificate 4x8"
+    c = benchmark(certify, GRASP, F.PRESETS[prior], q_beta_method=None)
+    assert c.certified and c.status == "ok"
+
+
+@pytest.mark.parametrize("prior", ["nominal", "adverse"])
+def test_full_certificate_with_exact_q_beta(benchmark, prior):
+    benchmark.group = "certificate 4x8 + exact Q_beta"
+    c = benchmark.pedantic(certify, args=(GRASP, F.PRESETS[prior]), rounds=5, iterations=1)
+    assert c.q_beta > 0
