@@ -90,13 +90,16 @@ def check_grasp(
     d_pen: float = 0.002,
     self_margin: float = 0.0,
     table_height: float | None = None,
+    edge_margin: float = 0.0,
 ) -> FeasibilityReport:
     """Check a hand configuration against the synthesis constraints with independent code.
 
     Conditions: joint limits; every contact sphere touches the object (gap in
     ``[-d_pen, SURFACE_TOL]``); hand shapes not on a fingertip link at least ``d_min`` from the
     object, shapes on a fingertip link not penetrating; self-collision pairs at least
-    ``self_margin`` apart; everything above the table. Distances get a slack of ``DIST_TOL``.
+    ``self_margin`` apart; everything above the table; contacts at least ``edge_margin`` from edges
+    (the point ``edge_margin`` under the contact is ``edge_margin`` deep). Distances get a slack of
+    ``DIST_TOL``.
     """
     from firmopt.objects import HandObjectDistance
     from firmopt.robots import forward_kinematics, pair_distances
@@ -117,6 +120,13 @@ def check_grasp(
         failed.append(f"fingertip off the surface ({', '.join(names)}: {1000 * gaps.max():.2f} mm)")
     if np.any(gaps < -d_pen - DIST_TOL):
         failed.append(f"fingertip penetration ({-1000 * gaps.min():.2f} mm > {1000 * d_pen:.2f} mm)")
+    if edge_margin > 0:
+        depth = -obj.signed_distance(points + edge_margin * outward * -1.0)
+        shallow = depth < edge_margin - DIST_TOL
+        if np.any(shallow):
+            names = [hand.fingertips[k].name for k in np.flatnonzero(shallow)]
+            failed.append(f"contact on an edge ({', '.join(names)}: {1000 * depth.min():.2f} mm deep at "
+                          f"{1000 * edge_margin:.1f} mm)")
 
     others = [k for k, s in enumerate(hand.collision_shapes) if not s.is_fingertip]
     shape_d = np.zeros(0)

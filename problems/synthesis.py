@@ -202,6 +202,13 @@ class GraspSynthesis:
         Clearance (m) between the object and hand shapes not on a fingertip link.
     d_pen : float
         Largest fingertip penetration (m) of a contact sphere into the object.
+    edge_margin : float
+        Reject grasps (post hoc, then resample) with a contact closer than this (m) to an edge, rim or
+        corner of the object, where the contact normal is ill-defined and a real fingertip slides off
+        (the point ``edge_margin`` under the contact must be ``edge_margin`` deep). 0 (default) accepts
+        edge contacts. Measured on Allegro/cylinder: the min-weight optimum often sits on a rim, and
+        imposing the margin inside the NLP (as a constraint or a penalty) stalls Ipopt (the condition
+        is only C1 near edges), so it is a filter.
     self_margin : float
         Clearance (m) of the self-collision pairs.
     table_height : float, optional
@@ -229,6 +236,7 @@ class GraspSynthesis:
         mu_nom: float = 0.7,
         d_min: float = 0.002,
         d_pen: float = 0.002,
+        edge_margin: float = 0.0,
         self_margin: float = 0.0,
         table_height: float | None = None,
         sampler: SamplerConfig | None = None,
@@ -255,10 +263,12 @@ class GraspSynthesis:
             raise ValueError(f"n_edges must be an integer >= 3, got {n_edges!r}")
         self.n_edges = int(n_edges)
         self.mu_nom = check_mu(mu_nom, "mu_nom")
-        for name, value in (("d_min", d_min), ("d_pen", d_pen), ("self_margin", self_margin)):
+        for name, value in (("d_min", d_min), ("d_pen", d_pen), ("edge_margin", edge_margin),
+                            ("self_margin", self_margin)):
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be a finite distance >= 0 m, got {value!r}")
         self.d_min, self.d_pen, self.self_margin = float(d_min), float(d_pen), float(self_margin)
+        self.edge_margin = float(edge_margin)
         self.table_height = None if table_height is None else float(table_height)
         self.sampler = sampler_for(self.hand.name) if sampler is None else sampler
         self.ipopt_options = {**SYNTHESIS_IPOPT_OPTIONS, **(ipopt_options or {})}
@@ -395,7 +405,8 @@ class GraspSynthesis:
             return nlp
         T, q = self._unpack(nlp.x)
         report = check_grasp(self.hand, self.obj, np.clip(q, self.hand.lower, self.hand.upper), T, d_min=self.d_min,
-                             d_pen=self.d_pen, self_margin=self.self_margin, table_height=self.table_height)
+                             d_pen=self.d_pen, self_margin=self.self_margin, table_height=self.table_height,
+                             edge_margin=self.edge_margin)
         collisions = [f for f in report.failed if "collision" in f]
         if not collisions or len(collisions) < len(report.failed):
             return nlp
@@ -571,7 +582,8 @@ class GraspSynthesis:
 
     def _make_grasp(self, T: np.ndarray, q: np.ndarray, seed: int, attempt: int, nlp: NLPResult) -> tuple[Grasp, FeasibilityReport]:
         report = check_grasp(self.hand, self.obj, q, T, d_min=self.d_min, d_pen=self.d_pen,
-                             self_margin=self.self_margin, table_height=self.table_height)
+                             self_margin=self.self_margin, table_height=self.table_height,
+                             edge_margin=self.edge_margin)
         contacts = ContactSet(report.contact_points, report.contact_normals)
         grasp = Grasp(
             contacts,
