@@ -14,7 +14,7 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from .collision import pair_distances
+from .collision import PairQuery, SelfDistance, pair_distances
 from .hand import (
     CollisionShape,
     Fingertip,
@@ -24,18 +24,23 @@ from .hand import (
     forward_kinematics,
     forward_kinematics_full,
 )
+from .proxies import ProxySpheres, proxy_spheres
 
 __all__ = [
     "CollisionShape",
     "Fingertip",
     "Hand",
     "HandPlacements",
+    "PairQuery",
+    "ProxySpheres",
+    "SelfDistance",
     "available_hands",
     "fingertip_jacobians",
     "forward_kinematics",
     "forward_kinematics_full",
     "load",
     "pair_distances",
+    "proxy_spheres",
 ]
 
 _HANDS = ("allegro", "leap", "realhand_l6", "shadow")

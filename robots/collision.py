@@ -1,13 +1,17 @@
-"""Coal collision primitives of a hand, the self-collision pairs to check and their distances."""
+"""Coal collision primitives of a hand, the self-collision pairs to check and their distances
+(numeric, and as a CasADi callback with exact Jacobians: :class:`SelfDistance`)."""
 
 from __future__ import annotations
 
+import dataclasses
 from typing import TYPE_CHECKING, Sequence
 
 import coal
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
+    import casadi
+
     from .hand import CollisionShape, Hand, HandPlacements
 
 PRIMITIVE_SIZES = {"sphere": 1, "capsule": 2, "cylinder": 2, "box": 3}
@@ -39,6 +43,18 @@ def make_geometry(kind: str, size: Sequence[float]) -> coal.CollisionGeometry:
     if kind == "cylinder":
         return coal.Cylinder(size[0], size[1])
     return coal.Box(*size)
+
+
+def bounding_radius(kind: str, size: Sequence[float]) -> float:
+    """Radius of the smallest sphere about the shape's origin that contains a primitive (m)."""
+    size = [float(s) for s in size]
+    if kind == "sphere":
+        return size[0]
+    if kind == "capsule":
+        return size[0] + size[1] / 2
+    if kind == "cylinder":
+        return float(np.hypot(size[0], size[1] / 2))
+    return float(np.linalg.norm(size) / 2)
 
 
 def geometric_parents(model, bodies: set[int]) -> dict[int, int]:
@@ -82,9 +98,26 @@ def self_collision_pairs(
     return tuple(pairs)
 
 
+def check_pairs(pairs: Sequence[tuple[int, int]], n_shapes: int) -> np.ndarray:
+    """``pairs`` as an (m, 2) int array; ValueError unless each is two distinct indices in [0, n_shapes)."""
+    array = np.asarray(pairs, dtype=int).reshape(-1, 2) if len(pairs) else np.zeros((0, 2), dtype=int)
+    if array.size and (array.min() < 0 or array.max() >= n_shapes or np.any(array[:, 0] == array[:, 1])):
+        raise ValueError(f"pairs must be pairs (i, j) of distinct shape indices in [0, {n_shapes}), got {list(pairs)}")
+    return array
+
+
 def shape_transform(placements: "HandPlacements", index: int) -> coal.Transform3s:
     """Coal transform of shape ``index`` (world frame) from a :class:`HandPlacements`."""
     return coal.Transform3s(placements.shape_rotations[index], placements.shape_positions[index])
+
+
+def distance_request() -> coal.DistanceRequest:
+    """Signed-distance request with GJK/EPA tolerances of 1e-9 (witness points feed Jacobians)."""
+    request = coal.DistanceRequest()
+    request.enable_signed_distance = True
+    request.gjk_tolerance = 1e-9
+    request.epa_tolerance = 1e-9
+    return request
 
 
 def pair_distances(
@@ -101,8 +134,7 @@ def pair_distances(
         Shape index pairs; default ``hand.self_collision_pairs``.
     """
     pairs = hand.self_collision_pairs if pairs is None else pairs
-    request, out = coal.DistanceRequest(), np.empty(len(pairs))
-    request.enable_signed_distance = True
+    request, out = distance_request(), np.empty(len(pairs))
     transforms = [shape_transform(placements, i) for i in range(len(hand.collision_shapes))]
     for k, (i, j) in enumerate(pairs):
         result = coal.DistanceResult()
@@ -111,3 +143,179 @@ def pair_distances(
             hand.collision_shapes[j].geometry, transforms[j], request, result,
         )
     return out
+
+
+@dataclasses.dataclass(frozen=True)
+class PairQuery:
+    """Result of :meth:`SelfDistance.__call__` for m shape pairs ``(i, j)`` (world frame, SI units).
+
+    Attributes
+    ----------
+    distance : (m,) ndarray
+        Signed distances, negative = penetration depth.
+    points_i, points_j : (m, 3) ndarray
+        Witness points on shape i and on shape j.
+    normals : (m, 3) ndarray
+        Unit normals from shape i towards shape j: moving shape j along it increases the distance.
+    exact : (m,) bool ndarray
+        False where the pair was beyond the cutoff: the distance (and witness points) are those of
+        the two shapes' bounding spheres.
+    """
+
+    distance: np.ndarray
+    points_i: np.ndarray
+    points_j: np.ndarray
+    normals: np.ndarray
+    exact: np.ndarray
+
+
+def pair_gradients(query: PairQuery, pairs: np.ndarray, positions: np.ndarray, rotations: np.ndarray):
+    """Gradients of each pair distance w.r.t. the placements ``x = R a + t`` of its two shapes.
+
+    To first order a rigid (or affine) motion changes the distance by ``n . (delta w_j - delta w_i)``
+    at the witness points ``w``, so ``dd/dt_j = n``, ``dd/dR_j[a, b] = n[a] (R_j^T (w_j - t_j))[b]``
+    and the same with a minus sign for shape i (exact wherever the witness points are unique).
+
+    Parameters
+    ----------
+    query : PairQuery
+    pairs : (m, 2) int ndarray
+    positions, rotations : (n_shapes, 3) and (n_shapes, 3, 3) ndarray
+
+    Returns
+    -------
+    grad_t : (m, 2, 3) ndarray
+        ``[:, 0]`` w.r.t. ``t_i``, ``[:, 1]`` w.r.t. ``t_j``.
+    grad_R : (m, 2, 3, 3) ndarray
+        The same for the rotation entries ``R[a, b]``.
+    """
+    i, j = pairs[:, 0], pairs[:, 1]
+    local_i = np.einsum("mba,mb->ma", rotations[i], query.points_i - positions[i])
+    local_j = np.einsum("mba,mb->ma", rotations[j], query.points_j - positions[j])
+    n = query.normals
+    grad_t = np.stack([-n, n], axis=1)
+    grad_R = np.stack([-n[:, :, None] * local_i[:, None, :], n[:, :, None] * local_j[:, None, :]], axis=1)
+    return grad_t, grad_R
+
+
+class SelfDistance:
+    """Signed distances (Coal GJK/EPA) of a hand's self-collision pairs, numeric and for CasADi.
+
+    Parameters
+    ----------
+    hand : Hand
+    pairs : sequence of (i, j), optional
+        Shape index pairs (``i != j``); default ``hand.self_collision_pairs``.
+    cutoff : float or None
+        m. A pair whose bounding spheres are more than ``cutoff`` apart gets the distance between
+        its bounding spheres (a lower bound of the exact one, smooth, with its exact gradient)
+        without a Coal query; None = exact everywhere. Inside an NLP keep it above the clearance
+        asked for (``d >= margin``): only inactive constraints see the bound, and the value stays
+        above ``cutoff`` on both sides of the switch. At random Allegro configurations a 2 cm
+        cutoff skips ~80 % of the pairs.
+
+    Examples
+    --------
+    >>> self_distance = SelfDistance(hand)
+    >>> q = self_distance(forward_kinematics(hand, hand.data(), hand.q_open))   # PairQuery
+    >>> f = self_distance.casadi_function()        # (shape_p[3 x n], shape_R[3 x 3n]) -> d[m]
+    >>> tips, tip_R, shape_p, shape_R = hand.casadi_fk()(T_palm, q_act)
+    >>> g = f(shape_p, shape_R)                     # keep self_distance alive while g is in use
+
+    The distance is only C0 where the closest features jump (e.g. two faces becoming parallel):
+    use it in inequality constraints (``d >= margin``).
+    """
+
+    def __init__(self, hand: "Hand", pairs: Sequence[tuple[int, int]] | None = None, cutoff: float | None = None):
+        n = len(hand.collision_shapes)
+        array = check_pairs(hand.self_collision_pairs if pairs is None else pairs, n)
+        if cutoff is not None and not (np.isfinite(cutoff) and cutoff >= 0):
+            raise ValueError(f"cutoff must be None or a finite distance >= 0 m, got {cutoff!r}")
+        self.hand, self.pairs, self.cutoff = hand, array, None if cutoff is None else float(cutoff)
+        self.n_shapes = n
+        geometries = [s.geometry for s in hand.collision_shapes]
+        self._radii = np.array([bounding_radius(s.kind, s.size) for s in hand.collision_shapes])
+        # Coal functors (they warm-start GJK from the previous call), scratch placements and results
+        self._work = [(i, j, coal.ComputeDistance(geometries[i], geometries[j]), coal.DistanceResult())
+                      for i, j in array.tolist()]
+        self._transforms = [coal.Transform3s() for _ in range(n)]
+        self._request = distance_request()
+        self._callback = None
+
+    @property
+    def n_pairs(self) -> int:
+        return len(self.pairs)
+
+    def __call__(self, placements: "HandPlacements | None" = None, *, positions=None, rotations=None) -> PairQuery:
+        """Distances at a :class:`HandPlacements`, or at ``positions`` (n, 3) and ``rotations`` (n, 3, 3)."""
+        t, R = self._placements(placements, positions, rotations)
+        m, i, j = self.n_pairs, self.pairs[:, 0], self.pairs[:, 1]
+        distance, points_i, normals = np.empty(m), np.empty((m, 3)), np.empty((m, 3))
+        near = np.ones(m, dtype=bool)
+        if self.cutoff is not None:  # bounding spheres about the shape origins t
+            gap = t[j] - t[i]
+            length = np.linalg.norm(gap, axis=1)
+            lower = length - self._radii[i] - self._radii[j]
+            near = (lower <= self.cutoff) | (length < 1e-12)
+            far = ~near
+            normals[far] = gap[far] / length[far, None]
+            distance[far] = lower[far]
+            points_i[far] = t[i[far]] + self._radii[i[far], None] * normals[far]
+        for transform, p, M in zip(self._transforms, t, R):
+            transform.setTranslation(p)
+            transform.setRotation(M)
+        request, transforms, work = self._request, self._transforms, self._work
+        index = np.flatnonzero(near).tolist()
+        for k in index:
+            a, b, functor, result = work[k]
+            result.clear()  # a result keeps the smallest distance it has seen
+            distance[k] = functor(transforms[a], transforms[b], request, result)
+        if index:
+            points_i[index] = [work[k][3].getNearestPoint1() for k in index]
+            normals[index] = [work[k][3].normal for k in index]
+        # Coal's witness points satisfy w_j = w_i + d n (separated and penetrating)
+        return PairQuery(distance, points_i, points_i + distance[:, None] * normals, normals, near)
+
+    def _placements(self, placements, positions, rotations) -> tuple[np.ndarray, np.ndarray]:
+        if placements is not None:
+            positions, rotations = placements.shape_positions, placements.shape_rotations
+        t, R = np.asarray(positions, dtype=float), np.asarray(rotations, dtype=float)
+        if t.shape != (self.n_shapes, 3) or R.shape != (self.n_shapes, 3, 3):
+            raise ValueError(
+                f"positions/rotations must have shapes ({self.n_shapes}, 3)/({self.n_shapes}, 3, 3), "
+                f"got {t.shape}/{R.shape}"
+            )
+        if not (np.isfinite(t).all() and np.isfinite(R).all()):
+            raise ValueError("positions/rotations must be finite")
+        return t, R
+
+    def casadi_function(self, name: str = "self_distance") -> "casadi.Function":
+        """``casadi.Callback`` ``(shape_p[3 x n], shape_R[3 x 3n]) -> d[m]`` (the ``casadi_fk`` layout).
+
+        Exact sparse Jacobians (row k depends on the 3 + 9 entries of each of its two shapes),
+        zero second derivatives, NaN distances for non-finite inputs (see :mod:`firmopt.callbacks`).
+        Kept alive by this object: keep the ``SelfDistance`` around while the function is in use.
+        """
+        if self._callback is None or self._callback.name() != name:
+            from firmopt.callbacks import SparseJacobianCallback
+            from firmopt.objects.memo import LastCall
+
+            n, m = self.n_shapes, self.n_pairs
+            query = LastCall(lambda p, R: self(positions=p.T, rotations=R.reshape(3, n, 3).transpose(1, 0, 2)))
+
+            def values(p, R):
+                return query(p, R).distance
+
+            def jacobians(p, R):
+                grad_t, grad_R = pair_gradients(query(p, R), self.pairs, p.T, R.reshape(3, n, 3).transpose(1, 0, 2))
+                return grad_t.ravel(), grad_R.ravel()
+
+            # vec(shape_p): entry (a, s) at 3 s + a; vec(shape_R): entry (a, 3 s + b) at 9 s + 3 b + a
+            rows = np.repeat(np.arange(m), 2)
+            s = self.pairs.ravel()
+            a, b = np.arange(3), np.arange(3)
+            cols_p = (3 * s[:, None] + a[None, :]).ravel()  # (m, 2, a): the order of grad_t
+            cols_R = (9 * s[:, None, None] + 3 * b[None, None, :] + a[None, :, None]).ravel()  # (m, 2, a, b)
+            patterns = [(np.repeat(rows, 3), cols_p), (np.repeat(rows, 9), cols_R)]
+            self._callback = SparseJacobianCallback(name, [(3, n), (3, 3 * n)], m, patterns, values, jacobians)
+        return self._callback
