@@ -342,15 +342,24 @@ class StudyConfig:
 
 # ---------------------------------------------------------------------------------- objects
 def resolve_objects(cfg: StudyConfig) -> dict[str, Any]:
-    """The configured objects by their configured name (``firmopt.objects.Object``)."""
+    """The configured objects by their configured name (``firmopt.objects.Object``).
+
+    Names: presets, YCB names (``mustard_bottle``, ``006_mustard_bottle``, ``ycb:...``), mesh files,
+    and object ids as grasp records store them (``mesh:<path>``, ``box(extents=[...],mass=...)``).
+    """
+    import firmopt.objects as objects
     from firmopt.problems.cli import resolve_object
 
     root = cfg.ycb_root
     out = {}
     for name in cfg.objects:
-        spec = name[4:] if name.startswith("ycb:") else name
         try:
-            out[name] = resolve_object(spec, root)
+            if name.startswith("ycb:"):
+                out[name] = objects.ycb(name[4:], root=root)
+            elif name.startswith("mesh:") or "(" in name:
+                out[name] = objects.from_id(name)
+            else:
+                out[name] = resolve_object(name, root)
         except (ValueError, FileNotFoundError) as exc:
             raise ValueError(
                 f"cannot load object {name!r} ({exc}); YCB meshes need --ycb-root or $FIRMOPT_YCB_DIR, "
@@ -459,31 +468,33 @@ def _ray_pool(cfg: StudyConfig, executor: Executor, hand: str, arm: Arm, obj, pa
 def build_pools(cfg: StudyConfig, arm: Arm, objects: Mapping[str, Any], executor: Executor | None = None) -> dict[str, PoolSet]:
     """Stage 1: the pool of ``arm`` for every configured hand and object (resumable).
 
-    Objects a hand cannot be set up for are skipped (named in ``PoolSet.skipped``); seeds that
+    Objects wider than a hand's aperture are skipped (named in ``PoolSet.skipped``); seeds that
     fail are logged in the runs (status) and produce no grasp.
     """
     from firmopt.problems import synthesize_pool
     from firmopt.problems.pool import runs_path
+    from firmopt.robots import load
 
     executor = executor or cfg.executor_()
     out = {}
     for hand in cfg.hands:
         t0 = time.perf_counter()
+        aperture = load(hand).max_aperture
         grasps, runs, skipped = {}, {}, {}
         for name, obj in objects.items():
+            width = float(np.min(obj.extents))
+            if width > aperture:  # GraspSynthesis refuses such an object; skip it, say so
+                skipped[name] = f"{1000 * width:.0f} mm across at its narrowest, more than {hand} spans ({1000 * aperture:.0f} mm)"
+                continue
             path = pool_path(cfg, hand, arm, obj)
             path.parent.mkdir(parents=True, exist_ok=True)
             for p in (path, runs_path(path)):
                 repair_torn_tail(p)
-            try:
-                if executor.name == "ray":
-                    _ray_pool(cfg, executor, hand, arm, obj, path)
-                res = synthesize_pool(hand, obj, prior=arm.prior, objective=arm.objective, seeds=cfg.seeds, out=path,
-                                      workers=cfg.workers if executor.name == "local" else 1, progress=cfg.progress,
-                                      **_synth_kw(cfg), **_problem_kw(cfg))
-            except ValueError as exc:  # the problem cannot be built for this hand and object
-                skipped[name] = str(exc)
-                continue
+            if executor.name == "ray":
+                _ray_pool(cfg, executor, hand, arm, obj, path)
+            res = synthesize_pool(hand, obj, prior=arm.prior, objective=arm.objective, seeds=cfg.seeds, out=path,
+                                  workers=cfg.workers if executor.name == "local" else 1, progress=cfg.progress,
+                                  **_synth_kw(cfg), **_problem_kw(cfg))
             grasps[name] = sorted(res.grasps, key=lambda g: int(g.provenance.get("seed", 0)))
             runs[name] = res.runs
         out[hand] = PoolSet(hand, arm, grasps, runs, skipped, time.perf_counter() - t0)

@@ -30,14 +30,32 @@ KEY_PACKAGES = ("firmopt", "numpy", "scipy", "casadi", "pin", "coal", "qpsolvers
 
 
 def versions(extra: Sequence[str] = ()) -> dict[str, str]:
-    """Installed versions of firmopt and its key dependencies (``"not installed"`` when absent)."""
+    """Installed versions of firmopt and its key dependencies (``"not installed"`` when absent), and
+    the git commit of a firmopt checkout (``+dirty`` with uncommitted changes)."""
     out = {"python": platform.python_version()}
     for name in (*KEY_PACKAGES, *extra):
         try:
             out[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             out[name] = "not installed"
+    commit = _git_commit()
+    if commit:
+        out["firmopt commit"] = commit
     return out
+
+
+def _git_commit() -> str | None:
+    import subprocess
+
+    here = Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=here, capture_output=True, text=True,
+                              timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here, capture_output=True,
+                               text=True, timeout=10, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ("+dirty" if dirty else "")
 
 
 def fmt(value: Any, spec: str = ".3g") -> str:

@@ -70,13 +70,13 @@ def spearman(x, y) -> float:
 def roc_auc(scores, labels) -> float:
     """ROC AUC of ``scores`` for binary ``labels`` (Mann-Whitney U / (n_pos n_neg)).
 
-    Non-finite scores are dropped; ``nan`` when only one class remains.
+    ``nan`` scores are dropped (``+-inf`` rank as the extremes); ``nan`` when only one class remains.
     """
     s = np.asarray(scores, dtype=float).ravel()
     y = np.asarray(labels).ravel()
     if s.shape != y.shape:
         raise ValueError(f"scores and labels must have the same length, got {s.size} and {y.size}")
-    keep = np.isfinite(s)
+    keep = ~np.isnan(s)
     s, y = s[keep], y[keep].astype(bool)
     n_pos, n_neg = int(y.sum()), int((~y).sum())
     if n_pos == 0 or n_neg == 0:
@@ -146,6 +146,20 @@ class AUCDifference:
         return bool(self.lo > 0.0 or self.hi < 0.0)
 
 
+def _weighted_auc(scores: np.ndarray, labels: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """ROC AUC of one predictor under each row of integer ``weights`` (B x n): the AUC of the sample
+    in which trial ``i`` occurs ``weights[b, i]`` times (ties count one half), for all rows at once."""
+    order = np.argsort(scores, kind="stable")
+    s, y, w = scores[order], labels[order], weights[:, order]
+    starts = np.flatnonzero(np.r_[True, s[1:] != s[:-1]])  # groups of tied scores
+    neg = np.add.reduceat(w * ~y, starts, axis=1)
+    pos = np.add.reduceat(w * y, starts, axis=1)
+    below = np.cumsum(neg, axis=1) - neg  # negative weight strictly below each group
+    u = np.sum(pos * (below + 0.5 * neg), axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return u / (pos.sum(axis=1) * neg.sum(axis=1))
+
+
 def paired_bootstrap_auc(
     predictors: Mapping[str, Sequence[float]],
     labels: Sequence[bool],
@@ -157,6 +171,13 @@ def paired_bootstrap_auc(
 ) -> list[AUCDifference]:
     """Cluster (grasp-level) paired bootstrap of AUC differences.
 
+    Each resample draws as many grasps as there are, with replacement
+    (``rng.integers(0, n_grasps, size=(n_boot, n_grasps))``, grasps in sorted order), and keeps
+    every trial of every drawn grasp; all predictors are scored on the same resample.
+
+    Trials where a compared predictor is ``nan`` are left out of every AUC (so the differences
+    stay paired).
+
     Parameters
     ----------
     predictors : mapping name -> scores
@@ -164,7 +185,7 @@ def paired_bootstrap_auc(
     labels : sequence of bool
         Trial outcomes.
     clusters : sequence
-        The grasp of each trial; resampling draws grasps with replacement and keeps all their trials.
+        The grasp of each trial.
     pairs : sequence of (a, b)
         The differences ``AUC(a) - AUC(b)`` to report.
     """
@@ -182,23 +203,22 @@ def paired_bootstrap_auc(
                 raise ValueError(f"pair names unknown predictor {name!r}; known: {sorted(scores)}")
     if int(n_boot) < 1:
         raise ValueError(f"n_boot must be >= 1, got {n_boot!r}")
-    uniq, inverse = np.unique(cl, return_inverse=True)
-    members = [np.flatnonzero(inverse == k) for k in range(uniq.size)]
-    rng = _rng(seed)
-    diffs = {p: [] for p in pairs}
     names = sorted({n for p in pairs for n in p})
-    for _ in range(int(n_boot)):
-        pick = rng.integers(0, uniq.size, size=uniq.size)
-        idx = np.concatenate([members[k] for k in pick]) if uniq.size else np.array([], dtype=int)
-        aucs = {n: roc_auc(scores[n][idx], y[idx]) for n in names}
-        for a, b in pairs:
-            d = aucs[a] - aucs[b]
-            if np.isfinite(d):
-                diffs[(a, b)].append(d)
+    keep = ~np.any([np.isnan(scores[n]) for n in names], axis=0)
+    y, cl = y[keep], cl[keep]
+    scores = {n: scores[n][keep] for n in names}
+    B = int(n_boot)
+    uniq, inverse = np.unique(cl, return_inverse=True)
+    K = uniq.size
+    picks = _rng(seed).integers(0, K, size=(B, K))
+    counts = np.bincount((picks + K * np.arange(B)[:, None]).ravel(), minlength=B * K).reshape(B, K)
+    weights = counts[:, inverse]
+    aucs = {n: _weighted_auc(scores[n], y, weights) for n in names}
     out = []
     lo_q = (1.0 - level) / 2.0
     for a, b in pairs:
-        d = np.asarray(diffs[(a, b)])
+        d = aucs[a] - aucs[b]
+        d = d[np.isfinite(d)]
         full = roc_auc(scores[a], y) - roc_auc(scores[b], y)
         if d.size == 0:
             out.append(AUCDifference(a, b, full, float("nan"), float("nan"), float("nan"), 0, level))

@@ -138,8 +138,8 @@ def _figure(cfg: StudyConfig, out: StudyOutput, rows: list[dict], grasps: list[d
     sel = [r for r in rows if r["hand"] == group]
     fig, (left, right) = new_figure(2)
     x = np.arange(len(sel))
-    frac = np.array([r["sensitive_fraction"] for r in sel])
-    err = np.array([[f - r["sensitive_lo"], r["sensitive_hi"] - f] for f, r in zip(frac, sel)]).T
+    frac = np.nan_to_num([r["sensitive_fraction"] for r in sel])  # an arm without grasps draws no bar
+    err = np.nan_to_num([[f - r["sensitive_lo"], r["sensitive_hi"] - f] for f, r in zip(frac, sel)]).T
     left.bar(x, frac, yerr=err, capsize=4, color=["tab:gray" if r["arm"].startswith("min_weight") else "tab:green" for r in sel])
     left.set_xticks(x, [r["arm"] for r in sel], rotation=30, ha="right")
     left.set_ylim(0, 1)
@@ -165,7 +165,10 @@ def run(cfg: StudyConfig) -> StudyResult:
             arm_pools[arm.tag] = build_pools(cfg, arm, objects)
     for tag, pools in arm_pools.items():
         out.notes += pool_notes(pools)
-        require_grasps(pools, f"synthesis arm {tag}")
+        if not any(ps.all_grasps() for ps in pools.values()):
+            out.notes.append(f"arm {tag} accepted no grasp on any seed: its row has no margins (n/a)")
+    require_grasps({f"{h}/{tag}": ps for tag, pools in arm_pools.items() for h, ps in pools.items()},
+                   "synthesis (every arm)")
     req = ScoreRequest(certificates=tuple((p, cfg.beta) for p in cfg.priors))
     with timed(out.timings, "scores"):
         scores = score(cfg, [(ps.tag, g, req) for pools in arm_pools.values() for ps in pools.values()

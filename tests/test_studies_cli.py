@@ -61,6 +61,11 @@ def test_a_study_fails_loudly_without_grasps(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "produced no usable grasps" in err and "cube 0/1 seeds accepted" in err
     assert not (tmp_path / "b" / "aggregate" / "tables").exists()
+    # an object wider than the hand spans is skipped and named; with nothing else, the study fails
+    wide = "box(extents=[0.3,0.25,0.2],mass=0.5)"
+    assert main(["study", "per-object", "--hand", "realhand_l6", "--objects", wide, "--out", str(tmp_path / "c"),
+                 "--quiet"]) == 1
+    assert "skipped box(extents=[0.3,0.25,0.2],mass=0.5) (200 mm across at its narrowest" in capsys.readouterr().err
 
 
 def test_bad_options_are_one_line_errors(tmp_path, capsys):

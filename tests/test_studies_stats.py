@@ -130,6 +130,36 @@ def test_paired_bootstrap_resamples_whole_clusters():
         paired_bootstrap_auc({"a": a}, y, np.arange(n), [("a", "c")])
 
 
+def test_paired_bootstrap_equals_explicit_resampling():
+    """The weighted (vectorized) resampled AUCs equal the AUCs of explicitly concatenated resamples
+    drawn with the documented draws; ties across and within grasps included."""
+    rng = np.random.default_rng(6)
+    k, per = 9, 3
+    cl = np.repeat([f"g{i}" for i in range(k)], per)
+    y = rng.random(k * per) < 0.5
+    a = rng.integers(0, 4, k * per).astype(float)  # many ties
+    b = np.repeat(rng.normal(size=k), per)  # constant within a grasp, as eps_beta is
+    n_boot = 50
+    (d,) = paired_bootstrap_auc({"a": a, "b": b}, y, cl, [("a", "b")], n_boot=n_boot, seed=11)
+    picks = np.random.default_rng(11).integers(0, k, size=(n_boot, k))
+    members = [np.flatnonzero(cl == g) for g in np.unique(cl)]
+    diffs = []
+    for row in picks:
+        idx = np.concatenate([members[j] for j in row])
+        diffs.append(roc_auc(a[idx], y[idx]) - roc_auc(b[idx], y[idx]))
+    diffs = np.array(diffs)
+    diffs = diffs[np.isfinite(diffs)]
+    assert d.n_boot == diffs.size
+    assert d.lo == pytest.approx(np.quantile(diffs, 0.025), abs=1e-12)
+    assert d.hi == pytest.approx(np.quantile(diffs, 0.975), abs=1e-12)
+    assert d.frac_a_above == pytest.approx(np.mean(diffs > 0))
+    # nan scores drop the trial from both sides of the comparison
+    a2 = a.copy()
+    a2[0] = np.nan
+    (e,) = paired_bootstrap_auc({"a": a2, "b": b}, y, cl, [("a", "b")], n_boot=20, seed=0)
+    assert e.diff == pytest.approx(roc_auc(a[1:], y[1:]) - roc_auc(b[1:], y[1:]))
+
+
 def test_quartile_bins():
     rows = quartile_bins(np.arange(8.0)[::-1], np.arange(8.0)[::-1])
     assert [r["mean_y"] for r in rows] == [0.5, 2.5, 4.5, 6.5]
