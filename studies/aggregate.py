@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import paper
-from .common import (ScoreRequest, StudyConfig, StudyError, build_pools, force_closed, hand_groups, pool_notes, pool_rows,
-                     require_grasps, resolve_objects, score, timed, v_beta)
+from .common import (ScoreRequest, StudyConfig, StudyError, evaluated_pools, force_closed, hand_groups, pool_rows,
+                     score, timed, v_beta)
 from .output import Headline, StudyOutput, StudyResult, fmt, new_figure
 from .stats import pearson, spearman
 
@@ -146,11 +146,7 @@ def _figures(cfg: StudyConfig, out: StudyOutput, rows: list[dict], corr_beta: li
 def run(cfg: StudyConfig) -> StudyResult:
     """Run the aggregate study (stages: pools, scores, analysis)."""
     out = StudyOutput(cfg)
-    objects = resolve_objects(cfg)
-    with timed(out.timings, "pools"):
-        pools = build_pools(cfg, cfg.eval_arm, objects)
-    out.notes += pool_notes(pools)
-    require_grasps(pools, "aggregate")
+    objects, pools = evaluated_pools(cfg, out.timings, out.notes, "aggregate")
     mus = tuple(sorted({v_beta(p, b) for p in cfg.priors for b in cfg.beta_grid}))
     req = ScoreRequest(certificates=tuple((p, cfg.beta) for p in cfg.priors), mus=mus)
     with timed(out.timings, "scores"):

@@ -51,6 +51,7 @@ __all__ = [
     "repair_torn_tail",
     "force_closed",
     "require_grasps",
+    "evaluated_pools",
     "pool_path",
     "pool_rows",
     "pool_notes",
@@ -484,7 +485,8 @@ def build_pools(cfg: StudyConfig, arm: Arm, objects: Mapping[str, Any], executor
         for name, obj in objects.items():
             width = float(np.min(obj.extents))
             if width > aperture:  # GraspSynthesis refuses such an object; skip it, say so
-                skipped[name] = f"{1000 * width:.0f} mm across at its narrowest, more than {hand} spans ({1000 * aperture:.0f} mm)"
+                skipped[name] = (f"{1000 * width:.0f} mm across at its narrowest, more than {hand} spans "
+                                 f"({1000 * aperture:.0f} mm)")
                 continue
             path = pool_path(cfg, hand, arm, obj)
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -711,6 +713,17 @@ def pool_rows(pools: Mapping[str, PoolSet]) -> list[dict]:
                          "acceptance": float("nan"), "median_wall_s": float("nan"), "wall_s_per_accepted": float("nan"),
                          "skipped": why})
     return rows
+
+
+def evaluated_pools(cfg: StudyConfig, timings: dict, notes: list, what: str) -> tuple[dict, dict[str, PoolSet]]:
+    """The configured objects and the evaluated pools of every hand (stage 1 for the studies that
+    analyse one pool), timed, with the skipped objects noted; fails loudly without any grasp."""
+    objects = resolve_objects(cfg)
+    with timed(timings, "pools"):
+        pools = build_pools(cfg, cfg.eval_arm, objects)
+    notes += pool_notes(pools)
+    require_grasps(pools, what)
+    return objects, pools
 
 
 def pool_notes(pools: Mapping[str, PoolSet]) -> list[str]:

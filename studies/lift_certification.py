@@ -14,10 +14,9 @@ import numpy as np
 from scipy.stats import fisher_exact
 
 from . import paper
-from .common import (ScoreRequest, StudyConfig, StudyError, build_pools, pool_notes, pool_rows, require_grasps,
-                     resolve_objects, score, simulate, timed)
+from .common import ScoreRequest, StudyConfig, StudyError, evaluated_pools, pool_rows, score, simulate, timed
 from .output import Headline, StudyOutput, StudyResult, fmt, new_figure
-from .predictive import PAPER_OBJECTS, adverse_mus, grasp_table, lift_subset
+from .predictive import PAPER_OBJECTS, adverse_mus, grasp_table, lift_subset, rate_row
 
 __all__ = ["TITLE", "SIZES", "run", "certification_rows", "object_rows"]
 
@@ -36,17 +35,8 @@ def certification_rows(cfg: StudyConfig, rows: list[dict]) -> list[dict]:
     """``tab:drkcert``: certified-robust vs nominal-only established lifts."""
     est = [r for r in rows if r["established"] and r["eps_nom"] > 0]
     sets = {"certified": [r for r in est if r["certified"]], "nominal_only": [r for r in est if not r["certified"]]}
-    out = []
-    for name, rs in sets.items():
-        row = {"set": "certified-robust (eps_beta > 0)" if name == "certified" else "nominal only (eps_beta <= 0)",
-               "n": len(rs)}
-        for m in _mus_desc(cfg):
-            row[f"success@{m:g}"] = float(np.mean([r["success_rate"][m] for r in rs])) if rs else np.nan
-        ref = paper.DRKCERT[name]
-        row["paper_n"] = ref["n"]
-        for m, v in ref["rates"].items():
-            row[f"paper@{m:g}"] = v
-        out.append(row)
+    labels = {"certified": "certified-robust (eps_beta > 0)", "nominal_only": "nominal only (eps_beta <= 0)"}
+    out = [rate_row({"set": labels[name]}, rs, _mus_desc(cfg), "success", paper.DRKCERT[name]) for name, rs in sets.items()]
     test = {"set": "one-sided Fisher exact p (certified > nominal only)", "n": len(est)}
     for m in _mus_desc(cfg):
         a = [sum(r["success_rate"][m] for r in rs) for rs in sets.values()]
@@ -94,11 +84,7 @@ def run(cfg: StudyConfig) -> StudyResult:
     """Run the lift-certification study (stages: pools, scores, MuJoCo lifts, analysis)."""
     adverse_mus(cfg)
     out = StudyOutput(cfg)
-    objects = resolve_objects(cfg)
-    with timed(out.timings, "pools"):
-        pools = build_pools(cfg, cfg.eval_arm, objects)
-    out.notes += pool_notes(pools)
-    require_grasps(pools, "lift-certification")
+    objects, pools = evaluated_pools(cfg, out.timings, out.notes, "lift-certification")
     lifts = lift_subset(cfg, pools)
     tag_of = {g.id: ps.tag for ps in pools.values() for g in ps.all_grasps()}
     req = ScoreRequest(certificates=((cfg.stress_prior, cfg.beta),), mus=adverse_mus(cfg))

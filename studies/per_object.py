@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import paper
-from .common import (ScoreRequest, StudyConfig, StudyError, build_pools, force_closed, pool_notes, pool_rows,
-                     require_grasps, resolve_objects, score, timed, v_beta)
+from .common import (ScoreRequest, StudyConfig, StudyError, evaluated_pools, force_closed, pool_rows, score, timed,
+                     v_beta)
 from .output import Headline, StudyOutput, StudyResult, fmt, new_figure
 
 __all__ = ["TITLE", "SIZES", "TABLE_BETAS", "run", "representatives", "curve_pair"]
@@ -138,11 +138,7 @@ def _figures(cfg: StudyConfig, out: StudyOutput, rows, band, scores) -> None:
 def run(cfg: StudyConfig) -> StudyResult:
     """Run the per-object study (stages: pools, scores, analysis)."""
     out = StudyOutput(cfg)
-    objects = resolve_objects(cfg)
-    with timed(out.timings, "pools"):
-        pools = build_pools(cfg, cfg.eval_arm, objects)
-    out.notes += pool_notes(pools)
-    require_grasps(pools, "per-object")
+    objects, pools = evaluated_pools(cfg, out.timings, out.notes, "per-object")
     with timed(out.timings, "scores"):
         sel = ScoreRequest(certificates=((cfg.reference_prior, cfg.beta),))
         scores = score(cfg, [(ps.tag, g, sel) for ps in pools.values() for g in ps.all_grasps()])
@@ -165,7 +161,8 @@ def run(cfg: StudyConfig) -> StudyResult:
         ref_rows = [{"object": o, **vals} for o, vals in paper.MAIN_RESULTS.items()
                     if o in {paper.paper_object(r["object"]) for r in rows}]
         if ref_rows:
-            out.table("main_results_paper", ref_rows, title="The paper's tab:main_results rows for the same objects (RealHand L6)")
+            out.table("main_results_paper", ref_rows,
+                      title="The paper's tab:main_results rows for the same objects (RealHand L6)")
         out.table("beta_sensitivity", [
             {"prior": p, "beta": b, "v_beta": v_beta(p, b), "median": float(np.median(band[p][:, k])),
              "min": float(band[p][:, k].min()), "max": float(band[p][:, k].max())}

@@ -27,14 +27,13 @@ from typing import Any
 import numpy as np
 
 from . import paper
-from .common import (ScoreRequest, StudyConfig, StudyError, build_pools, pool_notes, pool_rows, require_grasps,
-                     resolve_objects, score, simulate, timed)
+from .common import ScoreRequest, StudyConfig, StudyError, evaluated_pools, pool_rows, score, simulate, timed
 from .output import Headline, StudyOutput, StudyResult, fmt, new_figure
 from .stats import paired_bootstrap_auc, quartile_bins, roc_auc, spearman
 
 __all__ = [
     "TITLE", "SIZES", "run", "PREDICTORS", "adverse_mus", "lift_subset", "grasp_table", "shake_grade", "lift_grade",
-    "predictive_rows", "executability_rows", "contrast_rows",
+    "predictive_rows", "executability_rows", "contrast_rows", "rate_row",
 ]
 
 TITLE = "Predictive validity under dynamic perturbation (tab:predictive, tab:sim_exec, tab:hw_2x2)"
@@ -184,17 +183,19 @@ def contrast_rows(cfg: StudyConfig, shake: list[dict]) -> list[dict]:
         beta_med = float(np.median([r["eps_beta"] for r in high_nom]))
         for r in high_nom:
             groups["high" if r["eps_beta"] >= beta_med else "low"].append(r)
-    out = []
-    for name, rs in groups.items():
-        row = {"group": f"high eps_nom, {name} eps_beta", "n": len(rs)}
-        for m in cfg.mus:
-            row[f"retention@{m:g}"] = float(np.mean([r["success_rate"][m] for r in rs])) if rs else np.nan
-        ref = paper.HW_2X2[name]
-        row["paper_n"] = ref["n"]
-        for m, v in ref["rates"].items():
-            row[f"paper@{m:g}"] = v
-        out.append(row)
-    return out
+    return [rate_row({"group": f"high eps_nom, {name} eps_beta"}, rs, cfg.mus, "retention", paper.HW_2X2[name])
+            for name, rs in groups.items()]
+
+
+def rate_row(label: dict, rows: list[dict], mus, prefix: str, ref: dict) -> dict:
+    """``label`` + ``n`` + the success rate of ``rows`` at each friction (``<prefix>@<mu>``) + the
+    paper's ``n`` and rates from ``ref`` (``{"n": ..., "rates": {mu: rate}}``)."""
+    row = dict(label, n=len(rows))
+    for m in mus:
+        row[f"{prefix}@{m:g}"] = float(np.mean([r["success_rate"][m] for r in rows])) if rows else np.nan
+    row["paper_n"] = ref["n"]
+    row.update({f"paper@{m:g}": v for m, v in ref["rates"].items()})
+    return row
 
 
 def _axis_figure(out: StudyOutput, name: str, table: list[dict], bins: dict, axis: str, ylabel: str, title: str) -> None:
@@ -225,11 +226,7 @@ def run(cfg: StudyConfig) -> StudyResult:
     """Run the predictive study (stages: pools, scores, MuJoCo trials, analysis)."""
     adverse = adverse_mus(cfg)
     out = StudyOutput(cfg)
-    objects = resolve_objects(cfg)
-    with timed(out.timings, "pools"):
-        pools = build_pools(cfg, cfg.eval_arm, objects)
-    out.notes += pool_notes(pools)
-    require_grasps(pools, "predictive")
+    objects, pools = evaluated_pools(cfg, out.timings, out.notes, "predictive")
     grasps = [g for ps in pools.values() for g in ps.all_grasps()]
     lifts = lift_subset(cfg, pools)
     req = ScoreRequest(certificates=((cfg.stress_prior, cfg.beta),), mus=adverse)
@@ -280,6 +277,7 @@ def run(cfg: StudyConfig) -> StudyResult:
             headline.append(Headline(f"{b['axis']}: AUC(eps_beta) - AUC({b['b']}) [95% CI]",
                                      f"{fmt(b['auc_diff'])} [{fmt(b['lo'])}, {fmt(b['hi'])}]", None, "",
                                      f"eps_beta above in {fmt(100 * b['frac_a_above'], '.1f')}% of resamples"
-                                     + (f" (paper {100 * b['paper_frac_a_above']:.1f}%)" if np.isfinite(b["paper_frac_a_above"]) else "")))
+                                     + (f" (paper {100 * b['paper_frac_a_above']:.1f}%)"
+                                        if np.isfinite(b["paper_frac_a_above"]) else "")))
     sec = ["## Definitions\n\n" + __doc__.split("Definitions (ours, stated in the summary):", 1)[1].strip()]
     return out.finish(TITLE, headline, sec)

@@ -87,7 +87,8 @@ def arm_rows(cfg: StudyConfig, grasps: list[dict], runs: list[dict]) -> list[dic
                 "median_eps_beta": float(np.median(eb)) if eb.size else np.nan, "median_lo": m_lo, "median_hi": m_hi,
                 "mean_solve_s_per_seed": float(wall.mean()) if wall.size else np.nan, "solve_lo": t_lo, "solve_hi": t_hi,
                 "solve_s_per_accepted": float(wall.sum() / acc) if acc else np.nan,
-                "paper_sensitive_fraction": ref.get("fraction", np.nan), "paper_median_eps_beta": ref.get("median_eps_beta", np.nan),
+                "paper_sensitive_fraction": ref.get("fraction", np.nan),
+                "paper_median_eps_beta": ref.get("median_eps_beta", np.nan),
                 "paper_solve_s": ref.get("solve_s", np.nan),
             })
     return out
