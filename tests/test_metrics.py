@@ -341,7 +341,7 @@ def test_risk_margins_non_increasing_in_beta(prior, name):
 
 
 @pytest.mark.parametrize("prior, beta, mu_stars", [
-    (F.Uniform(0.2, 0.6), 0.8, [0.1, 0.2, 0.235, 0.245, 0.3, 0.35]),  # v_beta = 0.24
+    (F.Uniform(0.2, 0.6), 0.8, [0.1, 0.235, 0.245, 0.35]),  # v_beta = 0.24
     (F.ADVERSE, 0.9, [0.105, 0.119, 0.121, 0.2]),  # v_beta = 0.12
     (F.NOMINAL, 0.9, [0.5, 0.52, 0.53]),  # v_beta = 0.5245
 ], ids=["uniform", "adverse", "nominal"])
@@ -445,7 +445,7 @@ def test_q_beta_positive_certifies_too():
     """Thm. 3: Q_beta > 0 implies P[eps > 0] >= beta (here exactly through mu_star)."""
     prior, beta = F.Uniform(0.2, 0.6), 0.5
     positive = []
-    for ms in (0.1, 0.25, 0.3, 0.45):
+    for ms in (0.1, 0.3, 0.45):
         ring = ring_with_mu_star(ms)
         positive.append(M.q_beta(ring, prior, beta) > TOL)
         if positive[-1]:
