@@ -57,6 +57,10 @@ __all__ = ["GraspSynthesis", "SynthesisResult", "AttemptRecord", "OBJECTIVES", "
 
 OBJECTIVES = ("min_weight", "risk_min_weight", "risk_l1")
 
+#: Exact (Coal) phase: shapes/pairs closer than this (m) get their constraint; rounds of re-solving.
+ACTIVATION = 0.03
+EXACT_ROUNDS = 2
+
 #: Ipopt settings of synthesis (measured on Allegro/cylinder, 8 seeds: L-BFGS Hessians halve the
 #: iterations of the exact Hessian here and cost far less per iteration).
 SYNTHESIS_IPOPT_OPTIONS = {"hessian_approximation": "limited-memory"}
@@ -397,35 +401,45 @@ class GraspSynthesis:
         return terms
 
     def _run_attempt(self, x0: np.ndarray, p: np.ndarray, phase: str) -> NLPResult:
-        """Fast (SX) solve; if only collisions fail the independent check, the exact (Coal) phase
-        re-solves from there."""
-        solver, lbx, ubx, lbg, ubg = self._compile(phase)
+        """Fast (SX, no collision terms) solve; while only collisions fail the independent check, the
+        exact phase (Coal callbacks) re-solves from there with the constraints of the shapes and
+        pairs within ``ACTIVATION`` of a collision switched on (the others are left free)."""
+        solver, lbx, ubx, lbg, ubg, _ = self._compile(phase)
         nlp = solve_nlp(solver, x0, p, lbx, ubx, lbg, ubg)
-        if nlp.status == "error":
-            return nlp
-        T, q = self._unpack(nlp.x)
-        report = check_grasp(self.hand, self.obj, np.clip(q, self.hand.lower, self.hand.upper), T, d_min=self.d_min,
-                             d_pen=self.d_pen, self_margin=self.self_margin, table_height=self.table_height,
-                             edge_margin=self.edge_margin)
-        collisions = [f for f in report.failed if "collision" in f]
-        if not collisions or len(collisions) < len(report.failed):
-            return nlp
-        solver, lbx, ubx, lbg, ubg = self._compile(phase, exact=True)
-        exact = solve_nlp(solver, nlp.x, p, lbx, ubx, lbg, ubg)
-        if exact.status == "error":
-            return nlp
-        return NLPResult(exact.x, exact.f, exact.g, exact.status, exact.return_status,
-                         nlp.iterations + exact.iterations, nlp.wall_time + exact.wall_time)
+        active = None
+        for _ in range(EXACT_ROUNDS):
+            if nlp.status == "error":
+                return nlp
+            report = self._check(nlp.x)
+            collisions = [f for f in report.failed if "collision" in f]
+            if not collisions or len(collisions) < len(report.failed):
+                return nlp
+            solver, lbx, ubx, lbg, ubg, rows = self._compile(phase, exact=True)
+            near = np.concatenate([report.shape_distances, report.self_distances]) < ACTIVATION
+            near = np.concatenate([near, np.ones(rows.stop - rows.start - near.size, dtype=bool)])  # table rows
+            active = near if active is None else active | near
+            lbg = lbg.copy()
+            lbg[rows] = np.where(active, lbg[rows], -np.inf)
+            exact = solve_nlp(solver, nlp.x, p, lbx, ubx, lbg, ubg)
+            if exact.status == "error":
+                return nlp
+            nlp = NLPResult(exact.x, exact.f, exact.g, exact.status, exact.return_status,
+                            nlp.iterations + exact.iterations, nlp.wall_time + exact.wall_time)
+        return nlp
+
+    def _check(self, x: np.ndarray) -> FeasibilityReport:
+        T, q = self._unpack(x)
+        return check_grasp(self.hand, self.obj, np.clip(q, self.hand.lower, self.hand.upper), T, d_min=self.d_min,
+                           d_pen=self.d_pen, self_margin=self.self_margin, table_height=self.table_height,
+                           edge_margin=self.edge_margin)
 
     def _self_collision_term(self):
-        try:
-            from firmopt.objects.distance import PairDistance
-        except ImportError:
-            return None
+        from firmopt.robots import SelfDistance
+
         hand = self.hand
         if not hand.self_collision_pairs:
             return None
-        pd = PairDistance(hand)
+        pd = SelfDistance(hand, cutoff=max(0.02, 2 * self.self_margin))
         self._compiled.setdefault("keepalive", []).append(pd)
         n = len(hand.self_collision_pairs)
         return pd.casadi_function()(self._shape_p, self._shape_R), np.full(n, self.self_margin), np.full(n, np.inf)
@@ -481,8 +495,12 @@ class GraspSynthesis:
             objective = -r / self._l1_scale()
             extra_lb = np.concatenate([np.zeros(12 * self.m), [-1.0]])
             extra_ub = np.concatenate([np.ones(12 * self.m), [1.0]])
+        collision_rows = None
         if exact:
-            g_terms += self._collision_terms()
+            start = sum(np.atleast_1d(t[1]).size for t in g_terms)
+            terms = self._collision_terms()
+            collision_rows = slice(start, start + sum(np.atleast_1d(t[1]).size for t in terms))
+            g_terms += terms
         elif self.table_height is not None:
             g_terms.append(self._table_term())
         g_terms += self._user_constraints
@@ -501,7 +519,7 @@ class GraspSynthesis:
             solver = ipopt_solver(nlp, name=name, options=self.ipopt_options, verbose=self._verbose, expand=not exact)
         except RuntimeError:
             solver = ipopt_solver(nlp, name=name, options=self.ipopt_options, verbose=self._verbose, expand=False)
-        compiled = (solver, lbx, ubx, lbg, ubg)
+        compiled = (solver, lbx, ubx, lbg, ubg, collision_rows)
         self._compiled[key] = compiled
         return compiled
 
@@ -638,6 +656,7 @@ class GraspSynthesis:
         iterations = 0
         try:
             self._compile("min_weight")
+            self._compile("min_weight", exact=True)
             if self.objective == "risk_l1":
                 self._compile("l1")
         except Exception as exc:  # a problem that cannot be built is an error status, not a traceback

@@ -112,11 +112,15 @@ def shape_transform(placements: "HandPlacements", index: int) -> coal.Transform3
 
 
 def distance_request() -> coal.DistanceRequest:
-    """Signed-distance request with GJK/EPA tolerances of 1e-9 (witness points feed Jacobians)."""
+    """Signed-distance request: GJK tolerance 1e-9 (witness points feed Jacobians), EPA 1e-6.
+
+    Measured on 6,800 random Allegro shape/cylinder overlaps: with an EPA tolerance of 1e-9, 34
+    penetrations came back as -DBL_MAX (EPA did not converge); with 1e-6 (1 um of depth), none.
+    """
     request = coal.DistanceRequest()
     request.enable_signed_distance = True
     request.gjk_tolerance = 1e-9
-    request.epa_tolerance = 1e-9
+    request.epa_tolerance = 1e-6
     return request
 
 

@@ -23,7 +23,8 @@ for the placement ``x = R a + t``. The distance is only C0 where the closest pie
 the closest features jump (flat faces parallel to each other): keep these as inequality
 constraints (``d >= d_min``), not equalities. Second derivatives are reported as zero (a
 Gauss-Newton-like choice; exact for a sphere against a flat face); Ipopt converges with it, or
-use ``hessian_approximation="limited-memory"``.
+use ``hessian_approximation="limited-memory"``. The CasADi side is
+:class:`firmopt.callbacks.SparseJacobianCallback`.
 """
 
 from __future__ import annotations
@@ -145,9 +146,9 @@ class HandObjectDistance:
         self._placements = [coal.Transform3s() for _ in self.shapes]
         self._piece_distance = [[coal.ComputeDistance(p, g) for p in self.pieces] for g in self.shapes]
         self._hull_distance = None if self._hull is None else [coal.ComputeDistance(self._hull, g) for g in self.shapes]
-        self._request = coal.DistanceRequest()
-        self._request.gjk_tolerance = 1e-9  # witness points feed the Jacobian
-        self._request.epa_tolerance = 1e-9
+        from firmopt.robots.collision import distance_request
+
+        self._request = distance_request()  # the tolerances measured robust (EPA 1e-6)
         self._callback = None
 
     @property
@@ -201,107 +202,28 @@ class HandObjectDistance:
     def casadi_function(self, name: str = "hand_object_distance") -> ca.Function:
         """``casadi.Callback`` ``(shape_p[3 x k], shape_R[3 x 3k]) -> d[k]`` with sparse exact Jacobians.
 
-        The inputs are laid out as the hand's ``casadi_fk()`` outputs them. Kept alive by this
-        object (CasADi does not own Python callbacks): keep the ``HandObjectDistance`` around.
+        The inputs are laid out as the hand's ``casadi_fk()`` outputs them; row i depends on the 3 + 9
+        entries of shape i only (block-diagonal Jacobians), second derivatives are zero and non-finite
+        inputs give NaN distances (see :mod:`firmopt.callbacks`). Kept alive by this object (CasADi
+        does not own Python callbacks): keep the ``HandObjectDistance`` around.
         """
         if self._callback is None or self._callback.name() != name:
+            from firmopt.callbacks import SparseJacobianCallback
+
+            k = self.n_shapes
             query = LastCall(lambda p, R: self(positions=p, rotations=R))
-            self._callback = _DistanceCallback(name, query, self.n_shapes, 0)
+
+            def values(p, R):
+                return query(p, R).distance
+
+            def jacobians(p, R):
+                grad_t, grad_R = query(p, R).jacobians(p.T, R.reshape(3, k, 3).transpose(1, 0, 2))
+                return grad_t.ravel(), grad_R.ravel()  # (i, a) and (i, a, b) orders
+
+            # vec(shape_p): entry (a, i) at 3 i + a; vec(shape_R): entry (a, 3 i + b) at 9 i + 3 b + a
+            i, a, b = np.arange(k), np.arange(3), np.arange(3)
+            cols_p = (3 * i[:, None] + a[None, :]).ravel()
+            cols_R = (9 * i[:, None, None] + 3 * b[None, None, :] + a[None, :, None]).ravel()
+            patterns = [(np.repeat(i, 3), cols_p), (np.repeat(i, 9), cols_R)]
+            self._callback = SparseJacobianCallback(name, [(3, k), (3, 3 * k)], k, patterns, values, jacobians)
         return self._callback
-
-
-def _block_sparsity(k: int, width: int) -> ca.Sparsity:
-    """(k, width*k): row i has the ``width`` entries of shape i (its columns of the vectorized input)."""
-    rows = np.repeat(np.arange(k), width)
-    cols = np.arange(width * k)
-    return ca.Sparsity.triplet(k, width * k, rows.tolist(), cols.tolist())
-
-
-class _DistanceCallback(ca.Callback):
-    """Level 0: distances (k,); level 1: their block-sparse Jacobians w.r.t. shape_p and shape_R.
-
-    Column-major vectorization puts shape i's position entries (a, i) at ``3 i + a`` and its
-    rotation entries (a, 3 i + b) at ``9 i + 3 b + a``: both Jacobians are block-diagonal.
-    """
-
-    def __init__(self, name: str, query: LastCall, k: int, order: int):
-        ca.Callback.__init__(self)
-        self.query, self.order, self.k = query, order, k
-        self._blocks = {3: _block_sparsity(k, 3), 9: _block_sparsity(k, 9)}
-        self._derivative = None  # keeps the next level alive while CasADi references it
-        self.construct(name, {})
-
-    def _inputs(self):
-        k = self.k
-        return [ca.Sparsity.dense(3, k), ca.Sparsity.dense(3, 3 * k), ca.Sparsity.dense(k, 1)][: 2 + self.order]
-
-    def _outputs(self):
-        if self.order == 0:
-            return [ca.Sparsity.dense(self.k, 1)]
-        return [self._blocks[3], self._blocks[9]]
-
-    def get_n_in(self):
-        return len(self._inputs())
-
-    def get_n_out(self):
-        return len(self._outputs())
-
-    def get_sparsity_in(self, i):
-        return self._inputs()[i]
-
-    def get_sparsity_out(self, i):
-        return self._outputs()[i]
-
-    def eval(self, args):
-        positions = np.asarray(args[0], dtype=float)
-        rotations = np.asarray(args[1], dtype=float)
-        q = self.query(positions, rotations)
-        if self.order == 0:
-            return [q.distance]  # numpy: CasADi converts it faster than a DM built here
-        k = self.k
-        grad_t, grad_R = q.jacobians(positions.T, rotations.reshape(3, k, 3).transpose(1, 0, 2))
-        jac_p = ca.DM(self._blocks[3], grad_t.ravel())  # shape i, entry a
-        jac_R = ca.DM(self._blocks[9], grad_R.transpose(0, 2, 1).ravel())  # shape i, b, a
-        return [jac_p, jac_R]
-
-    def has_jac_sparsity(self, oind, iind):
-        return self.order == 0
-
-    def get_jac_sparsity(self, oind, iind, symmetric):
-        return self._blocks[[3, 9][iind]]
-
-    def has_jacobian(self):
-        return True
-
-    def get_jacobian(self, name, inames, onames, opts):
-        if self.order == 0:
-            self._derivative = _DistanceCallback(name, self.query, self.k, 1)
-        else:
-            inputs = self._inputs() + self._outputs()
-            blocks = [(o.numel(), i.numel()) for o in self._outputs() for i in self._inputs()]
-            self._derivative = _ZeroDerivative(name, inputs, blocks)
-        return self._derivative
-
-
-class _ZeroDerivative(ca.Callback):
-    """Second derivatives of the distances reported as structurally zero (see the module docstring)."""
-
-    def __init__(self, name: str, inputs: list, blocks: list):
-        ca.Callback.__init__(self)
-        self.inputs, self.blocks = inputs, blocks
-        self.construct(name, {})
-
-    def get_n_in(self):
-        return len(self.inputs)
-
-    def get_n_out(self):
-        return len(self.blocks)
-
-    def get_sparsity_in(self, i):
-        return self.inputs[i]
-
-    def get_sparsity_out(self, i):
-        return ca.Sparsity(*self.blocks[i])
-
-    def eval(self, args):
-        return [ca.DM(ca.Sparsity(*b)) for b in self.blocks]
