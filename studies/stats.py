@@ -45,7 +45,7 @@ def _pair(x, y) -> tuple[np.ndarray, np.ndarray]:
 def pearson(x, y) -> float:
     """Pearson correlation of the finite pairs (``nan`` if fewer than 2 or a variable is constant)."""
     x, y = _pair(x, y)
-    if x.size < 2:
+    if x.size < 2 or np.ptp(x) == 0.0 or np.ptp(y) == 0.0:  # (a constant's mean may differ from it by an ulp)
         return float("nan")
     dx, dy = x - x.mean(), y - y.mean()
     den = float(np.sqrt(np.dot(dx, dx) * np.dot(dy, dy)))
