@@ -49,6 +49,7 @@ __all__ = [
     "score",
     "simulate",
     "repair_torn_tail",
+    "forget_errors",
     "force_closed",
     "require_grasps",
     "evaluated_pools",
@@ -396,6 +397,24 @@ def repair_torn_tail(path: Path) -> bool:
     return True
 
 
+def forget_errors(runs: Path) -> int:
+    """Drop the seeds whose problem could not even be built (status ``"error"``) from a pool's runs
+    log, so a rerun solves them again; returns how many were dropped.
+
+    Such a seed says nothing about synthesis (e.g. a broken installation or a code change), and
+    :func:`firmopt.problems.synthesize_pool` would otherwise count it as done for good.
+    """
+    from firmopt.records import atomic_write_text
+
+    if not runs.exists():
+        return 0
+    lines = runs.read_text(encoding="utf-8").splitlines(keepends=True)
+    keep = [ln for ln in lines if json.loads(ln).get("status") != "error"]
+    if len(keep) < len(lines):
+        atomic_write_text(runs, "".join(keep))
+    return len(lines) - len(keep)
+
+
 # ---------------------------------------------------------------------------------- 1. pools
 @dataclass(frozen=True)
 class PoolSet:
@@ -492,6 +511,7 @@ def build_pools(cfg: StudyConfig, arm: Arm, objects: Mapping[str, Any], executor
             path.parent.mkdir(parents=True, exist_ok=True)
             for p in (path, runs_path(path)):
                 repair_torn_tail(p)
+            forget_errors(runs_path(path))
             if executor.name == "ray":
                 _ray_pool(cfg, executor, hand, arm, obj, path)
             res = synthesize_pool(hand, obj, prior=arm.prior, objective=arm.objective, seeds=cfg.seeds, out=path,
