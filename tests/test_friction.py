@@ -388,6 +388,14 @@ def test_tail_mean_linear(name, beta):
     assert p.tail_mean(lambda m: -1.0, beta) == pytest.approx(-1.0, abs=1e-9)
 
 
+@pytest.mark.parametrize("name", ["gamma", "lognormal", "normal_and_uniform"])
+def test_tail_mean_linear_numeric_priors(name):
+    """Priors whose tail expectation is a quadrature (FromScipy) or mixes closed forms and bisection."""
+    p = ALL_PRIORS[name]
+    for beta in (0.5, 0.9):
+        assert p.tail_mean(lambda m: 2.0 + 3.0 * m, beta) == pytest.approx(2.0 + 3.0 * p.cvar(beta), abs=1e-7)
+
+
 def _uniform_tail_square(lo: float, q: float) -> float:
     """E[mu^2] for mu ~ U(lo, q)."""
     return (q ** 3 - lo ** 3) / (3 * (q - lo))
