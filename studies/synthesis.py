@@ -144,8 +144,8 @@ def _figure(cfg: StudyConfig, out: StudyOutput, rows: list[dict], grasps: list[d
     left.bar(x, frac, yerr=err, capsize=4, color=["tab:gray" if r["arm"].startswith("min_weight") else "tab:green" for r in sel])
     left.set_xticks(x, [r["arm"] for r in sel], rotation=30, ha="right")
     left.set_ylim(0, 1)
-    left.set_ylabel(f"friction-sensitive fraction ({cfg.stress_prior}, beta={cfg.beta:g})")
-    left.set_title(f"Friction sensitivity at matched budget ({group}; 95% bootstrap CI)")
+    left.set_ylabel("friction-sensitive fraction")
+    left.set_title(f"{group}: {cfg.stress_prior}, beta={cfg.beta:g} (95% CI)")
     data = [[r["eps_beta"] for r in grasps if r["arm"] == s["arm"] and (group == "combined" or r["hand"] == group)]
             for s in sel]
     right.boxplot([d if d else [np.nan] for d in data], tick_labels=[s["arm"] for s in sel])
