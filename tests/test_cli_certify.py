@@ -155,7 +155,8 @@ def test_records_resume(tmp_path, capsys):
     lines = records.read_text().splitlines()
     assert len(lines) == 2 * len(grasps)
     recs = [json.loads(ln) for ln in lines]
-    assert {(r["grasp_id"], r["prior_name"]) for r in recs} == {(g.id, p) for g in grasps for p in ("nominal", "adverse")}
+    expected = {(g.id, p) for g in grasps for p in ("nominal", "adverse")}
+    assert {(r["grasp_id"], r["prior_name"]) for r in recs} == expected
     assert Certificate.from_dict(recs[0]).grasp_id == grasps[0].id
     # second run: nothing new is computed, the table is the same
     code, second, _ = run(capsys, path, "--records", records, *FAST)

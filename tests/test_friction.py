@@ -89,7 +89,7 @@ def test_reference_table(beta):
     assert F.NOMINAL.cvar(beta) == pytest.approx(nominal, abs=1e-5)
     assert F.ADVERSE.cvar(beta) == pytest.approx(adverse, abs=1e-5)
     # and against the closed forms (the untruncated normal differs by ~1e-11 at 7 std)
-    assert F.NOMINAL.cvar(beta) == pytest.approx(normal_cvar_untruncated(0.7, 0.1, beta), abs=1e-9)  # truncation: ~1e-11
+    assert F.NOMINAL.cvar(beta) == pytest.approx(normal_cvar_untruncated(0.7, 0.1, beta), abs=1e-9)
     assert F.ADVERSE.cvar(beta) == pytest.approx(adverse_v_beta(beta), abs=1e-13)
 
 

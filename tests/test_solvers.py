@@ -146,7 +146,8 @@ def test_lp_method_outside_and_flat(name):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="method='lp' branch and bound does not close its gap on a symmetric "
-                                       "3x4 ring within 2000 ray-shooting LPs (its lower bound stays more than 15% below the radius)")
+                                       "3x4 ring within 2000 ray-shooting LPs (its lower bound stays more than "
+                                       "15% below the radius)")
 def test_lp_method_closes_the_gap_on_a_symmetric_grasp():
     W = sc.sphere_ring(math.radians(20)).basis(4).W(0.6)
     r = signed_radius(W, method="lp", max_lps=2000)
