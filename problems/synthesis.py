@@ -301,15 +301,16 @@ class GraspSynthesis:
     def _declare(self) -> None:
         hand, n_tips = self.hand, self.hand.n_tips
         self.m = n_tips * self.n_edges
-        #: decision variables (MX symbols)
-        self.palm_position = ca.MX.sym("palm_position", 3)
-        self.palm_quaternion = ca.MX.sym("palm_quaternion", 4)
-        self.q = ca.MX.sym("q", hand.n_act)
-        self.alpha = ca.MX.sym("alpha", self.m)
-        self.l = ca.MX.sym("l")
+        #: decision variables (SX symbols: the whole program is one SX graph, the Coal callbacks of
+        #: the exact phase consume its shape placements)
+        self.palm_position = ca.SX.sym("palm_position", 3)
+        self.palm_quaternion = ca.SX.sym("palm_quaternion", 4)
+        self.q = ca.SX.sym("q", hand.n_act)
+        self.alpha = ca.SX.sym("alpha", self.m)
+        self.l = ca.SX.sym("l")
         #: parameters: the objective's friction and the tangent reference axes
-        self.mu = ca.MX.sym("mu")
-        self._axes = ca.MX.sym("axes", 3, n_tips)
+        self.mu = ca.SX.sym("mu")
+        self._axes = ca.SX.sym("axes", 3, n_tips)
 
         R = _quat_to_rot(self.palm_quaternion)
         self.palm_rotation = R
@@ -317,7 +318,8 @@ class GraspSynthesis:
         tips, _, shape_p, shape_R = hand.casadi_fk()(T, self.q)
         self.tips = tips
         sdf = self.obj.casadi_sdf(self.sdf_backend)
-        p_sym = ca.MX.sym("p", 3)
+        self._sdf = sdf
+        p_sym = ca.MX.sym("p", 3) if sdf.is_a("MXFunction") else ca.SX.sym("p", 3)
         sdf_grad = ca.Function("sdf_grad", [p_sym], [sdf(p_sym), ca.gradient(sdf(p_sym), p_sym)])
         d, g = [], []
         for i in range(n_tips):
@@ -331,31 +333,31 @@ class GraspSynthesis:
         self._shape_p, self._shape_R = shape_p, shape_R
 
     @property
-    def variables(self) -> dict[str, ca.MX]:
+    def variables(self) -> dict[str, ca.SX]:
         """The decision variables by name."""
         return {"palm_position": self.palm_position, "palm_quaternion": self.palm_quaternion, "q": self.q,
                 "alpha": self.alpha, "l": self.l}
 
-    def subject_to(self, expr: ca.MX, lower: Any = None, upper: Any = None) -> None:
-        """Add a constraint: a CasADi relation (``a <= b``, ``a >= b``, ``a == b``) of the problem's
-        symbols, or ``lower <= expr <= upper``. Must be called before :meth:`solve` compiles the
-        problem (later calls recompile it)."""
+    def subject_to(self, expr: ca.SX, lower: Any = None, upper: Any = None) -> None:
+        """Add a constraint on the problem's symbols: a CasADi relation (``a <= b``, ``a >= b``,
+        ``a == b``, scalar or elementwise) or ``lower <= expr <= upper``. Call it before :meth:`solve`
+        (a later call recompiles the problem)."""
         if lower is None and upper is None:
-            if not isinstance(expr, ca.MX) or expr.n_dep() != 2 or not (
-                expr.is_op(ca.OP_LE) or expr.is_op(ca.OP_LT) or expr.is_op(ca.OP_EQ)
-            ):
-                raise ValueError("subject_to needs a relation (a <= b, a >= b, a == b) or explicit lower/upper bounds")
-            lhs, rhs = expr.dep(0), expr.dep(1)
-            e = lhs - rhs
-            lo = 0.0 if expr.is_op(ca.OP_EQ) else -np.inf
-            self._add_constraint(e, lo, 0.0)
+            e = ca.SX(expr) if not isinstance(expr, ca.SX) else expr
+            parts, lows = [], []
+            for k in range(e.numel()):
+                el = e[k]
+                if not (el.n_dep() == 2 and (el.is_op(ca.OP_LE) or el.is_op(ca.OP_LT) or el.is_op(ca.OP_EQ))):
+                    raise ValueError("subject_to needs a relation (a <= b, a >= b, a == b) or explicit lower/upper bounds")
+                parts.append(el.dep(0) - el.dep(1))
+                lows.append(0.0 if el.is_op(ca.OP_EQ) else -np.inf)
+            self._add_constraint(ca.vertcat(*parts), np.array(lows), 0.0)
             return
-        e = ca.MX(expr)
         lo = -np.inf if lower is None else lower
         up = np.inf if upper is None else upper
-        self._add_constraint(e, lo, up)
+        self._add_constraint(ca.SX(expr), lo, up)
 
-    def _add_constraint(self, e: ca.MX, lo: Any, up: Any) -> None:
+    def _add_constraint(self, e: ca.SX, lo: Any, up: Any) -> None:
         e = ca.vec(e)
         n = e.shape[0]
         lo = np.broadcast_to(np.asarray(lo, dtype=float), (n,)).copy()
@@ -365,41 +367,15 @@ class GraspSynthesis:
         self._user_constraints.append((e, lo, up))
         self._compiled.clear()
 
-    def minimize(self, expr: ca.MX) -> None:
+    def minimize(self, expr: ca.SX) -> None:
         """Add a scalar cost term (minimized together with the objective)."""
-        e = ca.MX(expr)
+        e = ca.SX(expr)
         if e.numel() != 1:
             raise ValueError(f"a cost term must be scalar, got shape {e.shape}")
         self._user_costs.append(e)
         self._compiled.clear()
 
     # ------------------------------------------------------------------ compilation
-    def _collision_terms(self):
-        """Coal distances (hand shapes vs object, self-collision pairs) as CasADi callbacks."""
-        from firmopt.objects import HandObjectDistance
-
-        hand = self.hand
-        tip_joints = {hand.model.frames[hand.model.getFrameId(t.frame)].parentJoint for t in hand.fingertips}
-        others = [k for k, s in enumerate(hand.collision_shapes) if not s.is_fingertip]
-        terms = []
-        if others:
-            dist = HandObjectDistance([hand.collision_shapes[k].geometry for k in others], self.obj,
-                                      cutoff=max(0.02, 2 * self.d_min))
-            self._compiled.setdefault("keepalive", []).append(dist)  # CasADi does not own Python callbacks
-            sp = ca.horzcat(*[self._shape_p[:, k] for k in others])
-            sR = ca.horzcat(*[self._shape_R[:, 3 * k:3 * k + 3] for k in others])
-            lo = np.array([
-                0.0 if hand.model.frames[hand.model.getFrameId(hand.collision_shapes[k].frame)].parentJoint in tip_joints
-                else self.d_min for k in others
-            ])
-            terms.append((dist.casadi_function()(sp, sR), lo, np.full(len(others), np.inf)))
-        pairs = self._self_collision_term()
-        if pairs is not None:
-            terms.append(pairs)
-        if self.table_height is not None:
-            terms.append(self._table_term())
-        return terms
-
     def _run_attempt(self, x0: np.ndarray, p: np.ndarray, phase: str) -> NLPResult:
         """Fast (SX, no collision terms) solve; while only collisions fail the independent check, the
         exact phase (Coal callbacks) re-solves from there with the constraints of the shapes and
@@ -414,12 +390,12 @@ class GraspSynthesis:
             collisions = [f for f in report.failed if "collision" in f]
             if not collisions or len(collisions) < len(report.failed):
                 return nlp
-            solver, lbx, ubx, lbg, ubg, rows = self._compile(phase, exact=True)
+            solver, lbx, ubx, lbg, ubg, collisions = self._compile(phase, exact=True)
             near = np.concatenate([report.shape_distances, report.self_distances]) < ACTIVATION
-            near = np.concatenate([near, np.ones(rows.stop - rows.start - near.size, dtype=bool)])  # table rows
             active = near if active is None else active | near
+            collisions.set_active(active)
             lbg = lbg.copy()
-            lbg[rows] = np.where(active, lbg[rows], -np.inf)
+            lbg[lbg.size - collisions.n_rows:] = np.where(active, lbg[lbg.size - collisions.n_rows:], -np.inf)
             exact = solve_nlp(solver, nlp.x, p, lbx, ubx, lbg, ubg)
             if exact.status == "error":
                 return nlp
@@ -433,16 +409,14 @@ class GraspSynthesis:
                            d_pen=self.d_pen, self_margin=self.self_margin, table_height=self.table_height,
                            edge_margin=self.edge_margin)
 
-    def _self_collision_term(self):
-        from firmopt.robots import SelfDistance
-
+    def _clearances(self, others: list[int]) -> np.ndarray:
+        """Required clearance of each non-fingertip shape: 0 on a fingertip's link, else d_min."""
         hand = self.hand
-        if not hand.self_collision_pairs:
-            return None
-        pd = SelfDistance(hand, cutoff=max(0.02, 2 * self.self_margin))
-        self._compiled.setdefault("keepalive", []).append(pd)
-        n = len(hand.self_collision_pairs)
-        return pd.casadi_function()(self._shape_p, self._shape_R), np.full(n, self.self_margin), np.full(n, np.inf)
+        tip_joints = {hand.model.frames[hand.model.getFrameId(t.frame)].parentJoint for t in hand.fingertips}
+        return np.array([
+            0.0 if hand.model.frames[hand.model.getFrameId(hand.collision_shapes[k].frame)].parentJoint in tip_joints
+            else self.d_min for k in others
+        ])
 
     def _table_term(self):
         hand = self.hand
@@ -465,7 +439,7 @@ class GraspSynthesis:
     def _compile(self, phase: str, exact: bool = False):
         """Build (once) the NLP of a phase: ``"min_weight"`` (l_star at the objective's friction) or
         ``"l1"`` (the inscribed L1 ball); ``exact`` adds the Coal collision callbacks (otherwise the
-        program is pure SX and expanded for speed)."""
+        program is pure SX)."""
         key = (phase, exact)
         if key in self._compiled:
             return self._compiled[key]
@@ -485,8 +459,8 @@ class GraspSynthesis:
             extra_lb = np.concatenate([np.full(self.m, -1.0), [-1.0]])
             extra_ub = np.concatenate([np.full(self.m, 1.0), [1.0 / self.m]])
         else:
-            alphas = ca.MX.sym("alphas", self.m, 12)
-            r = ca.MX.sym("r")
+            alphas = ca.SX.sym("alphas", self.m, 12)
+            r = ca.SX.sym("r")
             D = self._l1_directions()
             extra = ca.vertcat(ca.vec(alphas), r)
             for k in range(12):
@@ -495,16 +469,10 @@ class GraspSynthesis:
             objective = -r / self._l1_scale()
             extra_lb = np.concatenate([np.zeros(12 * self.m), [-1.0]])
             extra_ub = np.concatenate([np.ones(12 * self.m), [1.0]])
-        collision_rows = None
-        if exact:
-            start = sum(np.atleast_1d(t[1]).size for t in g_terms)
-            terms = self._collision_terms()
-            collision_rows = slice(start, start + sum(np.atleast_1d(t[1]).size for t in terms))
-            g_terms += terms
-        elif self.table_height is not None:
+        if self.table_height is not None:
             g_terms.append(self._table_term())
         g_terms += self._user_constraints
-        objective = objective + sum(self._user_costs, ca.MX(0))
+        objective = objective + sum(self._user_costs, ca.SX(0))
         x = ca.vertcat(self.palm_position, self.palm_quaternion, self.q, extra)
         p = ca.vertcat(self.mu, ca.vec(self._axes))
         g = ca.vertcat(*[t[0] for t in g_terms])
@@ -513,13 +481,27 @@ class GraspSynthesis:
         reach = float(self.obj.bounding_radius) + 0.35
         lbx = np.concatenate([np.full(3, -reach), np.full(4, -1.01), self.hand.lower, extra_lb])
         ubx = np.concatenate([np.full(3, reach), np.full(4, 1.01), self.hand.upper, extra_ub])
+        collisions = None
+        if exact:
+            # one SX function for everything but Coal; one callback for all Coal distances
+            from .collision import CollisionConstraints
+
+            n_hand = 7 + hand.n_act
+            collisions = CollisionConstraints(hand, self.obj, x[:n_hand], self._shape_p, self._shape_R,
+                                              cutoff=max(0.02, 2 * self.d_min))
+            self._compiled.setdefault("keepalive", []).append(collisions)  # CasADi does not own Python callbacks
+            core = ca.Function("grasp_core", [x, p], [objective, g])
+            X, P = ca.MX.sym("x", x.shape[0]), ca.MX.sym("p", p.shape[0])
+            objective, g_mx = core(X, P)
+            others = collisions.others
+            g = ca.vertcat(g_mx, collisions.function(X[:n_hand]))
+            lbg = np.concatenate([lbg, self._clearances(others), np.full(len(collisions.pairs), self.self_margin)])
+            ubg = np.concatenate([ubg, np.full(collisions.n_rows, np.inf)])
+            x, p = X, P
         nlp = {"x": x, "p": p, "f": objective, "g": g}
-        name = f"grasp_{phase}{'_exact' if exact else ''}"
-        try:  # pure-SX graphs evaluate several times faster once expanded
-            solver = ipopt_solver(nlp, name=name, options=self.ipopt_options, verbose=self._verbose, expand=not exact)
-        except RuntimeError:
-            solver = ipopt_solver(nlp, name=name, options=self.ipopt_options, verbose=self._verbose, expand=False)
-        compiled = (solver, lbx, ubx, lbg, ubg, collision_rows)
+        solver = ipopt_solver(nlp, name=f"grasp_{phase}{'_exact' if exact else ''}", options=self.ipopt_options,
+                              verbose=self._verbose)
+        compiled = (solver, lbx, ubx, lbg, ubg, collisions)
         self._compiled[key] = compiled
         return compiled
 
