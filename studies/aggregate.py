@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import paper
-from .common import (ScoreRequest, StudyConfig, StudyError, evaluated_pools, force_closed, hand_groups, pool_rows,
-                     score, timed, v_beta)
+from .common import (QUICK_TIME_LIMIT, ScoreRequest, StudyConfig, StudyError, evaluated_pools, force_closed,
+                     hand_groups, pool_rows, score, timed, v_beta)
 from .output import Headline, StudyOutput, StudyResult, fmt, new_figure
 from .stats import pearson, spearman
 
@@ -25,7 +25,7 @@ TITLE = "Aggregate metric relationships (tab:aggregate, fig:divergence, fig:corr
 PAPER_OBJECTS = ("sphere", "cube", "box", "cylinder", "tennis_ball", "master_chef_can", "potted_meat_can",
                  "mustard_bottle")
 SIZES = {
-    "quick": {"objects": ("cube", "cylinder", "tennis_ball"), "n": 4},
+    "quick": {"objects": ("cube", "cylinder", "tennis_ball"), "n": 4, "time_limit": QUICK_TIME_LIMIT},
     "full": {"objects": PAPER_OBJECTS, "n": 100},
 }
 

@@ -60,10 +60,14 @@ __all__ = [
     "timed",
     "v_beta",
     "CURVE_MUS",
+    "QUICK_TIME_LIMIT",
     "SCORE_SCHEMA",
 ]
 
 SCORE_SCHEMA = "firmopt.study-score/1"
+#: Seconds per seed of the ``--quick`` presets: bounds a quick run when seeds keep failing
+#: (:meth:`GraspSynthesis.solve` checks it between attempts). ``--full`` has no limit.
+QUICK_TIME_LIMIT = 60.0
 #: Frictions of the stored ``eps(mu)`` curves (``fig:epsmu``).
 CURVE_MUS = tuple(float(m) for m in np.round(np.linspace(0.01, 1.0, 100), 4))
 

@@ -19,14 +19,15 @@ from firmopt.grasp import load_grasps
 from firmopt.records import append_jsonl, read_jsonl
 
 from . import paper
-from .common import StudyConfig, StudyError, build_pools, pool_notes, pool_rows, repair_torn_tail, resolve_objects, timed
+from .common import (QUICK_TIME_LIMIT, StudyConfig, StudyError, build_pools, pool_notes, pool_rows, repair_torn_tail,
+                     resolve_objects, timed)
 from .output import Headline, StudyOutput, StudyResult, fmt, new_figure
 
 __all__ = ["TITLE", "SIZES", "run", "paper_row"]
 
 TITLE = "Cross-dataset certified fractions (tab:crosscorpus, fig:crosscorpus_hist)"
 SIZES = {
-    "quick": {"objects": ("cube", "cylinder"), "n": 3},
+    "quick": {"objects": ("cube", "cylinder"), "n": 3, "time_limit": QUICK_TIME_LIMIT},
     "full": {"objects": ("sphere", "cube", "box", "cylinder", "tennis_ball", "master_chef_can", "potted_meat_can",
                          "mustard_bottle"), "n": 100},
 }

@@ -14,7 +14,8 @@ import numpy as np
 from scipy.stats import fisher_exact
 
 from . import paper
-from .common import ScoreRequest, StudyConfig, StudyError, evaluated_pools, pool_rows, score, simulate, timed
+from .common import (QUICK_TIME_LIMIT, ScoreRequest, StudyConfig, StudyError, evaluated_pools, pool_rows, score,
+                     simulate, timed)
 from .output import Headline, StudyOutput, StudyResult, fmt, new_figure
 from .predictive import PAPER_OBJECTS, adverse_mus, grasp_table, lift_subset, rate_row
 
@@ -22,7 +23,7 @@ __all__ = ["TITLE", "SIZES", "run", "certification_rows", "object_rows"]
 
 TITLE = "Lift success by certification (tab:drkcert, tab:drkexec)"
 SIZES = {
-    "quick": {"objects": ("cube", "cylinder"), "n": 4, "lift_per_object": None},
+    "quick": {"objects": ("cube", "cylinder"), "n": 4, "lift_per_object": None, "time_limit": QUICK_TIME_LIMIT},
     "full": {"objects": PAPER_OBJECTS, "n": 100, "lift_per_object": 15},
 }
 

@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import paper
-from .common import (ScoreRequest, StudyConfig, StudyError, evaluated_pools, force_closed, pool_rows, score, timed,
-                     v_beta)
+from .common import (QUICK_TIME_LIMIT, ScoreRequest, StudyConfig, StudyError, evaluated_pools, force_closed, pool_rows,
+                     score, timed, v_beta)
 from .output import Headline, StudyOutput, StudyResult, fmt, new_figure
 
 __all__ = ["TITLE", "SIZES", "TABLE_BETAS", "run", "representatives", "curve_pair"]
@@ -24,7 +24,7 @@ TITLE = "Per-object analysis of representative grasps (tab:main_results, fig:bet
 #: The paper's seven RealHand L6 objects (the tomato soup can replaces the master chef can).
 PAPER_OBJECTS = ("cube", "box", "cylinder", "potted_meat_can", "mustard_bottle", "tomato_soup_can", "tennis_ball")
 SIZES = {
-    "quick": {"objects": ("cube", "cylinder", "tennis_ball"), "n": 3},
+    "quick": {"objects": ("cube", "cylinder", "tennis_ball"), "n": 3, "time_limit": QUICK_TIME_LIMIT},
     "full": {"objects": PAPER_OBJECTS, "n": 100},
 }
 #: Confidence levels of the reference-prior columns of ``tab:main_results``.

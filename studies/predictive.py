@@ -27,7 +27,8 @@ from typing import Any
 import numpy as np
 
 from . import paper
-from .common import ScoreRequest, StudyConfig, StudyError, evaluated_pools, pool_rows, score, simulate, timed
+from .common import (QUICK_TIME_LIMIT, ScoreRequest, StudyConfig, StudyError, evaluated_pools, pool_rows, score,
+                     simulate, timed)
 from .output import Headline, StudyOutput, StudyResult, fmt, new_figure
 from .stats import paired_bootstrap_auc, quartile_bins, roc_auc, spearman
 
@@ -40,7 +41,7 @@ TITLE = "Predictive validity under dynamic perturbation (tab:predictive, tab:sim
 #: The paper's seven objects of the simulation studies (no sphere: its shake directions coincide).
 PAPER_OBJECTS = ("cube", "box", "cylinder", "master_chef_can", "mustard_bottle", "potted_meat_can", "tennis_ball")
 SIZES = {
-    "quick": {"objects": ("cube", "cylinder"), "n": 4, "lift_per_object": None},
+    "quick": {"objects": ("cube", "cylinder"), "n": 4, "lift_per_object": None, "time_limit": QUICK_TIME_LIMIT},
     "full": {"objects": PAPER_OBJECTS, "n": 100, "lift_per_object": 15},
 }
 PREDICTORS = ("eps_beta", "l_star", "eps_nom")

@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import paper
-from .common import (ScoreRequest, StudyConfig, build_pools, force_closed, hand_groups, pool_notes, pool_rows,
-                     require_grasps, resolve_objects, score, timed)
+from .common import (QUICK_TIME_LIMIT, ScoreRequest, StudyConfig, build_pools, force_closed, hand_groups, pool_notes,
+                     pool_rows, require_grasps, resolve_objects, score, timed)
 from .output import Headline, StudyOutput, StudyResult, fmt, new_figure
 from .stats import bootstrap_ci
 
@@ -23,7 +23,7 @@ __all__ = ["TITLE", "SIZES", "run", "arm_rows", "difference_rows", "paper_arm"]
 
 TITLE = "Synthesis under the risk objectives vs min-weight (tab:synthesis, fig:synthesis)"
 SIZES = {
-    "quick": {"objects": ("cube", "cylinder"), "n": 3},
+    "quick": {"objects": ("cube", "cylinder"), "n": 3, "time_limit": QUICK_TIME_LIMIT},
     "full": {"objects": ("sphere", "cube", "box", "cylinder", "tennis_ball", "master_chef_can", "potted_meat_can",
                          "mustard_bottle"), "n": 100},
 }
