@@ -1,7 +1,8 @@
 """Initial conditions for grasp synthesis: a palm pose facing the object and a finger preshape.
 
-Like FRoGGeR's sampler (paper ``sec:synthesis``): the palm is placed around the object, facing
-it, with a random approach direction and roll; the fingers take a preshape between the hand's
+Like FRoGGeR's sampler (paper ``sec:synthesis``): the palm is placed around the object's oriented
+bounding box, facing it from one of the box's six face normals (tilted at random) with a random
+roll; the fingers take a preshape between the hand's
 open and closed configurations; the palm is then moved so that the fingertip centroid sits over
 the object's centre while the palm stays clear of the object. Each hand has its own sampler
 settings (:data:`HAND_SAMPLERS`): how far the fingers are pre-closed and how the thumb opposes.
@@ -33,6 +34,9 @@ class SamplerConfig:
         Standard deviation of a random shift of the palm across the approach axis (m).
     q_noise : float
         Standard deviation of joint noise added to the preshape (rad), clipped to the limits.
+    approach_jitter : float
+        Standard deviation (rad, roughly) of the tilt of the approach direction away from the
+        oriented bounding box's face normal it is drawn from.
     """
 
     preshape: tuple[float, float] = (0.25, 0.6)
@@ -40,6 +44,7 @@ class SamplerConfig:
     tip_depth: tuple[float, float] = (-0.2, 0.2)
     lateral_noise: float = 0.005
     q_noise: float = 0.05
+    approach_jitter: float = 0.35
 
     def __post_init__(self):
         for name in ("preshape", "clearance", "tip_depth"):
@@ -72,6 +77,16 @@ class InitialGuess:
     q: np.ndarray
 
 
+def _approach_direction(vertices: np.ndarray, rng: np.random.Generator, jitter: float) -> np.ndarray:
+    """A face normal of the object's oriented bounding box (principal axes of its vertices), each
+    of the six with equal probability, tilted by Gaussian noise of scale ``jitter``."""
+    centred = vertices - vertices.mean(axis=0)
+    _, _, axes = np.linalg.svd(centred, full_matrices=False)
+    u = axes[rng.integers(3)] * rng.choice((-1.0, 1.0))
+    u = u + jitter * rng.normal(size=3)
+    return u / np.linalg.norm(u)
+
+
 def _random_rotation_facing(u: np.ndarray, roll: float) -> np.ndarray:
     """Rotation whose z axis is ``-u`` (the palm faces the object from direction ``u``)."""
     z = -u / np.linalg.norm(u)
@@ -98,8 +113,7 @@ def sample_initial(hand, obj, rng: np.random.Generator, config: SamplerConfig | 
 
     cfg = sampler_for(hand.name) if config is None else config
     vertices = np.asarray(obj.mesh.vertices, dtype=float)
-    u = rng.normal(size=3)
-    u /= np.linalg.norm(u)
+    u = _approach_direction(vertices, rng, cfg.approach_jitter)
     R = _random_rotation_facing(u, rng.uniform(-np.pi, np.pi))
     s = rng.uniform(*cfg.preshape)
     q = hand.q_open + s * (hand.q_closed - hand.q_open)

@@ -36,6 +36,7 @@ Users add their own terms before :meth:`GraspSynthesis.solve`, CasADi ``Opti`` s
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -56,6 +57,27 @@ from .samplers import SamplerConfig, sample_initial, sampler_for
 __all__ = ["GraspSynthesis", "SynthesisResult", "AttemptRecord", "OBJECTIVES", "STATUSES"]
 
 OBJECTIVES = ("min_weight", "risk_min_weight", "risk_l1")
+
+#: Fast-phase phalanx stand-ins: soft-minimum temperature and clearance margin (m).
+SOFTMIN_TAU = 5e-4
+PHALANX_MARGIN = 1.5e-3
+
+
+def _surface_points(kind: str, size) -> tuple[np.ndarray, np.ndarray]:
+    """Points on a hand primitive (shape frame) and ball radii around them covering it roughly:
+    a box's 26 surface lattice points (radius 0), a capsule's or cylinder's axis points (its
+    radius), a sphere's centre (its radius)."""
+    size = tuple(float(v) for v in size)
+    if kind == "sphere":
+        return np.zeros((1, 3)), np.array([size[0]])
+    if kind in ("capsule", "cylinder"):
+        r, length = size
+        n = max(2, int(np.ceil(length / r)) + 1)
+        return np.column_stack([np.zeros(n), np.zeros(n), np.linspace(-length / 2, length / 2, n)]), np.full(n, r)
+    ticks = (-1.0, 0.0, 1.0)
+    lattice = np.array([p for p in itertools.product(ticks, repeat=3) if any(p)]) * (np.asarray(size) / 2)
+    return lattice, np.zeros(len(lattice))
+
 
 #: Exact (Coal) phase: shapes/pairs closer than this (m) get their constraint; rounds of re-solving.
 ACTIVATION = 0.03
@@ -418,6 +440,30 @@ class GraspSynthesis:
             else self.d_min for k in others
         ])
 
+    def _phalanx_terms(self):
+        """Fast-phase stand-in for the Coal constraints of the shapes on the fingertips' links.
+
+        Measured on Allegro: without them nearly every fast solution pushes a distal phalanx (a box
+        wider than its 12 mm tip sphere) into the object and the exact phase needs ~100-300 more
+        iterations. The object's SDF at the 26 surface points of each such box (a sphere shape:
+        its centre, minus its radius), folded by a soft minimum, must exceed ``PHALANX_MARGIN``,
+        which covers what the samples miss; the Coal check decides.
+        """
+        hand = self.hand
+        tip_joints = {hand.model.frames[hand.model.getFrameId(t.frame)].parentJoint for t in hand.fingertips}
+        rows = []
+        for k, s in enumerate(hand.collision_shapes):
+            joint = hand.model.frames[hand.model.getFrameId(s.frame)].parentJoint
+            if s.is_fingertip or joint not in tip_joints:
+                continue
+            local, offsets = _surface_points(s.kind, s.size)
+            p, R = self._shape_p[:, k], self._shape_R[:, 3 * k:3 * k + 3]
+            values = ca.vertcat(*[self._sdf(p + ca.mtimes(R, ca.DM(pt))) - off for pt, off in zip(local, offsets)])
+            rows.append(-SOFTMIN_TAU * ca.logsumexp(-values / SOFTMIN_TAU) if values.numel() > 1 else values)
+        if not rows:
+            return []
+        return [(ca.vertcat(*rows), np.full(len(rows), PHALANX_MARGIN), np.full(len(rows), np.inf))]
+
     def _table_term(self):
         hand = self.hand
         lows = []
@@ -471,6 +517,8 @@ class GraspSynthesis:
             extra_ub = np.concatenate([np.ones(12 * self.m), [1.0]])
         if self.table_height is not None:
             g_terms.append(self._table_term())
+        if not exact:
+            g_terms += self._phalanx_terms()
         g_terms += self._user_constraints
         objective = objective + sum(self._user_costs, ca.SX(0))
         x = ca.vertcat(self.palm_position, self.palm_quaternion, self.q, extra)
