@@ -2,7 +2,7 @@
 
 - :func:`load_dexgraspnet` imports DexGraspNet's Shadow-Hand grasps (forward kinematics, fingertips
   projected onto the scaled object mesh, object frame at the centre of mass).
-- Any planner can export the neutral pool format, :mod:`firmopt.grasp` records (``POOL_FORMAT.md``).
+- Any planner can export the neutral pool format, :mod:`firmopt.grasp` records (the README section "Grasp pools").
 - :class:`ImportReport` / :class:`ImportedPool` say what an importer kept, flagged and skipped.
 - :func:`score_pool` scores any pool under several friction priors (certified fractions at beta).
 """

@@ -2,7 +2,7 @@
 
 The neutral pool format itself is :mod:`firmopt.grasp` (schema ``firmopt.grasp/1``, JSONL, JSON,
 NPZ or Parquet through :func:`firmopt.grasp.save_grasps` / :func:`firmopt.grasp.load_grasps`; see
-``POOL_FORMAT.md``). This module adds what an *importer* must return besides the records: an
+the README section "Grasp pools"). This module adds what an *importer* must return besides the records: an
 :class:`ImportReport` that counts every source record, every skipped record with its reason, and
 every kept record that carries a warning flag, per object and overall, so an imported pool is
 never a silent partial pool.
