@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from conftest import SHARED_ASSETS
 import argparse
 import json
 from pathlib import Path
@@ -11,7 +12,7 @@ import pytest
 from firmopt.datasets import cli
 from firmopt.grasp import load_grasps
 
-SAMPLE = Path("/work/shared/assets/dexgraspnet_sample")
+SAMPLE = SHARED_ASSETS / "dexgraspnet_sample"
 BOTTLE = "sem-Bottle-437678d4bc6be981c8724d5673a063a6"
 
 pytestmark = pytest.mark.skipif(not SAMPLE.is_dir(), reason="DexGraspNet sample not available")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from conftest import SHARED_ASSETS
 import re
 from pathlib import Path
 
@@ -25,7 +26,7 @@ from firmopt.datasets.dexgraspnet import (
 )
 from firmopt.grasp import load_grasps, save_grasps
 
-SAMPLE = Path("/work/shared/assets/dexgraspnet_sample")
+SAMPLE = SHARED_ASSETS / "dexgraspnet_sample"
 MJCF = SAMPLE / "mjcf" / "shadow_hand_wrist_free.xml"
 BOTTLE = "sem-Bottle-437678d4bc6be981c8724d5673a063a6"
 MUG = "core-mug-8570d9a8d24cb0acbebd3c0c0c70fb03"

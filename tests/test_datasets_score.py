@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from conftest import SHARED_ASSETS
 import json
 from pathlib import Path
 
@@ -16,7 +17,7 @@ from firmopt.grasp import Grasp, load_grasps, save_grasps
 from firmopt.records import read_jsonl
 from firmopt.wrench import ContactSet
 
-SAMPLE = Path("/work/shared/assets/dexgraspnet_sample")
+SAMPLE = SHARED_ASSETS / "dexgraspnet_sample"
 BOTTLE = "sem-Bottle-437678d4bc6be981c8724d5673a063a6"
 MUG = "core-mug-8570d9a8d24cb0acbebd3c0c0c70fb03"
 

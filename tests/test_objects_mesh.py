@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from conftest import SHARED_ASSETS
 import casadi as ca
 import numpy as np
 import pytest
@@ -14,7 +15,7 @@ from firmopt.objects import Mesh
 from firmopt.objects.mesh import MeshError
 from firmopt.objects.sdf import MeshDistanceField, _barycentric, _project_onto_triangles
 
-YCB = Path("/work/shared/assets/ycb")
+YCB = SHARED_ASSETS / "ycb"
 needs_ycb = pytest.mark.skipif(not YCB.is_dir(), reason="shared YCB assets not available")
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from conftest import SHARED_ASSETS
 import math
 from pathlib import Path
 
@@ -16,7 +17,7 @@ from hypothesis import strategies as st
 import firmopt.objects as fo_obj
 from firmopt.objects import Box, Capsule, Cylinder, Sphere
 
-YCB = Path("/work/shared/assets/ycb")
+YCB = SHARED_ASSETS / "ycb"
 
 
 # -- independent reference formulas (plain numpy, written differently from the CasADi ones) ----

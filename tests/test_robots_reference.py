@@ -9,6 +9,7 @@ The references in ../shared/assets/hands/ are read here only (never at run time)
 * each fingertip contact sphere sits on the reference fingertip geometry (see ``_check_sphere``).
 """
 
+from conftest import SHARED_ASSETS
 import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -20,7 +21,7 @@ import trimesh
 
 import firmopt.robots as robots
 
-ASSETS = Path(os.environ.get("FIRMOPT_SHARED", Path(__file__).resolve().parents[2] / "shared")) / "assets" / "hands"
+ASSETS = SHARED_ASSETS / "hands"
 pytestmark = pytest.mark.skipif(not ASSETS.is_dir(), reason=f"reference hand assets not found at {ASSETS}")
 
 N_CONFIGS = 50

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from conftest import SHARED_ASSETS
 import pytest
 
 from firmopt.datasets import load_dexgraspnet, score_pool
 
-SAMPLE = Path("/work/shared/assets/dexgraspnet_sample")
+SAMPLE = SHARED_ASSETS / "dexgraspnet_sample"
 pytestmark = pytest.mark.skipif(not SAMPLE.is_dir(), reason="DexGraspNet sample not available")
 
 

@@ -8,6 +8,7 @@ The Ipopt comparison stores success rate / iterations / time per solve in ``extr
 
 from __future__ import annotations
 
+from conftest import SHARED_ASSETS
 import time
 from pathlib import Path
 
@@ -18,7 +19,7 @@ import pytest
 import firmopt.objects as fo_obj
 from firmopt.objects import HandObjectDistance
 
-YCB = Path("/work/shared/assets/ycb")
+YCB = SHARED_ASSETS / "ycb"
 pytestmark = pytest.mark.skipif(not YCB.is_dir(), reason="shared YCB assets not available")
 N_POINTS = 500
 TIP_RADIUS = 0.01  # m, a fingertip contact sphere
