@@ -2,12 +2,15 @@
 
 Without a file, the built-in example grasps are certified. One row per grasp and prior; a
 summary of certified fractions follows. ``--records`` keeps every certificate as JSONL and makes
-long runs resumable (certificates already in the file are not recomputed).
+long runs resumable (certificates already in the file, made with the same settings, are not
+recomputed).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import re
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -21,7 +24,7 @@ from .records import append_jsonl, markdown_table, read_jsonl, write_table
 from .solvers import DEFAULT_QP_SOLVER, available_solvers, check_solver
 from .wrench import Convention, check_mu
 
-__all__ = ["add_arguments", "run", "certificate_rows", "TABLE_COLUMNS"]
+__all__ = ["add_arguments", "run", "certificate_rows", "split_priors", "TABLE_COLUMNS"]
 
 TABLE_COLUMNS = (
     "grasp", "object", "hand", "n_c", "prior", "v_beta", "eps_nom", "eps_beta", "q_beta",
@@ -48,6 +51,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--records", type=Path, default=None,
                         help="append every certificate to this JSONL file (resumable)")
     parser.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+
+
+def split_priors(text: str) -> list[str]:
+    """Split a ``--prior`` list at the commas that start a new prior (a name), so that
+    ``"uniform:0.2,0.6,normal:0.7,0.1"`` gives two priors and JSON descriptions stay whole."""
+    return [p.strip() for p in re.split(r",(?=\s*[A-Za-z{])", text) if p.strip()]
+
+
+def _settings_key(prior: dict, kw: dict) -> str:
+    """What a stored certificate depends on besides the grasp: records made with other settings
+    are not reused on resume."""
+    return json.dumps({"prior": prior, **kw}, sort_keys=True, default=str)
 
 
 def _certify_one(job: tuple[dict, dict, dict]) -> dict:
@@ -94,7 +109,9 @@ def run(args: argparse.Namespace) -> int:
         from .examples import example_grasps
 
         grasps = example_grasps()
-    prior_names = [p.strip() for p in args.prior.split(",") if p.strip()]
+    prior_names = split_priors(args.prior)
+    if not prior_names:
+        raise ValueError(f"--prior must name at least one prior, got {args.prior!r}")
     priors = [parse_prior(p) for p in prior_names]
     q_beta = args.q_beta
     if q_beta == "auto":
@@ -112,10 +129,13 @@ def run(args: argparse.Namespace) -> int:
     if args.lp_solver is not None:
         check_solver(args.lp_solver)
 
+    settings = {pname: _settings_key(prior.to_dict(), kw) for pname, prior in zip(prior_names, priors)}
     done: dict[tuple[str, str], dict] = {}
     if args.records is not None and args.records.exists():
         for rec in read_jsonl(args.records):
-            done[(rec.get("grasp_id"), rec.get("prior_name"))] = rec
+            pname = rec.get("prior_name")
+            if settings.get(pname) == rec.get("settings"):
+                done[(rec.get("grasp_id"), pname)] = rec
     jobs, keys = [], []
     for g in grasps:
         for pname, prior in zip(prior_names, priors):
@@ -132,6 +152,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         for key, rec in zip(keys, results):
             rec["prior_name"] = key[1]
+            rec["settings"] = settings[key[1]]
             done[key] = rec
             if args.records is not None:
                 append_jsonl(args.records, rec)

@@ -14,8 +14,9 @@ They exercise the certificate across its regimes without any hand model or downl
     the same ring 15 degrees above the equator (``mu_star ~ 0.28``): certified under the nominal
     prior (``v_0.9 = 0.52``), not under the adverse one (``v_0.9 = 0.12``).
 ``cylinder_opposed``
-    four contacts in two opposed pairs on a 3.4 cm cylinder, one pair off the mid-plane: force-closed
-    at moderate friction, friction-sensitive under the adverse prior.
+    four contacts in two opposed pairs on a 3.4 cm cylinder, one pair off the mid-plane: the normals
+    balance, so it is force-closed for every ``mu > 0`` (``mu_star = 0``) and certified under both
+    priors, with a much smaller margin under the adverse one.
 ``box_pinch``
     two antipodal contacts on a box: the hull is flat (no resistance to rotation about the pinch
     axis), ``eps = 0`` at every friction, never certified.

@@ -45,6 +45,7 @@ __all__ = [
     "parse_prior",
     "prior_from_dict",
     "check_beta",
+    "check_friction",
 ]
 
 
@@ -72,13 +73,16 @@ def _check_unit_interval(u: Any) -> np.ndarray:
     return arr
 
 
-def _nonneg_finite(value: Any, name: str) -> float:
+def check_friction(value: Any, name: str, what: str = "number") -> float:
+    """Return ``value`` as a float after checking it is a finite friction value ``>= 0``
+    (the error names ``name`` and says what it must be: ``"{name} must be a finite {what} >= 0"``)."""
+    message = f"{name} must be a finite {what} >= 0 (friction is non-negative), got {value!r}"
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}") from None
+        raise ValueError(message) from None
     if not math.isfinite(v) or v < 0.0:
-        raise ValueError(f"{name} must be a finite number >= 0 (friction is non-negative), got {value!r}")
+        raise ValueError(message)
     return v
 
 
@@ -234,8 +238,8 @@ class Normal(Prior):
     scale: float
 
     def __init__(self, mean: float, std: float):
-        object.__setattr__(self, "loc", _nonneg_finite(mean, "mean"))
-        s = _nonneg_finite(std, "std")
+        object.__setattr__(self, "loc", check_friction(mean, "mean"))
+        s = check_friction(std, "std")
         if s == 0.0:
             raise ValueError("std must be > 0 (use PointMass(mean) for a degenerate prior), got 0")
         object.__setattr__(self, "scale", s)
@@ -310,8 +314,8 @@ class Uniform(Prior):
     high: float
 
     def __post_init__(self):
-        low = _nonneg_finite(self.low, "low")
-        high = _nonneg_finite(self.high, "high")
+        low = check_friction(self.low, "low")
+        high = check_friction(self.high, "high")
         if not high > low:
             raise ValueError(f"high must be > low (use PointMass for a degenerate prior), got low={low}, high={high}")
         object.__setattr__(self, "low", low)
@@ -355,7 +359,7 @@ class PointMass(Prior):
     value: float
 
     def __post_init__(self):
-        object.__setattr__(self, "value", _nonneg_finite(self.value, "value"))
+        object.__setattr__(self, "value", check_friction(self.value, "value"))
 
     def _cdf(self, x: np.ndarray) -> np.ndarray:
         return (x >= self.value).astype(float)
@@ -502,30 +506,21 @@ class Mixture(Prior):
         return np.unique(pts)
 
     def _ppf_piecewise_linear(self, u: np.ndarray) -> np.ndarray:
+        """Exact inverse of the piecewise-linear CDF (vectorized over ``u``)."""
         xs = self._breakpoints()
         f_right = self._cdf(xs)  # F at each breakpoint (right-continuous)
         f_left = np.array([self._tail(x)[0] for x in xs])  # F just below each breakpoint
-        out = np.empty_like(u, dtype=float)
-        flat = out.reshape(-1)
-        for k, uk in enumerate(u.reshape(-1)):
-            # smallest breakpoint whose right value reaches uk
-            j = int(np.searchsorted(f_right, uk - 1e-15, side="left"))
-            j = min(j, xs.size - 1)
-            if j == 0 or uk <= f_left[j]:
-                if j == 0:
-                    flat[k] = xs[0]
-                    continue
-                # uk is reached strictly inside (xs[j-1], xs[j]) on a linear piece, or exactly at
-                # the left limit of xs[j].
-                lo, hi = xs[j - 1], xs[j]
-                f_lo, f_hi = f_right[j - 1], f_left[j]
-                if f_hi - f_lo <= 0.0:
-                    flat[k] = lo
-                else:
-                    flat[k] = lo + (uk - f_lo) / (f_hi - f_lo) * (hi - lo)
-            else:
-                flat[k] = xs[j]  # an atom at xs[j] jumps over uk
-        return out
+        # smallest breakpoint whose right value reaches u
+        j = np.minimum(np.searchsorted(f_right, u - 1e-15, side="left"), xs.size - 1)
+        lo = xs[np.maximum(j - 1, 0)]
+        f_lo = f_right[np.maximum(j - 1, 0)]
+        f_hi = f_left[j]
+        span = f_hi - f_lo
+        with np.errstate(divide="ignore", invalid="ignore"):
+            linear = lo + np.where(span > 0.0, (u - f_lo) / span, 0.0) * (xs[j] - lo)
+        # an atom at xs[j] jumps over u; otherwise u is reached on the linear piece below xs[j]
+        out = np.where(u > f_left[j], xs[j], linear)
+        return np.where(j == 0, xs[0], out)
 
     def _ppf_bisect(self, u: np.ndarray) -> np.ndarray:
         lo_b = min(p.ess_inf for _, p in self.components)

@@ -51,7 +51,7 @@ def _opt_array(value: Any, shape: tuple[int, ...] | None, name: str) -> np.ndarr
     return arr
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Grasp:
     """A grasp as plain data (object frame, SI units).
 
@@ -113,6 +113,13 @@ class Grasp:
     @property
     def n_contacts(self) -> int:
         return self.contacts.n
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Grasp):
+            return NotImplemented
+        return self.to_dict() == other.to_dict()
+
+    __hash__ = None  # type: ignore[assignment]
 
     def with_contacts(self, contacts: ContactSet, **changes: Any) -> "Grasp":
         """A copy with other contacts (and a fresh id unless one is given)."""
@@ -238,6 +245,15 @@ def _from_record(d: Any, path: Path, index: int) -> Grasp:
         raise GraspFormatError(f"{path}: record {index}: {exc}") from None
 
 
+def _load_jsonl(path: Path) -> list[Grasp]:
+    try:
+        return [_from_record(d, path, k) for k, d in enumerate(read_jsonl(path))]
+    except GraspFormatError:
+        raise
+    except ValueError as exc:  # a malformed line (read_jsonl names the file and the line)
+        raise GraspFormatError(str(exc)) from None
+
+
 def load_grasps(path: str | os.PathLike) -> list[Grasp]:
     """Load grasp records from a JSON (one record or a list), JSONL, NPZ or Parquet file.
 
@@ -262,13 +278,12 @@ def load_grasps(path: str | os.PathLike) -> list[Grasp]:
         rows = pq.read_table(path).to_pylist()
         return [_from_record(json.loads(r["record"]), path, k) for k, r in enumerate(rows)]
     if suffix == ".jsonl":
-        return [_from_record(d, path, k) for k, d in enumerate(read_jsonl(path))]
+        return _load_jsonl(path)
     text = path.read_text(encoding="utf-8")
     try:
         data = json.loads(text)
     except json.JSONDecodeError:
-        # JSON Lines with another extension
-        return [_from_record(d, path, k) for k, d in enumerate(read_jsonl(path))]
+        return _load_jsonl(path)  # JSON Lines with another extension
     items = data if isinstance(data, list) else data.get("grasps", [data]) if isinstance(data, dict) else None
     if items is None:
         raise GraspFormatError(f"{path}: expected a grasp record or a list of records")

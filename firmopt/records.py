@@ -1,7 +1,8 @@
 """Durable record files: atomic writes, append-only JSONL logs and plain tables.
 
 Long runs (pools, sweeps, studies) append one JSON object per line and flush it to disk, so an
-interrupted run loses at most the line being written; :func:`read_jsonl` skips a torn last line.
+interrupted run loses at most the line being written; :func:`read_jsonl` skips a torn last line
+and :func:`append_jsonl` drops it before appending.
 Whole files (tables, summaries, figures) are written to a temporary file and renamed into place.
 """
 
@@ -89,17 +90,40 @@ def append_jsonl(path: str | os.PathLike, records: Mapping | Iterable[Mapping]) 
     path.parent.mkdir(parents=True, exist_ok=True)
     rows = [records] if isinstance(records, Mapping) else list(records)
     payload = "".join(json.dumps(to_jsonable(dict(r)), separators=(",", ":")) + "\n" for r in rows)
-    with open(path, "a", encoding="utf-8") as fh:
-        fh.write(payload)
+    with open(path, "a+b") as fh:
+        _drop_torn_tail(fh)
+        fh.write(payload.encode("utf-8"))
         fh.flush()
         os.fsync(fh.fileno())
+
+
+def _drop_torn_tail(fh) -> None:
+    """Truncate an open binary file after its last newline: a run killed mid-write leaves an
+    incomplete last record, which is dropped so that new records start on a line of their own."""
+    size = fh.seek(0, os.SEEK_END)
+    pos = size
+    while pos > 0:
+        start = max(0, pos - 65536)
+        fh.seek(start)
+        chunk = fh.read(pos - start)
+        k = chunk.rfind(b"\n")
+        if k >= 0:
+            cut = start + k + 1
+            break
+        pos = start
+    else:
+        cut = 0
+    if cut < size:
+        fh.truncate(cut)
+    fh.seek(0, os.SEEK_END)
 
 
 def read_jsonl(path: str | os.PathLike, *, tolerate_torn_tail: bool = True) -> Iterator[dict]:
     """Yield the records of a JSONL file.
 
-    A malformed *last* line (a write interrupted by a kill) is skipped when ``tolerate_torn_tail``;
-    a malformed line elsewhere raises ``ValueError`` naming the file and line number.
+    A malformed *last* line without a newline (a write interrupted by a kill; :func:`append_jsonl`
+    drops it before appending) is skipped when ``tolerate_torn_tail``; a malformed line elsewhere
+    raises ``ValueError`` naming the file and line number.
     """
     path = Path(path)
     with open(path, encoding="utf-8") as fh:

@@ -26,6 +26,10 @@ __all__ = ["ContactSet", "WrenchBasis", "Convention", "tangent_frames", "NORMALI
 
 NORMALIZATIONS = ("unit_normal", "unit_edge")
 
+#: Rows already unit (or tangents already orthogonal) to within this are kept as given, so records
+#: round-trip bit-exactly (re-normalizing moves them by an ulp and changes their content hash).
+_UNIT_TOL = 8 * np.finfo(float).eps
+
 
 def _as_points(value: Any, name: str) -> np.ndarray:
     try:
@@ -96,7 +100,7 @@ class ContactSet:
         if np.any(norms < 1e-12):
             bad = int(np.flatnonzero(norms < 1e-12)[0])
             raise ValueError(f"normals must be non-zero vectors; row {bad} has length {norms[bad]:.3g}")
-        n = n / norms[:, None]
+        n = np.where(np.abs(norms - 1.0)[:, None] <= _UNIT_TOL, n, n / norms[:, None])  # keep unit rows bit-exact
         c = np.zeros(3) if center is None else np.array(center, dtype=float).reshape(-1)
         if c.shape != (3,) or not np.all(np.isfinite(c)):
             raise ValueError(f"center must be a finite 3-vector, got {center!r}")
@@ -106,11 +110,12 @@ class ContactSet:
             t = _as_points(tangents, "tangents")
             if t.shape != p.shape:
                 raise ValueError(f"tangents must have shape {p.shape}, got {t.shape}")
-            t = t - np.sum(t * n, axis=1, keepdims=True) * n
+            dot = np.sum(t * n, axis=1, keepdims=True)
+            t = np.where(np.abs(dot) <= _UNIT_TOL, t, t - dot * n)
             tn = np.linalg.norm(t, axis=1)
             if np.any(tn < 1e-9):
                 raise ValueError("tangents must not be parallel to the normals")
-            tx = t / tn[:, None]
+            tx = np.where(np.abs(tn - 1.0)[:, None] <= _UNIT_TOL, t, t / tn[:, None])
             ty = np.cross(n, tx)
         for arr in (p, n, c, tx, ty):
             arr.setflags(write=False)
@@ -224,11 +229,7 @@ class WrenchBasis:
 
 
 def check_mu(mu: Any, name: str = "mu") -> float:
-    """Return ``mu`` as a float after checking it is finite and ``>= 0``."""
-    try:
-        v = float(mu)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite friction coefficient >= 0, got {mu!r}") from None
-    if not math.isfinite(v) or v < 0.0:
-        raise ValueError(f"{name} must be a finite friction coefficient >= 0, got {mu!r}")
-    return v
+    """Return the friction coefficient ``mu`` as a float after checking it is finite and ``>= 0``."""
+    from .friction import check_friction
+
+    return check_friction(mu, name, "friction coefficient")

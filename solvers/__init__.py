@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 from qpsolvers import Problem, Solution
 
-from ._common import primal_residual
+from ._common import is_lp, primal_residual
 from .polish import polish_solution
 
 __all__ = [
@@ -53,6 +53,9 @@ exact_solvers: list[str] = []
 ALIASES = {"proxqp": "proxsuite", "highspy": "highs"}
 
 DEFAULT_QP_SOLVER = "proxsuite"
+
+#: Largest constraint violation of an answer reported as found.
+FEASIBILITY_TOL = 1e-8
 
 
 class SolverNotFound(ValueError):
@@ -128,6 +131,10 @@ def solve_problem(
         sol.extras = {"reason": f"{type(exc).__name__}: {exc}"}
     sol.extras = dict(sol.extras or {}, solver=name, polished=False)
     if polish and sol.x is not None and np.all(np.isfinite(sol.x)):
-        if name not in exact_solvers or primal_residual(problem, sol.x) > 1e-12:
+        # exact LP engines answer at a vertex; QPs (non-unique minimizers) and residuals get polished
+        if name not in exact_solvers or not is_lp(problem) or primal_residual(problem, sol.x) > 1e-12:
             polish_solution(problem, sol)
+    if sol.found and (sol.x is None or primal_residual(problem, sol.x) > FEASIBILITY_TOL):
+        sol.found = False  # a back end that claims success at an infeasible point
+        sol.extras["reason"] = "primal residual above the feasibility tolerance"
     return sol

@@ -121,7 +121,7 @@ def signed_radius(
     lp_solver: str | None = None,
     tol: float = DEFAULT_TOL,
     accuracy: float = 1e-9,
-    max_lps: int = 20000,
+    max_lps: int = 5000,
 ) -> RadiusResult:
     """Signed inscribed radius of ``conv(columns of W)`` about the origin.
 

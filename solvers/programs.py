@@ -23,6 +23,9 @@ from qpsolvers import Problem
 
 from . import solve_problem
 
+#: |l_star| below which a non-simplex back end's answer is re-solved by HiGHS.
+NEAR_ZERO = 1e-6
+
 __all__ = ["DistanceResult", "MinWeightResult", "RayResult", "simplex_distance", "min_weight", "ray_shoot"]
 
 
@@ -125,36 +128,47 @@ def simplex_distance(W: np.ndarray, solver: str = "proxsuite") -> DistanceResult
     return DistanceResult(dist, min(lower, dist), a, sol.extras["solver"], found)
 
 
+def _weights_and_scalar(W: np.ndarray, column: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(q, A, b)`` of an LP over ``z = (a, s)`` maximizing the scalar ``s`` subject to
+    ``W a + column s = 0`` and ``1'a = 1`` (the min-weight and ray-shooting LPs share this form)."""
+    m = W.shape[1]
+    q = np.zeros(m + 1)
+    q[-1] = -1.0
+    A = np.zeros((7, m + 1))
+    A[:6, :m] = W
+    A[:6, m] = column
+    A[6, :m] = 1.0
+    b = np.zeros(7)
+    b[6] = 1.0
+    return q, A, b
+
+
 def min_weight(W: np.ndarray, solver: str = "highs", fallback: bool = True) -> MinWeightResult:
     """FRoGGeR's min-weight LP ``l_star = max l  s.t.  W a = 0, 1'a = 1, a >= l``.
 
-    If the back end fails, HiGHS answers instead (``solver`` then reads ``"<name>->highs"``)
-    unless ``fallback=False``.
+    If the back end fails, or its value is within ``NEAR_ZERO`` of 0 (where the sign decides force
+    closure; DAQP has been seen to stop at 9e-11 for a true 7.5e-8), HiGHS answers instead
+    (``solver`` then reads ``"<name>->highs"``) unless ``fallback=False``.
 
     Positive iff the origin is a strictly positive combination of every generator (the relative
     interior of the hull); negative when the origin is outside the hull; ``-inf`` when it is outside
     the affine hull (e.g. a single contact).
     """
     m = W.shape[1]
-    n = m + 1
-    q = np.zeros(n)
-    q[-1] = -1.0
-    A = np.zeros((7, n))
-    A[:6, :m] = W
-    A[6, :m] = 1.0
-    b = np.zeros(7)
-    b[6] = 1.0
+    q, A, b = _weights_and_scalar(W, np.zeros(6))
     G = np.hstack([-np.eye(m), np.ones((m, 1))])  # l - a_k <= 0
-    problem = Problem(np.zeros((n, n)), q, G, np.zeros(m), A, b, None, None)
+    problem = Problem(np.zeros((m + 1, m + 1)), q, G, np.zeros(m), A, b, None, None)
     sol = solve_problem(problem, solver)
     name = sol.extras["solver"]
     if sol.x is not None and np.all(np.isfinite(sol.x)):
         a = sol.x[:m]
         residual = max(float(np.max(np.abs(W @ a))), abs(float(a.sum()) - 1.0))
-        if sol.found and residual <= 1e-8:
-            return MinWeightResult(float(min(sol.x[-1], a.min())), a, "optimal", residual, name)
+        value = float(min(sol.x[-1], a.min()))
+        if sol.found and residual <= 1e-8 and (abs(value) > NEAR_ZERO or solver == "highs" or not fallback):
+            return MinWeightResult(value, a, "optimal", residual, name)
     if solver != "highs" and fallback:
-        # a back end that fails on a (degenerate) instance: the exact simplex answers instead
+        # a back end that fails on a (degenerate) instance, or answers so close to 0 that the sign
+        # (force closure) hinges on its stopping rule: the exact simplex answers instead
         alt = min_weight(W, "highs", fallback=False)
         if alt.status != "failed":
             return MinWeightResult(alt.value, alt.weights, alt.status, alt.residual, f"{name}->highs")
@@ -177,18 +191,10 @@ def ray_shoot(W: np.ndarray, d: np.ndarray, solver: str = "highs") -> RayResult:
     offset is recomputed exactly as ``max_k n'w_k`` so it is always a valid supporting hyperplane.
     """
     m = W.shape[1]
-    n = m + 1
-    q = np.zeros(n)
-    q[-1] = -1.0
-    A = np.zeros((7, n))
-    A[:6, :m] = W
-    A[:6, m] = -d
-    A[6, :m] = 1.0
-    b = np.zeros(7)
-    b[6] = 1.0
-    lb = np.zeros(n)
+    q, A, b = _weights_and_scalar(W, -np.asarray(d, dtype=float))
+    lb = np.zeros(m + 1)
     lb[-1] = -np.inf
-    problem = Problem(np.zeros((n, n)), q, None, None, A, b, lb, None)
+    problem = Problem(np.zeros((m + 1, m + 1)), q, None, None, A, b, lb, None)
     sol = solve_problem(problem, solver)
     name = sol.extras["solver"]
     ok = sol.x is not None and np.all(np.isfinite(sol.x))

@@ -113,9 +113,6 @@ def test_jsonl_pool_and_options(tmp_path, capsys):
     assert "Certified at beta = 0.8" in out
 
 
-@pytest.mark.xfail(strict=True, reason="--prior is split on every comma, so the advertised 'uniform:LOW,HIGH' and "
-                                       "'normal:MEAN,STD' specs (and JSON descriptions) can never be used "
-                                       "('cannot parse prior 'uniform:0.2'')")
 def test_parametric_prior_specs(tmp_path, capsys):
     path, grasps = _pool(tmp_path)
     code, out, err = run(capsys, path, "--prior", "uniform:0.2,0.6,normal:0.7,0.1", *FAST)
@@ -172,9 +169,6 @@ def test_records_resume(tmp_path, capsys):
         (r["grasp_id"], r["prior_name"]) for r in recs)
 
 
-@pytest.mark.xfail(strict=True, reason="resuming after a torn last line appends the first new record onto the "
-                                       "fragment (append_jsonl does not start a new line), so the next run fails "
-                                       "with 'line 3 is not valid JSON' and that record is lost")
 def test_records_resume_after_a_torn_line(tmp_path, capsys):
     path, grasps = _pool(tmp_path)
     records = tmp_path / "certs.jsonl"
@@ -188,9 +182,6 @@ def test_records_resume_after_a_torn_line(tmp_path, capsys):
     assert len([ln for ln in records.read_text().splitlines() if ln.strip()]) == len(lines)
 
 
-@pytest.mark.xfail(strict=True, reason="--records resumes by (grasp id, prior name) only: a rerun with another "
-                                       "--beta (or --mu-nom, --n-edges, back end ...) reuses the stored "
-                                       "certificates and prints beta = 0.9 values under a beta = 0.5 header")
 def test_records_are_not_reused_across_options(tmp_path, capsys):
     path, grasps = _pool(tmp_path)
     records = tmp_path / "certs.jsonl"
@@ -273,8 +264,6 @@ def test_argparse_errors_exit_2(capsys, argv):
     assert err.splitlines()[-1].startswith("firmopt certify: error: ") and "Traceback" not in err
 
 
-@pytest.mark.xfail(strict=True, reason="'--prior ,' (no prior left after splitting) exits 0 with an empty table "
-                                       "instead of a one-line error")
 def test_empty_prior_list_is_an_error(capsys):
     code, out, err = run(capsys, "--prior", ",", *FAST)
     assert code == 1 and err.startswith("firmopt certify: error:")

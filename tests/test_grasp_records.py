@@ -82,9 +82,6 @@ def test_single_grasp_npz_and_json_object(tmp_path):
         Grasp.from_npz(tmp_path / "two.npz")
 
 
-@pytest.mark.xfail(strict=True, reason="loading re-normalizes the stored unit normals and re-projects the "
-                                       "tangents, which moves them by 1 ulp: ContactSet equality and the content "
-                                       "hash of a reloaded grasp differ from the original (JSON and NPZ alike)")
 @pytest.mark.parametrize("suffix", [".json", ".npz"])
 def test_round_trip_is_bit_exact(tmp_path, suffix):
     g = full_grasp()
@@ -94,8 +91,6 @@ def test_round_trip_is_bit_exact(tmp_path, suffix):
     assert back.with_contacts(back.contacts).id == g.with_contacts(g.contacts).id
 
 
-@pytest.mark.xfail(strict=True, reason="Grasp's dataclass-generated __eq__ compares the q/palm_pose numpy arrays "
-                                       "and raises 'truth value of an array ... is ambiguous'")
 def test_grasps_compare_equal():
     g = full_grasp()
     assert Grasp.from_json(g.to_json()) == g
@@ -139,9 +134,6 @@ def test_malformed_last_line_with_newline_is_an_error(tmp_path):
         load_grasps(path)
 
 
-@pytest.mark.xfail(strict=True, reason="a malformed JSON line in the middle of a pool raises a plain ValueError "
-                                       "from read_jsonl (file and line number), not GraspFormatError as "
-                                       "load_grasps documents")
 def test_malformed_middle_line_is_a_grasp_format_error(tmp_path):
     path = tmp_path / "pool.jsonl"
     path.write_text(GRASPS[0].to_json() + "\n{not json\n" + GRASPS[1].to_json() + "\n")
@@ -243,9 +235,6 @@ def test_append_and_read_jsonl(tmp_path):
         list(read_jsonl(path, tolerate_torn_tail=False))
 
 
-@pytest.mark.xfail(strict=True, reason="append_jsonl after a torn (newline-less) last line glues the new record "
-                                       "onto the fragment: the record is lost and the file has a malformed line in "
-                                       "the middle, which read_jsonl then refuses")
 def test_append_after_a_torn_line_starts_a_new_line(tmp_path):
     path = tmp_path / "log.jsonl"
     append_jsonl(path, [{"a": 1}, {"a": 2}])

@@ -189,9 +189,6 @@ def test_random_grasp_properties(seed, n, mu1, mu2):
     assert e_hi <= np.min(np.max(d @ W, axis=1)) + 1e-12
 
 
-@pytest.mark.xfail(strict=True, reason="default LP back end (DAQP) returns l_star = 9.0e-11 < tol for "
-                   "cylinder_opposed at mu = 3e-7 (linprog: 7.5e-8) while eps = 6.5e-9 > tol: force_closed says "
-                   "False for a force-closed grasp")
 def test_force_closed_agrees_with_eps_at_tiny_friction():
     g = example("cylinder_opposed")  # mu_star = 0: closed for every mu > 0
     assert M.eps(g, 3e-7) > TOL

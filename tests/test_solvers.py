@@ -172,7 +172,8 @@ def test_simplex_distance(name, solver):
 
 # -- min-weight LP ----------------------------------------------------------------------------
 
-#: (case, back end) -> why the min-weight answer is known to be wrong (strict xfail).
+#: (case, back end) -> why the bare back end's min-weight answer is known to be wrong (strict xfail
+#: without the HiGHS fallback; with it, min_weight re-solves near-zero answers and must be right).
 MIN_WEIGHT_KNOWN_WRONG = {
     ("cylinder_tiny_friction", "daqp"): "DAQP's proximal-point LP stops early and reports 'optimal' with "
     "l_star = 9.0e-11 (below the 1e-10 tolerance) where linprog finds 7.5e-8: force closure is missed",
@@ -182,13 +183,14 @@ MIN_WEIGHT_KNOWN_WRONG = {
 def _min_weight_params():
     for name in sc.CASE_NAMES:
         for solver in available_solvers:
-            reason = MIN_WEIGHT_KNOWN_WRONG.get((name, solver))
-            marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
-            yield pytest.param(name, solver, marks=marks, id=f"{name}-{solver}")
+            for fallback in (True, False):
+                reason = None if fallback else MIN_WEIGHT_KNOWN_WRONG.get((name, solver))
+                marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
+                tag = "fallback" if fallback else "no_fallback"
+                yield pytest.param(name, solver, fallback, marks=marks, id=f"{name}-{solver}-{tag}")
 
 
-@pytest.mark.parametrize("fallback", [True, False], ids=["fallback", "no_fallback"])
-@pytest.mark.parametrize("name, solver", _min_weight_params())
+@pytest.mark.parametrize("name, solver, fallback", _min_weight_params())
 def test_min_weight(name, solver, fallback):
     c = CASES[name]
     r = min_weight(c.W, solver, fallback=fallback)
@@ -236,12 +238,6 @@ def test_ray_shoot(name, solver):
 
 # -- dispatch and failure statuses ------------------------------------------------------------
 
-def _known_failure(solver: str, bad: str, reason: str):
-    """``solver`` as a parameter, marked strict-xfail when it is the back end ``bad``."""
-    marks = [pytest.mark.xfail(strict=True, reason=reason)] if solver == bad else []
-    return pytest.param(solver, marks=marks, id=solver)
-
-
 INFEASIBLE = {
     # x1 + x2 = 1 and x1 + x2 = 2
     "inconsistent_equalities": Problem(np.eye(2), np.zeros(2), None, None, np.array([[1.0, 1.0], [1.0, 1.0]]),
@@ -252,11 +248,9 @@ INFEASIBLE = {
 }
 
 
-@pytest.mark.parametrize("solver", [
-    _known_failure(s, "daqp", "DAQP reports found=True on inconsistent equalities (x = (0.75, 0.75), "
-                              "residual 0.5) and solve_problem passes it on")
-    for s in available_solvers])
+@pytest.mark.parametrize("solver", available_solvers)
 def test_inconsistent_equalities_return_a_status(solver):
+    """DAQP itself reports found=True here (x = (0.75, 0.75), residual 0.5); solve_problem must not."""
     sol = solve_problem(INFEASIBLE["inconsistent_equalities"], solver)
     assert sol.extras["solver"] == solver
     assert not sol.found
@@ -269,10 +263,7 @@ def test_infeasible_bounds_return_a_status(solver):
     assert not sol.found
 
 
-@pytest.mark.parametrize("solver", [
-    _known_failure(s, "highs", "HiGHS's QP answer x = (1 - 5e-8, 5e-8) is not polished: solve_problem skips "
-                               "polishing for 'exact' back ends whenever the answer is feasible")
-    for s in available_solvers])
+@pytest.mark.parametrize("solver", available_solvers)
 def test_a_simple_qp_to_round_off(solver):
     """min 1/2 |x|^2 - x1 on the simplex: x = (1, 0) (unique; one active bound). solve_problem
     promises agreement to round-off once the right active set is found."""
