@@ -108,7 +108,7 @@ def _kkt_snap(dp: _DenseProblem, x0: np.ndarray, tol: float) -> np.ndarray:
             if np.any(active):
                 rows.append(G[active])
                 rhs.append(h[active])
-        C = np.vstack(rows) if rows else np.zeros((0, n))
+        C = np.vstack(rows) if rows else np.zeros((0, x0.size))
         d = np.concatenate(rhs) if rhs else np.zeros(0)
         Cf = C[:, free]
         d_f = d - C[:, fixed] @ x_fix[fixed] - Cf @ x0[free]

@@ -5,7 +5,6 @@ from __future__ import annotations
 from conftest import SHARED_ASSETS
 import argparse
 import json
-from pathlib import Path
 
 import pytest
 

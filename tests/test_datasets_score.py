@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from conftest import SHARED_ASSETS
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest

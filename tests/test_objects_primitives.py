@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from conftest import SHARED_ASSETS
 import math
-from pathlib import Path
 
 import casadi as ca
 import coal

@@ -10,7 +10,6 @@ The references in ../shared/assets/hands/ are read here only (never at run time)
 """
 
 from conftest import SHARED_ASSETS
-import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 

@@ -8,7 +8,6 @@ every benchmark runs once as a smoke test.
 
 from __future__ import annotations
 
-from pathlib import Path
 
 from conftest import SHARED_ASSETS
 import pytest

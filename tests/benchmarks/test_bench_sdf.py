@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from conftest import SHARED_ASSETS
 import time
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
