@@ -54,6 +54,9 @@ __all__ = [
 
 #: Largest friction searched for ``mu_star``; beyond it a grasp counts as never force-closed.
 MU_MAX = 1e4
+#: A critical friction found below this is reported as 0: there ``l_star(mu) ~ mu`` is comparable
+#: to the LPs' round-off (1e-10), so the root is not resolved better.
+ZERO_RESOLUTION = 1e-8
 
 
 def basis_of(contacts: Any, n_edges: int = 8, normalization: str = "unit_normal", torque_scale: float = 1.0) -> WrenchBasis:
@@ -183,7 +186,7 @@ def mu_star(
     Force closure is monotone in ``mu`` (the wrench spaces nest) and its LP indicator
     ``l_star(mu)`` changes sign at ``mu_star``, so ``mu_star`` is the root of the continuous function
     ``l_star(mu)``, found by a safeguarded regula falsi (Illinois) on LPs to ``xtol`` — no convex
-    hulls. ``bracket=(lo, hi)`` with ``lo`` not and ``hi`` force-closed skips the bracketing LPs.
+    hulls (unless every LP engine fails at some friction: then its signed radius gives the sign). ``bracket=(lo, hi)`` with ``lo`` not and ``hi`` force-closed skips the bracketing LPs.
     """
     lp = _lp(qp_solver, lp_solver)
     B = basis_of(contacts, n_edges, **basis_kw)
@@ -192,8 +195,12 @@ def mu_star(
         return math.inf
 
     def f(m: float) -> float:
-        v = min_weight(B.W(m), lp).value
-        return v if math.isfinite(v) else -1.0  # outside the affine hull: certainly not closed
+        r = min_weight(B.W(m), lp)
+        if r.status == "infeasible":
+            return -1.0  # outside the affine hull: certainly not closed
+        if r.status == "failed":  # no LP engine answered: the signed radius decides the sign
+            return signed_radius(B.W(m), qp_solver=qp_solver, lp_solver=lp).value
+        return r.value
 
     if bracket is None:
         f0 = f(0.0)
@@ -234,7 +241,7 @@ def mu_star(
             if side == -1:
                 f_hi *= 0.5
             side = -1
-    return 0.0 if hi <= 10.0 * xtol else float(hi)  # a root at 0 is only resolved to ~xtol
+    return 0.0 if hi <= ZERO_RESOLUTION else float(hi)  # near 0 the LPs' round-off (~1e-10) decides
 
 
 def beta_c(contacts: Any, prior: Prior, n_edges: int = 8, mu_star_value: float | None = None, **kwargs) -> float:

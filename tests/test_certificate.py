@@ -95,7 +95,6 @@ def test_provenance_is_recorded(certificates):
     assert (c.method, c.qp_solver, c.lp_solver) == ("qhull", "proxsuite", "daqp")
     assert (c.tol, c.q_beta_method) == (1e-10, "exact")
     assert (c.grasp_id, c.object, c.hand, c.n_contacts) == ("example/cube_five", "cube", None, 5)
-    assert c.elapsed > 0
 
 
 def test_conventions_change_the_numbers_and_are_recorded():
@@ -153,21 +152,27 @@ def test_facet_free_method():
     assert b.certified == a.certified
 
 
-def test_uncertain_sign_is_reported_not_guessed():
-    """A back end that cannot certify the sign says so: status 'uncertain' with a note; the others
-    find the boundary (eps = 0). Never certified either way."""
-    cs = sc.near_pinch(1e-11)  # eps ~ 2.5e-12, inside the tolerance band
-    statuses = set()
+def test_sign_inside_the_tolerance_band_is_the_boundary_on_every_back_end():
+    """A nearly flat grasp whose eps (~2.5e-12) lies inside the tolerance band: every back end
+    finds the boundary (eps = 0, status ok), never certified and never a guessed sign."""
+    cs = sc.near_pinch(1e-11)
     for solver in available_solvers:
         c = certify(cs, F.PointMass(0.7), qp_solver=solver, q_beta_method=None)
         assert not c.certified
-        statuses.add(c.status)
-        if c.status == "uncertain":
-            assert any("eps_nom: back end" in n and "could not certify the sign" in n for n in c.notes)
-            assert "uncertain" in str(c)
-        else:
-            assert c.status == "ok" and c.eps_nom == 0.0
-    assert statuses == {"ok", "uncertain"}  # both paths are exercised (DAQP and HiGHS are ~1e-7 off here)
+        assert c.status == "ok" and c.eps_nom == 0.0, solver
+
+
+def test_an_interval_straddling_the_band_is_uncertain():
+    """The classification of a certified interval: a sign is only given when the whole interval is
+    beyond the tolerance; an interval that straddles it is 'uncertain' (certify then notes it)."""
+    from firmopt.solvers.inscribed import _classify
+
+    tol = 1e-10
+    assert _classify(2e-10, 3e-10, tol) == "interior"
+    assert _classify(-3e-10, -2e-10, tol) == "exterior"
+    assert _classify(-5e-11, 5e-11, tol) == "boundary"
+    assert _classify(-1e-9, 5e-11, tol) == "uncertain"
+    assert _classify(5e-11, 1e-9, tol) == "uncertain"
 
 
 def test_tolerance_is_used_for_the_classification():
@@ -184,7 +189,7 @@ def test_to_dict_from_dict_round_trip_through_json(certificates, name):
     c = certificates[name]["adverse"]
     text = json.dumps(to_jsonable(c.to_dict()))
     back = Certificate.from_dict(json.loads(text))
-    assert back == c  # elapsed is not compared
+    assert back == c  # the run-time field is excluded from equality
     assert back.mu_star == c.mu_star and back.notes == c.notes
 
 

@@ -226,8 +226,7 @@ def test_presets_and_records_round_trip():
 )
 def test_stand_in_dimensions_are_the_measured_scan_extents(preset, ycb_file):
     path = YCB / ycb_file
-    if not path.exists():
-        pytest.skip(f"YCB asset {path} not available")
+    assert path.exists(), f"reference YCB asset {path} missing (set FIRMOPT_SHARED_ASSETS)"
     extents = trimesh.load(path, force="mesh").extents
     np.testing.assert_allclose(fo_obj.get(preset).extents, extents, atol=6e-4)  # m; scans are not perfect
 

@@ -122,7 +122,7 @@ def test_lift_record_carries_settings_verdicts_stages_and_contact_stats():
 def test_a_dropped_lift_stops_early_and_has_no_graded_pull():
     r = fv.lift(pinch(), BOX, 0.1, protocol=FAST)
     assert r.outcome == "dropped" and r.pull_held is None and r.pull_held_strict is None
-    assert len(r.phases) == 1 and r.phases[0].duration < FAST.raise_time  # early exit
+    assert len(r.phases) == 1 and r.sim_time < FAST.raise_time  # early exit: stopped during the raise
 
 
 def test_strict_verdict_is_stricter_than_standard():
