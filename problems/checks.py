@@ -11,6 +11,7 @@ the true contacts a certificate needs (DESIGN.md section 4b).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -42,6 +43,8 @@ class FeasibilityReport:
         Lowest hand point above the table (inf without a table).
     failed : tuple of str
         The violated conditions (empty when feasible).
+    placements : firmopt.robots.HandPlacements or None
+        The Pinocchio placements everything was measured at (object frame).
     """
 
     contact_points: np.ndarray
@@ -51,6 +54,7 @@ class FeasibilityReport:
     self_distances: np.ndarray
     table_clearance: float
     failed: tuple[str, ...] = field(default=())
+    placements: Any = None
 
     @property
     def feasible(self) -> bool:
@@ -153,4 +157,4 @@ def check_grasp(
         clearance = _lowest_point(hand, P) - table_height
         if clearance < -DIST_TOL:
             failed.append(f"below the table ({1000 * clearance:.2f} mm)")
-    return FeasibilityReport(points, -outward, gaps, shape_d, self_d, float(clearance), tuple(failed))
+    return FeasibilityReport(points, -outward, gaps, shape_d, self_d, float(clearance), tuple(failed), P)

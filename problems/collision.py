@@ -1,128 +1,218 @@
-"""The exact collision constraints of synthesis as one CasADi callback of the hand's coordinates.
+"""Collision constraints of synthesis linearized at Coal's witness points: SX rows with parameters.
 
-Rows: the Coal signed distance of every non-fingertip hand shape to the object, then of every
-self-collision pair. The callback takes the hand part of the decision vector ``x = (palm position,
-quaternion, q)`` directly: it evaluates the shape placements and their Jacobian with a compiled
-SX function (the hand's CasADi FK), queries Coal only for the *active* rows, and chains Coal's
-witness-point gradients with the placement Jacobian, so the NLP graph around it stays one node
-(measured on Allegro: ~5x cheaper per Ipopt iteration than composing the shape-level callbacks
-with the FK in an MX graph). Inactive rows (far from contact when the exact phase starts) read a
-constant ``INACTIVE`` with a zero gradient; the caller leaves their bounds open.
+Coal gives, for a hand shape and the object (or two hand shapes), the signed distance ``d`` and
+the unit normal ``n`` between the witness points. Around that configuration the rows keep the
+*gap along the fixed axis* ``n`` (the separating-axis bound of the distance) above the clearance:
+
+    hand-object    n . p(x) - s(x, n) - n . w_obj                          (n fixed in the object frame)
+    shapes i, j    n . (p_j(x) - p_i(x)) - s_i(x, n) - s_j(x, n)           (n fixed in the palm frame)
+
+with ``p`` a shape's origin and ``s(x, n) = sum_a h_a |n . R(x) e_a| + r`` its support half-width
+along ``n``, every primitive written as a rounded box (half extents ``h``, rounding ``r``: a box
+``(h, 0)``, a sphere ``(0, r)``, a capsule ``((0, 0, L/2), r)``, a cylinder its circumscribed
+box). At the point of linearization the gap equals Coal's distance (for convex pairs the witness
+direction is a separating axis achieving it); away from it, it never exceeds the distance of
+two shapes (any axis gives a lower bound) and of a shape and a convex object piece (it stays
+behind the tangent plane), so a row that holds cannot hide a collision it was built for: unlike
+a witness *point* kept outside, a box cannot tip another corner in. ``|.|`` is smoothed as
+``sqrt(u^2 + eps^2)`` (``SUPPORT_EPS``) with the offset corrected at the point of linearization.
+
+The rows are *slots*: a few SX rows whose shapes (one-hot selections) and witness data are NLP
+parameters, so one compiled program serves every round and every attempt and no callback runs
+inside Ipopt. Measured on Allegro: an exact phase with a Coal callback cost 6-9 ms per Ipopt
+iteration; one row per self-collision pair (185) 4.4 ms (Ipopt's cost grows with the rows, free
+rows included); a handful of slots ~1.3 ms, as without them. An unused slot reads 1 m with a zero
+gradient.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import casadi as ca
 import numpy as np
 
-from firmopt.callbacks import SparseJacobianCallback
+__all__ = ["WitnessSlots", "SlotAssignment", "rounded_box", "support_width", "ACTIVATION", "SUPPORT_EPS"]
 
-__all__ = ["CollisionConstraints", "INACTIVE"]
+#: Shapes/pairs within this distance (m) of their clearance get a slot.
+ACTIVATION = 0.004
+#: Smoothing of ``|u|`` in the support half-widths (``sqrt(u^2 + eps^2)``).
+SUPPORT_EPS = 0.02
 
-#: Value (m) reported for inactive rows.
-INACTIVE = 1.0
+
+def rounded_box(kind: str, size) -> tuple[np.ndarray, float]:
+    """A primitive as a rounded box: half extents ``h`` (3,) and rounding radius ``r`` (m).
+
+    Exact for boxes, spheres and capsules (axis z, ``size = (r, length)``); a cylinder becomes its
+    circumscribed box (its support is over-estimated by at most ``(sqrt 2 - 1) r``).
+    """
+    size = [float(v) for v in size]
+    if kind == "box":
+        return np.asarray(size) / 2.0, 0.0
+    if kind == "sphere":
+        return np.zeros(3), size[0]
+    if kind == "capsule":
+        return np.array([0.0, 0.0, size[1] / 2.0]), size[0]
+    if kind == "cylinder":
+        return np.array([size[0], size[0], size[1] / 2.0]), 0.0
+    raise ValueError(f"kind must be box, sphere, capsule or cylinder, got {kind!r}")
 
 
-class CollisionConstraints:
-    """Coal distances of a hand (shapes vs object, self-collision pairs) as a function of ``x``.
+def support_width(R, axis, h, r):
+    """SX support half-width ``sum_a h_a |axis . R e_a| + r`` of a rounded box (rotation ``R``),
+    ``|.|`` smoothed as ``sqrt(u^2 + SUPPORT_EPS^2)`` (never below the exact width)."""
+    u = ca.mtimes(R.T, axis)
+    return ca.dot(ca.DM(h) if isinstance(h, np.ndarray) else h, ca.sqrt(u * u + SUPPORT_EPS**2)) + r
+
+
+def _support(h, r, R, n, smooth: bool):
+    """Support half-width ``sum_a h_a |n . R e_a| + r`` (numeric; ``smooth`` as in the rows)."""
+    u = R.T @ n
+    return float(h @ (np.sqrt(u * u + SUPPORT_EPS**2) if smooth else np.abs(u)) + r)
+
+
+@dataclass(frozen=True)
+class SlotAssignment:
+    """Which hand-object rows (indices into ``WitnessSlots.others``) and self-collision pairs
+    (indices into ``WitnessSlots.pairs``) hold the slots, and the slots' parameter values."""
+
+    objects: tuple[int, ...]
+    pairs: tuple[int, ...]
+    values: np.ndarray
+
+
+class WitnessSlots:
+    """Slots of linearized hand-object and self-collision rows (see the module docstring).
 
     Parameters
     ----------
     hand : firmopt.robots.Hand
     obj : firmopt.objects.Object
-    x : casadi.SX
-        The hand's decision variables ``(palm position, quaternion, q)`` (column).
     shape_p, shape_R : casadi.SX
-        Shape placements as expressions of ``x`` (the hand's ``casadi_fk`` layout).
+        Shape placements in the object frame (``hand.casadi_fk()`` layout: 3 x n, 3 x 3n).
+    palm_shape_p, palm_shape_R : casadi.SX
+        The same in the canonical palm frame.
+    n_object_slots, n_pair_slots : int
+        Number of slots of each kind (rows of the NLP).
+    clearances : (len(others),) array
+        Required distance of each non-fingertip shape from the object (m).
+    self_margin : float
+        Required distance of the self-collision pairs (m).
     cutoff : float
-        Distances beyond it may be lower bounds (see ``HandObjectDistance``/``SelfDistance``).
+        Coal queries beyond it may return bounding-sphere lower bounds (``SelfDistance``,
+        ``HandObjectDistance``); keep it above ``ACTIVATION`` plus the clearances.
+
+    Attributes
+    ----------
+    others : list of int
+        The non-fingertip shapes (candidates of the hand-object slots).
+    pairs : (n_pairs, 2) int ndarray
+        The self-collision pairs (candidates of the pair slots).
+    params : casadi.SX
+        The slots' parameters (``n_params``).
+    rows : casadi.SX
+        The slots' gaps minus their clearances (``n_slots``; keep them >= 0).
     """
 
-    def __init__(self, hand, obj, x: ca.SX, shape_p: ca.SX, shape_R: ca.SX, cutoff: float = 0.02):
+    def __init__(self, hand, obj, shape_p: ca.SX, shape_R: ca.SX, palm_shape_p: ca.SX, palm_shape_R: ca.SX,
+                 n_object_slots: int, n_pair_slots: int, clearances, self_margin: float, cutoff: float):
         from firmopt.objects import HandObjectDistance
         from firmopt.robots import SelfDistance
 
-        self.hand, self.obj, self.cutoff = hand, obj, float(cutoff)
+        self.hand, self.obj = hand, obj
         self.others = [k for k, s in enumerate(hand.collision_shapes) if not s.is_fingertip]
         self.pairs = np.asarray(hand.self_collision_pairs, dtype=int).reshape(-1, 2)
-        self.n_rows = len(self.others) + len(self.pairs)
-        self.n_x = x.shape[0]
-        self._placements = ca.Function("shape_placements", [x], [shape_p, shape_R])
-        self._placement_jacobians = ca.Function(
-            "shape_placement_jacobians", [x], [ca.jacobian(ca.vec(shape_p), x), ca.jacobian(ca.vec(shape_R), x)]
-        )
-        self._object = {}  # active shape subsets -> HandObjectDistance
-        self._self = {}  # active pair subsets -> SelfDistance
-        self._HandObjectDistance, self._SelfDistance = HandObjectDistance, SelfDistance
-        self.active = np.ones(self.n_rows, dtype=bool)
-        self._memo_x, self._memo = None, None
-        rows = np.repeat(np.arange(self.n_rows), self.n_x)
-        cols = np.tile(np.arange(self.n_x), self.n_rows)
-        self.function = SparseJacobianCallback("hand_collisions", [(self.n_x, 1)], self.n_rows, [(rows, cols)],
-                                               lambda x_: self._query(x_)[0], lambda x_: [self._jacobian(x_).ravel()])
+        self.clearances = np.asarray(clearances, dtype=float)
+        self.self_margin = float(self_margin)
+        boxes = [rounded_box(s.kind, s.size) for s in hand.collision_shapes]
+        self.half = np.array([h for h, _ in boxes])
+        self.rounding = np.array([r for _, r in boxes])
+        n = self.n_shapes = len(hand.collision_shapes)
+        self.n_object_slots = int(n_object_slots) if self.others else 0
+        self.n_pair_slots = int(n_pair_slots) if len(self.pairs) else 0
+        # object slot: selection (n), axis (3), h (3), r, offset; pair slot: selections of i and j,
+        # axis (3, palm frame), h_i (3), r_i, h_j (3), r_j, offset
+        self._object_size, self._pair_size = n + 8, 2 * n + 12
+        self.n_params = self.n_object_slots * self._object_size + self.n_pair_slots * self._pair_size
+        self.params = ca.SX.sym("witness", self.n_params)
 
-    def set_active(self, active: np.ndarray) -> None:
-        """Choose the rows Coal evaluates (the others read ``INACTIVE``)."""
-        active = np.asarray(active, dtype=bool)
-        if active.shape != (self.n_rows,):
-            raise ValueError(f"active must have {self.n_rows} entries, got {active.shape}")
-        self.active = active.copy()
-        self._memo_x = None
+        def shape(P, R, select):  # origin and rotation of the selected shape
+            return ca.mtimes(P, select), sum((select[k] * R[:, 3 * k:3 * k + 3] for k in range(n)), ca.SX.zeros(3, 3))
 
-    def _query(self, x: np.ndarray):
-        """Distances at ``x`` and what their Jacobian needs (memoized: Ipopt asks g then its
-        Jacobian at the same point, and evaluates many trial points whose Jacobian it never asks)."""
-        x = np.asarray(x, dtype=float).ravel()
-        if self._memo_x is not None and np.array_equal(x, self._memo_x):
-            return self._memo
-        P, R = (np.asarray(v, dtype=float) for v in self._placements(x))
-        n_shapes = P.shape[1]
-        positions = P.T
-        rotations = R.reshape(3, n_shapes, 3).transpose(1, 0, 2)
-        values = np.full(self.n_rows, INACTIVE)
-        n_obj = len(self.others)
-        parts = []
-        rows = np.flatnonzero(self.active[:n_obj])
-        if rows.size:
-            key = tuple(rows)
-            if key not in self._object:
-                shapes = [self.hand.collision_shapes[self.others[r]].geometry for r in rows]
-                self._object[key] = self._HandObjectDistance(shapes, self.obj, cutoff=self.cutoff)
-            idx = [self.others[r] for r in rows]
-            q = self._object[key](positions=positions[idx], rotations=rotations[idx])
-            values[rows] = q.distance
-            parts.append(("object", rows, idx, q))
-        prow = np.flatnonzero(self.active[n_obj:])
-        if prow.size:
-            key = tuple(prow)
-            if key not in self._self:
-                self._self[key] = self._SelfDistance(self.hand, pairs=self.pairs[prow], cutoff=self.cutoff)
-            sd = self._self[key]
-            q = sd(positions=positions, rotations=rotations)
-            values[n_obj + prow] = q.distance
-            parts.append(("self", n_obj + prow, sd.pairs, q))
-        self._memo_x, self._memo = x, (values, positions, rotations, parts)
-        return self._memo
+        rows, offset = [], 0
+        for _ in range(self.n_object_slots):
+            v = self.params[offset:offset + self._object_size]
+            offset += self._object_size
+            p, R = shape(shape_p, shape_R, v[:n])
+            axis, h, r, b = v[n:n + 3], v[n + 3:n + 6], v[n + 6], v[n + 7]
+            rows.append(ca.dot(axis, p) - support_width(R, axis, h, r) - b)
+        for _ in range(self.n_pair_slots):
+            v = self.params[offset:offset + self._pair_size]
+            offset += self._pair_size
+            (pi, Ri), (pj, Rj) = shape(palm_shape_p, palm_shape_R, v[:n]), shape(palm_shape_p, palm_shape_R, v[n:2 * n])
+            axis, b = v[2 * n:2 * n + 3], v[2 * n + 11]
+            rows.append(ca.dot(axis, pj - pi) - support_width(Ri, axis, v[2 * n + 3:2 * n + 6], v[2 * n + 6])
+                        - support_width(Rj, axis, v[2 * n + 7:2 * n + 10], v[2 * n + 10]) - b)
+        self.rows = ca.vertcat(*rows) if rows else ca.SX(0, 1)
+        self.n_slots = self.n_object_slots + self.n_pair_slots
+        self._object = HandObjectDistance([hand.collision_shapes[k].geometry for k in self.others], obj,
+                                          cutoff=cutoff) if self.others else None
+        self._self = SelfDistance(hand, cutoff=cutoff) if len(self.pairs) else None
 
-    def _jacobian(self, x: np.ndarray) -> np.ndarray:
-        """Coal's witness-point gradients chained with the shape-placement Jacobians."""
-        from firmopt.robots.collision import pair_gradients
+    def empty(self) -> SlotAssignment:
+        """Every slot unused (each row reads 1 m, gradient 0)."""
+        values = np.zeros(self.n_params)
+        ends = np.concatenate([self._object_size * np.arange(1, self.n_object_slots + 1),
+                               self.n_object_slots * self._object_size
+                               + self._pair_size * np.arange(1, self.n_pair_slots + 1)])
+        values[ends.astype(int) - 1] = -1.0
+        return SlotAssignment((), (), values)
 
-        values, positions, rotations, parts = self._query(x)
-        x = np.asarray(x, dtype=float).ravel()
-        n_shapes = positions.shape[0]
-        Jp, JR = (np.asarray(v, dtype=float) for v in self._placement_jacobians(x))
-        Jp = Jp.reshape(n_shapes, 3, self.n_x)  # row 3 s + a
-        JR = JR.reshape(n_shapes, 3, 3, self.n_x).transpose(0, 2, 1, 3)  # row 9 s + 3 b + a -> (s, a, b)
-        jac = np.zeros((self.n_rows, self.n_x))
-        for kind, rows, idx, q in parts:
-            if kind == "object":
-                grad_t, grad_R = q.jacobians(positions[idx], rotations[idx])
-                jac[rows] = np.einsum("ka,kan->kn", grad_t, Jp[idx]) + np.einsum("kab,kabn->kn", grad_R, JR[idx])
-            else:
-                grad_t, grad_R = pair_gradients(q, idx, positions, rotations)
-                for side in (0, 1):
-                    s = idx[:, side]
-                    jac[rows] += (np.einsum("ka,kan->kn", grad_t[:, side], Jp[s])
-                                  + np.einsum("kab,kabn->kn", grad_R[:, side], JR[s]))
-        return jac
+    def assign(self, placements, palm_rotation: np.ndarray, previous: SlotAssignment | None = None,
+               activation: float = ACTIVATION) -> SlotAssignment:
+        """Linearize at ``placements`` (``HandPlacements`` in the object frame; ``palm_rotation``
+        the palm's rotation there).
+
+        The rows within ``activation`` of their clearance get the slots, the most violated first;
+        rows of ``previous`` keep theirs while they stay within ``3 activation``. Each slot's
+        offset makes its row equal Coal's distance minus the clearance here.
+        """
+        values = self.empty().values
+        objects, pairs = (), ()
+        n, P, R = self.n_shapes, placements.shape_positions, placements.shape_rotations
+        if self._object is not None and self.n_object_slots:
+            qo = self._object(positions=P[self.others], rotations=R[self.others])
+            objects = self._choose(qo.distance - self.clearances, self.n_object_slots, activation,
+                                   () if previous is None else previous.objects)
+            for slot, r in enumerate(objects):
+                k, axis = self.others[r], qo.normals[r]  # from the object into the shape
+                gap = axis @ P[k] - _support(self.half[k], self.rounding[k], R[k], axis, True)
+                v = np.zeros(self._object_size)
+                v[k] = 1.0
+                v[n:] = np.concatenate([axis, self.half[k], [self.rounding[k], gap - qo.distance[r] + self.clearances[r]]])
+                values[slot * self._object_size:(slot + 1) * self._object_size] = v
+        if self._self is not None and self.n_pair_slots:
+            qs = self._self(placements)
+            pairs = self._choose(qs.distance - self.self_margin, self.n_pair_slots, activation,
+                                 () if previous is None else previous.pairs)
+            start = self.n_object_slots * self._object_size
+            for slot, r in enumerate(pairs):
+                i, j = self.pairs[r]
+                axis = palm_rotation.T @ qs.normals[r]  # from shape i towards shape j, palm frame
+                Ri, Rj = palm_rotation.T @ R[i], palm_rotation.T @ R[j]
+                gap = (qs.normals[r] @ (P[j] - P[i]) - _support(self.half[i], self.rounding[i], Ri, axis, True)
+                       - _support(self.half[j], self.rounding[j], Rj, axis, True))
+                v = np.zeros(self._pair_size)
+                v[i], v[n + j] = 1.0, 1.0
+                v[2 * n:] = np.concatenate([axis, self.half[i], [self.rounding[i]], self.half[j], [self.rounding[j]],
+                                            [gap - qs.distance[r] + self.self_margin]])
+                values[start + slot * self._pair_size:start + (slot + 1) * self._pair_size] = v
+        return SlotAssignment(tuple(objects), tuple(pairs), values)
+
+    @staticmethod
+    def _choose(excess: np.ndarray, n_slots: int, activation: float, previous) -> list[int]:
+        """Rows for the slots, the worst first: those within ``activation`` of their clearance and
+        previous holders still within ``3 activation``."""
+        candidates = {r for r in previous if excess[r] < 3 * activation}
+        candidates |= set(np.flatnonzero(excess < activation).tolist())
+        return sorted(candidates, key=lambda r: excess[r])[:n_slots]

@@ -36,11 +36,10 @@ Users add their own terms before :meth:`GraspSynthesis.solve`, CasADi ``Opti`` s
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
-from dataclasses import dataclass, field
-from typing import Any, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -52,40 +51,42 @@ from firmopt.solvers.ipopt_ import NLPResult, ipopt_solver, solve_nlp
 from firmopt.wrench import ContactSet, check_mu
 
 from .checks import FeasibilityReport, check_grasp
+from .collision import WitnessSlots, rounded_box, support_width
 from .samplers import SamplerConfig, sample_initial, sampler_for
 
 __all__ = ["GraspSynthesis", "SynthesisResult", "AttemptRecord", "OBJECTIVES", "STATUSES"]
 
 OBJECTIVES = ("min_weight", "risk_min_weight", "risk_l1")
 
-#: Fast-phase phalanx stand-ins: soft-minimum temperature and clearance margin (m).
-SOFTMIN_TAU = 5e-4
-PHALANX_MARGIN = 1.5e-3
+#: Temperature (m) of the soft minimum/maximum in the finger-gap rows.
+GAP_TAU = 1e-3
 
+#: Default ``l_target``: the min-weight objectives reward ``m l`` up to this level only. ``l`` saturates
+#: at ``1/m`` on every grasp whose normals balance, so pushing the last 30% makes Ipopt drive all m
+#: weights to equality (a degenerate vertex) for little change of the grasp; measured on
+#: Allegro/cylinder (12 seeds): median 226 -> 32 Ipopt iterations.
+L_TARGET = 0.7
 
-def _surface_points(kind: str, size) -> tuple[np.ndarray, np.ndarray]:
-    """Points on a hand primitive (shape frame) and ball radii around them covering it roughly:
-    a box's 26 surface lattice points (radius 0), a capsule's or cylinder's axis points (its
-    radius), a sphere's centre (its radius)."""
-    size = tuple(float(v) for v in size)
-    if kind == "sphere":
-        return np.zeros((1, 3)), np.array([size[0]])
-    if kind in ("capsule", "cylinder"):
-        r, length = size
-        n = max(2, int(np.ceil(length / r)) + 1)
-        return np.column_stack([np.zeros(n), np.zeros(n), np.linspace(-length / 2, length / 2, n)]), np.full(n, r)
-    ticks = (-1.0, 0.0, 1.0)
-    lattice = np.array([p for p in itertools.product(ticks, repeat=3) if any(p)]) * (np.asarray(size) / 2)
-    return lattice, np.zeros(len(lattice))
+#: Re-solves with Coal-linearized collision rows after the first solve (see ``_run_attempt``) and the
+#: number of rows (slots) for hand-object and self-collision constraints.
+COLLISION_ROUNDS = 4
+OBJECT_SLOTS = 6
+PAIR_SLOTS = 6
 
-
-#: Exact (Coal) phase: shapes/pairs closer than this (m) get their constraint; rounds of re-solving.
-ACTIVATION = 0.03
-EXACT_ROUNDS = 2
-
-#: Ipopt settings of synthesis (measured on Allegro/cylinder, 8 seeds: L-BFGS Hessians halve the
-#: iterations of the exact Hessian here and cost far less per iteration).
-SYNTHESIS_IPOPT_OPTIONS = {"hessian_approximation": "limited-memory"}
+#: Ipopt settings of synthesis. L-BFGS Hessians: fewer iterations than the exact Hessian here and far
+#: cheaper ones. Tolerances loose for metres and unit wrenches (the independent check decides:
+#: surface within 0.2 mm, collisions within 0.2 mm): measured on Allegro/cylinder, 12 seeds, median
+#: 40 -> 29 iterations against the defaults of :mod:`firmopt.solvers.ipopt_`.
+SYNTHESIS_IPOPT_OPTIONS = {
+    "hessian_approximation": "limited-memory",
+    "tol": 1e-4,
+    "constr_viol_tol": 2e-5,
+    "dual_inf_tol": 1e-2,
+    "compl_inf_tol": 1e-4,
+    "acceptable_tol": 1e-2,
+    "acceptable_iter": 1,
+    "acceptable_constr_viol_tol": 5e-5,
+}
 STATUSES = ("converged", "infeasible", "budget_exhausted", "error")
 
 
@@ -249,6 +250,9 @@ class GraspSynthesis:
         Smallest normalized min weight ``m l_star`` (at ``mu_nom``) accepted as force-closed.
     qp_solver : str
         Back end of the post-hoc certificate.
+    l_target : float
+        Normalized min weight ``m l`` in (0, 1] beyond which the min-weight objectives stop rewarding
+        (a constraint ``m l <= l_target``; 1 = plain maximization). See :data:`L_TARGET`.
     """
 
     def __init__(
@@ -270,6 +274,7 @@ class GraspSynthesis:
         sdf_backend: str | None = None,
         accept_l_star: float = 1e-3,
         qp_solver: str = "proxsuite",
+        l_target: float = L_TARGET,
     ):
         import firmopt.objects as objects
         import firmopt.robots as robots
@@ -300,6 +305,9 @@ class GraspSynthesis:
         self.ipopt_options = {**SYNTHESIS_IPOPT_OPTIONS, **(ipopt_options or {})}
         self.sdf_backend = sdf_backend
         self.accept_l_star = float(accept_l_star)
+        if not (math.isfinite(l_target) and 0.0 < l_target <= 1.0):
+            raise ValueError(f"l_target must be in (0, 1], got {l_target!r}")
+        self.l_target = float(l_target)
         self.qp_solver = qp_solver
         self.v_beta = self.prior.cvar(self.beta)
         #: friction at which the objective's wrench space is built
@@ -328,16 +336,26 @@ class GraspSynthesis:
         self.palm_position = ca.SX.sym("palm_position", 3)
         self.palm_quaternion = ca.SX.sym("palm_quaternion", 4)
         self.q = ca.SX.sym("q", hand.n_act)
-        self.alpha = ca.SX.sym("alpha", self.m)
-        self.l = ca.SX.sym("l")
+        #: the lifted min-weight LP in slack form: ``alpha = l + slack`` with ``slack >= 0`` (bounds) and
+        #: ``l = (1 - sum slack) / m`` (so ``1'alpha = 1``); ``l`` and ``alpha`` are expressions of it.
+        #: (The form with ``alpha``, ``l`` as variables and ``alpha >= l`` rows is degenerate where
+        #: ``l`` saturates at ``1/m``: m + 2 active constraints on m + 1 variables, and Ipopt's
+        #: multipliers blow up there; measured 3-5x the iterations.)
+        self.slack = ca.SX.sym("slack", self.m)
+        self.l = (1.0 - ca.sum1(self.slack)) / self.m
+        self.alpha = self.l + self.slack
         #: parameters: the objective's friction and the tangent reference axes
         self.mu = ca.SX.sym("mu")
         self._axes = ca.SX.sym("axes", 3, n_tips)
 
         R = _quat_to_rot(self.palm_quaternion)
         self.palm_rotation = R
-        T = ca.vertcat(ca.horzcat(R, self.palm_position), ca.DM([[0, 0, 0, 1]]))
-        tips, _, shape_p, shape_R = hand.casadi_fk()(T, self.q)
+        # forward kinematics in the palm frame (self-collision rows live there), then placed by the palm
+        tips0, _, palm_p, palm_R = hand.casadi_fk()(ca.DM.eye(4), self.q)
+        t = ca.repmat(self.palm_position, 1, 1)
+        tips = ca.mtimes(R, tips0) + ca.repmat(t, 1, n_tips)
+        shape_p = ca.mtimes(R, palm_p) + ca.repmat(t, 1, palm_p.shape[1])
+        shape_R = ca.mtimes(R, palm_R)
         self.tips = tips
         sdf = self.obj.casadi_sdf(self.sdf_backend)
         self._sdf = sdf
@@ -353,12 +371,18 @@ class GraspSynthesis:
         #: contact points (3 x n_tips), inward normals, primitive wrenches (6 x m) at ``mu``
         self.contact_points, self.normals, self.W = points, normals, W
         self._shape_p, self._shape_R = shape_p, shape_R
+        self._palm_shape_p, self._palm_shape_R = palm_p, palm_R
+        #: Coal-linearized collision rows (parameters refreshed between rounds, see ``_run_attempt``)
+        others = [k for k, s in enumerate(hand.collision_shapes) if not s.is_fingertip]
+        self._witness = WitnessSlots(hand, self.obj, shape_p, shape_R, palm_p, palm_R, OBJECT_SLOTS, PAIR_SLOTS,
+                                     self._clearances(others), self.self_margin,
+                                     cutoff=0.02 + max(self.d_min, self.self_margin))
 
     @property
     def variables(self) -> dict[str, ca.SX]:
-        """The decision variables by name."""
+        """The decision variables by name (``alpha`` and ``l`` are expressions of ``slack``)."""
         return {"palm_position": self.palm_position, "palm_quaternion": self.palm_quaternion, "q": self.q,
-                "alpha": self.alpha, "l": self.l}
+                "slack": self.slack}
 
     def subject_to(self, expr: ca.SX, lower: Any = None, upper: Any = None) -> None:
         """Add a constraint on the problem's symbols: a CasADi relation (``a <= b``, ``a >= b``,
@@ -398,32 +422,27 @@ class GraspSynthesis:
         self._compiled.clear()
 
     # ------------------------------------------------------------------ compilation
-    def _run_attempt(self, x0: np.ndarray, p: np.ndarray, phase: str) -> NLPResult:
-        """Fast (SX, no collision terms) solve; while only collisions fail the independent check, the
-        exact phase (Coal callbacks) re-solves from there with the constraints of the shapes and
-        pairs within ``ACTIVATION`` of a collision switched on (the others are left free)."""
-        solver, lbx, ubx, lbg, ubg, _ = self._compile(phase)
-        nlp = solve_nlp(solver, x0, p, lbx, ubx, lbg, ubg)
-        active = None
-        for _ in range(EXACT_ROUNDS):
-            if nlp.status == "error":
-                return nlp
+    def _run_attempt(self, x0: np.ndarray, p: np.ndarray, phase: str) -> tuple[NLPResult, FeasibilityReport]:
+        """Solve from ``x0``; while only collisions fail the independent check, linearize the
+        collision rows at Coal's witness points there (:class:`WitnessSlots`) and re-solve from the
+        last solution, at most ``COLLISION_ROUNDS`` times. Returns the last solution and its check."""
+        solver, lbx, ubx, lbg, ubg = self._compile(phase)
+        witness = self._witness
+        slots = witness.empty()
+        nlp = solve_nlp(solver, x0, np.concatenate([p, slots.values]), lbx, ubx, lbg, ubg)
+        iterations, wall = nlp.iterations, nlp.wall_time
+        for round_ in range(COLLISION_ROUNDS + 1):
             report = self._check(nlp.x)
             collisions = [f for f in report.failed if "collision" in f]
-            if not collisions or len(collisions) < len(report.failed):
-                return nlp
-            solver, lbx, ubx, lbg, ubg, collisions = self._compile(phase, exact=True)
-            near = np.concatenate([report.shape_distances, report.self_distances]) < ACTIVATION
-            active = near if active is None else active | near
-            collisions.set_active(active)
-            lbg = lbg.copy()
-            lbg[lbg.size - collisions.n_rows:] = np.where(active, lbg[lbg.size - collisions.n_rows:], -np.inf)
-            exact = solve_nlp(solver, nlp.x, p, lbx, ubx, lbg, ubg)
-            if exact.status == "error":
-                return nlp
-            nlp = NLPResult(exact.x, exact.f, exact.g, exact.status, exact.return_status,
-                            nlp.iterations + exact.iterations, nlp.wall_time + exact.wall_time)
-        return nlp
+            if nlp.status == "error" or not collisions or len(collisions) < len(report.failed) or round_ == COLLISION_ROUNDS:
+                break
+            slots = witness.assign(report.placements, quat_rotation(nlp.x[3:7]), slots)
+            again = solve_nlp(solver, nlp.x, np.concatenate([p, slots.values]), lbx, ubx, lbg, ubg)
+            iterations, wall = iterations + again.iterations, wall + again.wall_time
+            if again.status == "error":
+                break
+            nlp = again
+        return NLPResult(nlp.x, nlp.f, nlp.g, nlp.status, nlp.return_status, iterations, wall), report
 
     def _check(self, x: np.ndarray) -> FeasibilityReport:
         T, q = self._unpack(x)
@@ -440,29 +459,108 @@ class GraspSynthesis:
             else self.d_min for k in others
         ])
 
-    def _phalanx_terms(self):
-        """Fast-phase stand-in for the Coal constraints of the shapes on the fingertips' links.
+    def _tip_plane_terms(self):
+        """The shapes on each fingertip's link stay behind the tangent plane at its contact.
 
-        Measured on Allegro: without them nearly every fast solution pushes a distal phalanx (a box
-        wider than its 12 mm tip sphere) into the object and the exact phase needs ~100-300 more
-        iterations. The object's SDF at the 26 surface points of each such box (a sphere shape:
-        its centre, minus its radius), folded by a soft minimum, must exceed ``PHALANX_MARGIN``,
-        which covers what the samples miss; the Coal check decides.
+        Row ``n . (p_k - c_i) - s_k(n)`` per such shape ``k`` (``n`` the outward normal at the
+        contact ``c_i``, ``s_k`` its support half-width, :func:`collision.support_width`): smooth,
+        cheap (no object query) and, for a convex object, sufficient for no penetration. Measured
+        on Allegro: the distal box (27.5 mm wide behind a 12 mm sphere) entered the object in most
+        solutions without it; sampling the SDF at its surface points instead cost 3-4x the Ipopt
+        iterations.
         """
         hand = self.hand
-        tip_joints = {hand.model.frames[hand.model.getFrameId(t.frame)].parentJoint for t in hand.fingertips}
         rows = []
-        for k, s in enumerate(hand.collision_shapes):
-            joint = hand.model.frames[hand.model.getFrameId(s.frame)].parentJoint
-            if s.is_fingertip or joint not in tip_joints:
-                continue
-            local, offsets = _surface_points(s.kind, s.size)
-            p, R = self._shape_p[:, k], self._shape_R[:, 3 * k:3 * k + 3]
-            values = ca.vertcat(*[self._sdf(p + ca.mtimes(R, ca.DM(pt))) - off for pt, off in zip(local, offsets)])
-            rows.append(-SOFTMIN_TAU * ca.logsumexp(-values / SOFTMIN_TAU) if values.numel() > 1 else values)
+        for i, tip in enumerate(hand.fingertips):
+            joint = hand.model.frames[hand.model.getFrameId(tip.frame)].parentJoint
+            outward = -self.normals[:, i]
+            for k, s in enumerate(hand.collision_shapes):
+                if s.is_fingertip or hand.model.frames[hand.model.getFrameId(s.frame)].parentJoint != joint:
+                    continue
+                h, r = rounded_box(s.kind, s.size)
+                R = self._shape_R[:, 3 * k:3 * k + 3]
+                rows.append(ca.dot(outward, self._shape_p[:, k] - self.contact_points[:, i]) - support_width(R, outward, h, r))
         if not rows:
             return []
-        return [(ca.vertcat(*rows), np.full(len(rows), PHALANX_MARGIN), np.full(len(rows), np.inf))]
+        return [(ca.vertcat(*rows), np.zeros(len(rows)), np.full(len(rows), np.inf))]
+
+    def _finger_gap_terms(self):
+        """Neighbouring fingers stay apart along their flexion axes (smooth, no Coal query).
+
+        For each pair of adjacent non-thumb fingers (ordered across the palm at ``q_open``), the
+        axis ``a`` is the normalized sum of the two fingers' distal flexion axes (the axis of each
+        finger's last joint, signed to point from the first finger to the second); the row is the
+        gap between the fingers' shapes projected on ``a`` (a soft minimum and maximum of
+        ``a . p_k -+ s_k(a)``, temperature ``GAP_TAU``): a separating-axis bound, so a row that holds
+        keeps the two fingers apart. Measured on Allegro/cylinder: most fast solutions crossed the
+        middle finger into a neighbour without it.
+        """
+        fingers = self._finger_shapes()
+        pairs = self._adjacent_fingers(fingers)
+        if not pairs:
+            return []
+        rows = []
+        for f, g, axis_f, axis_g in pairs:
+            axis = axis_f + axis_g
+            axis = axis / ca.sqrt(ca.sumsqr(axis))
+            lows, highs = [], []
+            for k in fingers[g]:
+                h, r = rounded_box(self.hand.collision_shapes[k].kind, self.hand.collision_shapes[k].size)
+                lows.append(ca.dot(axis, self._palm_shape_p[:, k]) - support_width(self._palm_shape_R[:, 3 * k:3 * k + 3], axis, h, r))
+            for k in fingers[f]:
+                h, r = rounded_box(self.hand.collision_shapes[k].kind, self.hand.collision_shapes[k].size)
+                highs.append(ca.dot(axis, self._palm_shape_p[:, k]) + support_width(self._palm_shape_R[:, 3 * k:3 * k + 3], axis, h, r))
+            rows.append(-GAP_TAU * ca.logsumexp(-ca.vertcat(*lows) / GAP_TAU) - GAP_TAU * ca.logsumexp(ca.vertcat(*highs) / GAP_TAU))
+        return [(ca.vertcat(*rows), np.full(len(rows), self.self_margin), np.full(len(rows), np.inf))]
+
+    def _finger_shapes(self) -> list[list[int]]:
+        """Per fingertip, the collision shapes on its own chain (after the joints fingers share)."""
+        model = self.hand.model
+
+        def chain(frame):
+            j, joints = model.frames[model.getFrameId(frame)].parentJoint, set()
+            while j > 0:
+                joints.add(j)
+                j = model.parents[j]
+            return joints
+
+        tips = [chain(t.frame) for t in self.hand.fingertips]
+        shared = set.intersection(*tips) if tips else set()
+        return [[k for k, s in enumerate(self.hand.collision_shapes) if chain(s.frame) and chain(s.frame) - shared
+                 and chain(s.frame) <= tips[f]] for f in range(len(tips))]
+
+    def _adjacent_fingers(self, fingers):
+        """``(f, g, axis_f, axis_g)`` for neighbouring non-thumb fingers: SX flexion axes (palm
+        frame) of each finger's last joint, signed from f towards g at ``q_open``."""
+        from firmopt.robots import forward_kinematics
+        from firmopt.robots.casadi_fk import _joint_axis
+
+        hand, model = self.hand, self.hand.model
+        P = forward_kinematics(hand, hand.data(), hand.q_open)  # palm frame
+        candidates = [f for f, t in enumerate(hand.fingertips) if t.name != "thumb" and fingers[f]]
+        if len(candidates) < 2:
+            return []
+        axes, numeric = {}, {}
+        for f in candidates:
+            tip = hand.fingertips[f]
+            frame = model.frames[model.getFrameId(tip.frame)]
+            joint = frame.parentJoint
+            kind, local = _joint_axis(model.joints[joint])
+            if kind != "R":
+                return []
+            k = hand.fingertip_shape_indices[f]  # the tip sphere's frame rides on that joint
+            shape = hand.collision_shapes[k]
+            in_shape = (frame.placement * shape.placement).rotation.T @ local
+            axes[f] = ca.mtimes(self._palm_shape_R[:, 3 * k:3 * k + 3], ca.DM(in_shape))
+            numeric[f] = P.shape_rotations[k] @ in_shape
+        centres = {f: P.shape_positions[fingers[f]].mean(axis=0) for f in candidates}
+        lateral = sum(numeric[f] * np.sign(numeric[f] @ numeric[candidates[0]]) for f in candidates)
+        order = sorted(candidates, key=lambda f: centres[f] @ lateral)
+        out = []
+        for f, g in zip(order[:-1], order[1:]):
+            d = centres[g] - centres[f]
+            out.append((f, g, float(np.sign(numeric[f] @ d)) * axes[f], float(np.sign(numeric[g] @ d)) * axes[g]))
+        return out
 
     def _table_term(self):
         hand = self.hand
@@ -482,28 +580,25 @@ class GraspSynthesis:
         e = ca.vertcat(*lows)
         return e, np.full(e.shape[0], self.table_height), np.full(e.shape[0], np.inf)
 
-    def _compile(self, phase: str, exact: bool = False):
+    def _compile(self, phase: str):
         """Build (once) the NLP of a phase: ``"min_weight"`` (l_star at the objective's friction) or
-        ``"l1"`` (the inscribed L1 ball); ``exact`` adds the Coal collision callbacks (otherwise the
-        program is pure SX)."""
-        key = (phase, exact)
-        if key in self._compiled:
-            return self._compiled[key]
+        ``"l1"`` (the inscribed L1 ball). Parameters: the friction, the tangent reference axes and
+        the collision rows' witness data."""
+        if phase in self._compiled:
+            return self._compiled[phase]
         hand, n_tips = self.hand, self.hand.n_tips
         g_terms = [
             (ca.sumsqr(self.palm_quaternion) - 1.0, np.zeros(1), np.zeros(1)),
             (self.tip_sdf - ca.DM([t.radius for t in hand.fingertips]), np.full(n_tips, -self.d_pen), np.zeros(n_tips)),
         ]
         if phase == "min_weight":
-            extra = ca.vertcat(self.alpha, self.l)
-            g_terms += [
-                (ca.mtimes(self.W, self.alpha), np.zeros(6), np.zeros(6)),
-                (ca.sum1(self.alpha) - 1.0, np.zeros(1), np.zeros(1)),
-                (self.alpha - self.l, np.zeros(self.m), np.full(self.m, np.inf)),
-            ]
+            extra = self.slack
+            g_terms.append((ca.mtimes(self.W, self.alpha), np.zeros(6), np.zeros(6)))
+            if self.l_target < 1.0:  # m l <= l_target: beyond it the objective is flat
+                g_terms.append((ca.sum1(self.slack), np.array([1.0 - self.l_target]), np.array([np.inf])))
             objective = -self.m * self.l
-            extra_lb = np.concatenate([np.full(self.m, -1.0), [-1.0]])
-            extra_ub = np.concatenate([np.full(self.m, 1.0), [1.0 / self.m]])
+            extra_lb = np.zeros(self.m)
+            extra_ub = np.full(self.m, 2.0)
         else:
             alphas = ca.SX.sym("alphas", self.m, 12)
             r = ca.SX.sym("r")
@@ -517,40 +612,24 @@ class GraspSynthesis:
             extra_ub = np.concatenate([np.ones(12 * self.m), [1.0]])
         if self.table_height is not None:
             g_terms.append(self._table_term())
-        if not exact:
-            g_terms += self._phalanx_terms()
+        g_terms += self._tip_plane_terms()
+        g_terms += self._finger_gap_terms()
+        witness = self._witness
+        g_terms.append((witness.rows, np.zeros(witness.n_slots), np.full(witness.n_slots, np.inf)))
         g_terms += self._user_constraints
         objective = objective + sum(self._user_costs, ca.SX(0))
         x = ca.vertcat(self.palm_position, self.palm_quaternion, self.q, extra)
-        p = ca.vertcat(self.mu, ca.vec(self._axes))
+        p = ca.vertcat(self.mu, ca.vec(self._axes), witness.params)
         g = ca.vertcat(*[t[0] for t in g_terms])
         lbg = np.concatenate([np.atleast_1d(t[1]) for t in g_terms])
         ubg = np.concatenate([np.atleast_1d(t[2]) for t in g_terms])
         reach = float(self.obj.bounding_radius) + 0.35
         lbx = np.concatenate([np.full(3, -reach), np.full(4, -1.01), self.hand.lower, extra_lb])
         ubx = np.concatenate([np.full(3, reach), np.full(4, 1.01), self.hand.upper, extra_ub])
-        collisions = None
-        if exact:
-            # one SX function for everything but Coal; one callback for all Coal distances
-            from .collision import CollisionConstraints
-
-            n_hand = 7 + hand.n_act
-            collisions = CollisionConstraints(hand, self.obj, x[:n_hand], self._shape_p, self._shape_R,
-                                              cutoff=max(0.02, 2 * self.d_min))
-            self._compiled.setdefault("keepalive", []).append(collisions)  # CasADi does not own Python callbacks
-            core = ca.Function("grasp_core", [x, p], [objective, g])
-            X, P = ca.MX.sym("x", x.shape[0]), ca.MX.sym("p", p.shape[0])
-            objective, g_mx = core(X, P)
-            others = collisions.others
-            g = ca.vertcat(g_mx, collisions.function(X[:n_hand]))
-            lbg = np.concatenate([lbg, self._clearances(others), np.full(len(collisions.pairs), self.self_margin)])
-            ubg = np.concatenate([ubg, np.full(collisions.n_rows, np.inf)])
-            x, p = X, P
         nlp = {"x": x, "p": p, "f": objective, "g": g}
-        solver = ipopt_solver(nlp, name=f"grasp_{phase}{'_exact' if exact else ''}", options=self.ipopt_options,
-                              verbose=self._verbose)
-        compiled = (solver, lbx, ubx, lbg, ubg, collisions)
-        self._compiled[key] = compiled
+        solver = ipopt_solver(nlp, name=f"grasp_{phase}", options=self.ipopt_options, verbose=self._verbose)
+        compiled = (solver, lbx, ubx, lbg, ubg)
+        self._compiled[phase] = compiled
         return compiled
 
     def _l1_scale(self) -> float:
@@ -579,7 +658,7 @@ class GraspSynthesis:
         tips = forward_kinematics(self.hand, self.hand.data(), guess.q, palm_pose=guess.palm_pose).tips
         axes = self._axes_for(self.obj.normal(tips))
         x0 = np.concatenate([guess.palm_pose[:3, 3], _rot_to_quat(guess.palm_pose[:3, :3]), guess.q,
-                             np.full(self.m, 1.0 / self.m), [0.0]])
+                             np.full(self.m, (1.0 - self.l_target) / self.m)])
         return x0, axes
 
     def _unpack(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -628,12 +707,10 @@ class GraspSynthesis:
         n = 7 + self.hand.n_act
         return np.asarray(self._compiled["W_num"](x[:n], self.mu_objective, axes), dtype=float)
 
-    def _make_grasp(self, T: np.ndarray, q: np.ndarray, seed: int, attempt: int, nlp: NLPResult) -> tuple[Grasp, FeasibilityReport]:
-        report = check_grasp(self.hand, self.obj, q, T, d_min=self.d_min, d_pen=self.d_pen,
-                             self_margin=self.self_margin, table_height=self.table_height,
-                             edge_margin=self.edge_margin)
+    def _make_grasp(self, T: np.ndarray, q: np.ndarray, seed: int, attempt: int, nlp: NLPResult,
+                    report: FeasibilityReport) -> Grasp:
         contacts = ContactSet(report.contact_points, report.contact_normals)
-        grasp = Grasp(
+        return Grasp(
             contacts,
             hand=self.hand.name,
             q=q,
@@ -654,7 +731,6 @@ class GraspSynthesis:
             meta={"stand_in": bool(getattr(self.obj, "stand_in", False))},
             id=f"{self.hand.name}/{self.obj.id}/{self.objective}/seed-{seed}",
         )
-        return grasp, report
 
     def solve(self, seed: int = 0, max_attempts: int = 10, time_limit: float | None = None, verbose: bool = False) -> SynthesisResult:
         """Sample initial conditions and solve until a grasp passes every independent check.
@@ -686,7 +762,6 @@ class GraspSynthesis:
         iterations = 0
         try:
             self._compile("min_weight")
-            self._compile("min_weight", exact=True)
             if self.objective == "risk_l1":
                 self._compile("l1")
         except Exception as exc:  # a problem that cannot be built is an error status, not a traceback
@@ -701,17 +776,17 @@ class GraspSynthesis:
             guess = sample_initial(self.hand, self.obj, rng, self.sampler)
             x0, axes = self._initial_x(guess)
             p = np.concatenate([[self.mu_objective], axes.ravel(order="F")])
-            nlp = self._run_attempt(x0, p, "min_weight")
+            nlp, report = self._run_attempt(x0, p, "min_weight")
             iterations += nlp.iterations
             x = nlp.x
             if self.objective == "risk_l1" and nlp.status != "error":
-                nlp_l1 = self._run_attempt(self._l1_warm_start(x, axes), p, "l1")
+                nlp_l1, report_l1 = self._run_attempt(self._l1_warm_start(x, axes), p, "l1")
                 iterations += nlp_l1.iterations
                 if nlp_l1.status != "error":
-                    nlp, x = nlp_l1, nlp_l1.x
+                    nlp, x, report = nlp_l1, nlp_l1.x, report_l1
             T, q = self._unpack(x)
             q = np.clip(q, self.hand.lower, self.hand.upper)
-            grasp, report = self._make_grasp(T, q, seed, attempt, nlp)
+            grasp = self._make_grasp(T, q, seed, attempt, nlp, report)
             cert = None
             failed = list(report.failed)
             if not failed:
