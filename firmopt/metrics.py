@@ -195,7 +195,7 @@ def mu_star(
         return math.inf
 
     def f(m: float) -> float:
-        r = min_weight(B.W(m), lp)
+        r = min_weight(B.W(m), lp, refine=False)  # only the sign matters here
         if r.status == "infeasible":
             return -1.0  # outside the affine hull: certainly not closed
         if r.status == "failed":  # no LP engine answered: the signed radius decides the sign

@@ -143,12 +143,13 @@ def _weights_and_scalar(W: np.ndarray, column: np.ndarray) -> tuple[np.ndarray, 
     return q, A, b
 
 
-def min_weight(W: np.ndarray, solver: str = "highs", fallback: bool = True) -> MinWeightResult:
+def min_weight(W: np.ndarray, solver: str = "highs", fallback: bool = True, refine: bool = True) -> MinWeightResult:
     """FRoGGeR's min-weight LP ``l_star = max l  s.t.  W a = 0, 1'a = 1, a >= l``.
 
-    If the back end fails, or its value is within ``NEAR_ZERO`` of 0 (where the sign decides force
-    closure; DAQP has been seen to stop at 9e-11 for a true 7.5e-8), HiGHS answers instead
-    (``solver`` then reads ``"<name>->highs"``) unless ``fallback=False``.
+    If the back end fails (``fallback``), or its value is within ``NEAR_ZERO`` of 0 (``refine``;
+    DAQP's proximal iterations shrink tiny values: 1e-11 for a true 2.5e-8, the sign kept), HiGHS
+    answers instead (``solver`` then reads ``"<name>->highs"``). Root finding on the sign only
+    (``mu_star``) turns ``refine`` off: it costs a simplex solve per step near the root.
 
     Positive iff the origin is a strictly positive combination of every generator (the relative
     interior of the hull); negative when the origin is outside the hull; ``-inf`` when it is outside
@@ -164,12 +165,12 @@ def min_weight(W: np.ndarray, solver: str = "highs", fallback: bool = True) -> M
         a = sol.x[:m]
         residual = max(float(np.max(np.abs(W @ a))), abs(float(a.sum()) - 1.0))
         value = float(min(sol.x[-1], a.min()))
-        if sol.found and residual <= 1e-8 and (abs(value) > NEAR_ZERO or solver == "highs" or not fallback):
+        if sol.found and residual <= 1e-8 and (abs(value) > NEAR_ZERO or solver == "highs" or not refine):
             return MinWeightResult(value, a, "optimal", residual, name)
     if solver != "highs" and fallback:
         # a back end that fails on a (degenerate) instance, or answers so close to 0 that the sign
         # (force closure) hinges on its stopping rule: the exact simplex answers instead
-        alt = min_weight(W, "highs", fallback=False)
+        alt = min_weight(W, "highs", fallback=False, refine=False)
         if alt.status != "failed":
             return MinWeightResult(alt.value, alt.weights, alt.status, alt.residual, f"{name}->highs")
     # Distinguish a genuinely infeasible LP (origin outside the affine hull) from a solver failure.

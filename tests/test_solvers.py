@@ -193,7 +193,7 @@ def _min_weight_params():
 @pytest.mark.parametrize("name, solver, fallback", _min_weight_params())
 def test_min_weight(name, solver, fallback):
     c = CASES[name]
-    r = min_weight(c.W, solver, fallback=fallback)
+    r = min_weight(c.W, solver, fallback=fallback, refine=fallback)
     assert r.solver.split("->")[0] == solver
     if r.status == "optimal":
         assert r.value == pytest.approx(c.l_star, abs=1e-7), (r.value, c.l_star)
