@@ -7,15 +7,14 @@ the unit normal ``n`` between the witness points. Around that configuration the 
     hand-object    n . p(x) - s(x, n) - n . w_obj                          (n fixed in the object frame)
     shapes i, j    n . (p_j(x) - p_i(x)) - s_i(x, n) - s_j(x, n)           (n fixed in the palm frame)
 
-with ``p`` a shape's origin and ``s(x, n) = sum_a h_a |n . R(x) e_a| + r`` its support half-width
-along ``n``, every primitive written as a rounded box (half extents ``h``, rounding ``r``: a box
-``(h, 0)``, a sphere ``(0, r)``, a capsule ``((0, 0, L/2), r)``, a cylinder its circumscribed
-box). At the point of linearization the gap equals Coal's distance (for convex pairs the witness
+with ``p`` a shape's origin and ``s(x, n)`` its support half-width along ``n`` (the shape as a
+rounded box, :mod:`problems.support`). At the point of linearization the gap equals Coal's distance (for convex pairs the witness
 direction is a separating axis achieving it); away from it, it never exceeds the distance of
 two shapes (any axis gives a lower bound) and of a shape and a convex object piece (it stays
 behind the tangent plane), so a row that holds cannot hide a collision it was built for: unlike
-a witness *point* kept outside, a box cannot tip another corner in. ``|.|`` is smoothed as
-``sqrt(u^2 + eps^2)`` (``SUPPORT_EPS``) with the offset corrected at the point of linearization.
+a witness *point* kept outside, a box cannot tip another corner in (measured on Allegro: rounds
+with witness points needed 3-5 re-solves for a distal box, these 1-2). The smoothing of the
+support widths is compensated in the offset at the point of linearization.
 
 The rows are *slots*: a few SX rows whose shapes (one-hot selections) and witness data are NLP
 parameters, so one compiled program serves every round and every attempt and no callback runs
@@ -32,43 +31,12 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-__all__ = ["WitnessSlots", "SlotAssignment", "rounded_box", "support_width", "ACTIVATION", "SUPPORT_EPS"]
+from .support import rounded_box, support_width, support_width_numeric
+
+__all__ = ["ACTIVATION", "SlotAssignment", "WitnessSlots"]
 
 #: Shapes/pairs within this distance (m) of their clearance get a slot.
 ACTIVATION = 0.004
-#: Smoothing of ``|u|`` in the support half-widths (``sqrt(u^2 + eps^2)``).
-SUPPORT_EPS = 0.02
-
-
-def rounded_box(kind: str, size) -> tuple[np.ndarray, float]:
-    """A primitive as a rounded box: half extents ``h`` (3,) and rounding radius ``r`` (m).
-
-    Exact for boxes, spheres and capsules (axis z, ``size = (r, length)``); a cylinder becomes its
-    circumscribed box (its support is over-estimated by at most ``(sqrt 2 - 1) r``).
-    """
-    size = [float(v) for v in size]
-    if kind == "box":
-        return np.asarray(size) / 2.0, 0.0
-    if kind == "sphere":
-        return np.zeros(3), size[0]
-    if kind == "capsule":
-        return np.array([0.0, 0.0, size[1] / 2.0]), size[0]
-    if kind == "cylinder":
-        return np.array([size[0], size[0], size[1] / 2.0]), 0.0
-    raise ValueError(f"kind must be box, sphere, capsule or cylinder, got {kind!r}")
-
-
-def support_width(R, axis, h, r):
-    """SX support half-width ``sum_a h_a |axis . R e_a| + r`` of a rounded box (rotation ``R``),
-    ``|.|`` smoothed as ``sqrt(u^2 + SUPPORT_EPS^2)`` (never below the exact width)."""
-    u = ca.mtimes(R.T, axis)
-    return ca.dot(ca.DM(h) if isinstance(h, np.ndarray) else h, ca.sqrt(u * u + SUPPORT_EPS**2)) + r
-
-
-def _support(h, r, R, n, smooth: bool):
-    """Support half-width ``sum_a h_a |n . R e_a| + r`` (numeric; ``smooth`` as in the rows)."""
-    u = R.T @ n
-    return float(h @ (np.sqrt(u * u + SUPPORT_EPS**2) if smooth else np.abs(u)) + r)
 
 
 @dataclass(frozen=True)
@@ -186,7 +154,7 @@ class WitnessSlots:
                                    () if previous is None else previous.objects)
             for slot, r in enumerate(objects):
                 k, axis = self.others[r], qo.normals[r]  # from the object into the shape
-                gap = axis @ P[k] - _support(self.half[k], self.rounding[k], R[k], axis, True)
+                gap = axis @ P[k] - support_width_numeric(R[k], axis, self.half[k], self.rounding[k])
                 v = np.zeros(self._object_size)
                 v[k] = 1.0
                 v[n:] = np.concatenate([axis, self.half[k], [self.rounding[k], gap - qo.distance[r] + self.clearances[r]]])
@@ -200,8 +168,8 @@ class WitnessSlots:
                 i, j = self.pairs[r]
                 axis = palm_rotation.T @ qs.normals[r]  # from shape i towards shape j, palm frame
                 Ri, Rj = palm_rotation.T @ R[i], palm_rotation.T @ R[j]
-                gap = (qs.normals[r] @ (P[j] - P[i]) - _support(self.half[i], self.rounding[i], Ri, axis, True)
-                       - _support(self.half[j], self.rounding[j], Rj, axis, True))
+                gap = (qs.normals[r] @ (P[j] - P[i]) - support_width_numeric(Ri, axis, self.half[i], self.rounding[i])
+                       - support_width_numeric(Rj, axis, self.half[j], self.rounding[j]))
                 v = np.zeros(self._pair_size)
                 v[i], v[n + j] = 1.0, 1.0
                 v[2 * n:] = np.concatenate([axis, self.half[i], [self.rounding[i]], self.half[j], [self.rounding[j]],

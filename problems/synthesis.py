@@ -2,9 +2,10 @@
 
 The paper's problem ``prob:rsrgs``: find a palm pose and joint angles whose fingertips touch the
 object and whose grasp keeps force closure in the adverse tail of the friction prior. As in
-FRoGGeR, force closure enters the NLP through the *lifted* min-weight LP: the weights ``alpha``
-and the min weight ``l`` are decision variables with ``W(mu) alpha = 0``, ``1'alpha = 1``,
-``alpha >= l``, and ``l`` is maximized. The objectives (chosen by name):
+FRoGGeR, force closure enters the NLP through the *lifted* min-weight LP ``W(mu) alpha = 0``,
+``1'alpha = 1``, ``alpha >= l``, maximize ``l``, here in slack form: ``alpha = l + slack`` with
+``slack >= 0`` and ``l = (1 - 1'slack) / m`` (the form with ``alpha >= l`` rows is degenerate
+where ``l`` saturates). The objectives (chosen by name):
 
 ``"min_weight"``
     FRoGGeR's ``l_star`` at ``mu_nom`` (the baseline).
@@ -17,14 +18,26 @@ and the min weight ``l`` are decision variables with ``W(mu) alpha = 0``, ``1'al
     saturates at ``1/m`` because the normals balance). Solved after a ``risk_min_weight`` phase
     that makes the grasp force-closed, warm-started from ray-shooting LPs.
 
+Both min-weight objectives reward ``m l`` up to ``l_target`` (default 0.7): every grasp whose
+normals balance reaches ``l = 1/m``, and pushing there drives all m weights to one value for
+little change of the grasp (measured: 7x the iterations).
+
 Decision variables: the palm position (3) and a quaternion (4, unit norm as a constraint: a
-well-posed, singularity-free parameterization of SO(3)), the actuated joint angles, the weights.
-Contacts: every fingertip contact sphere on the object (signed distance of its centre = radius,
-down to ``d_pen`` of penetration), the contact normal from the SDF gradient, the contact point
-the projection of the centre. Collision: Coal signed distances between the hand's other shapes
-and the object (``>= d_min``; ``>= 0`` for shapes on a fingertip's link) and between the hand's
-self-collision pairs, exact Jacobians from witness points; an optional table plane. Every
-expression is built once per problem and compiled; solving again only changes the numbers.
+well-posed, singularity-free parameterization of SO(3)), the actuated joint angles, the fingertip
+sphere centres (lifted, ``== `` the kinematics; for a mesh also the SDF values and gradients
+there) and the weights. Contacts: every fingertip contact sphere on the object (signed distance
+of its centre = radius, down to ``d_pen`` of penetration), the contact normal from the SDF
+gradient, the contact point the projection of the centre. Collisions, in two layers:
+
+* smooth stand-ins inside the program (:mod:`problems.standins`): the fingertip links behind the
+  contacts' tangent planes, neighbouring fingers apart, the object in front of the palm;
+* then the independent Coal check (:mod:`problems.checks`); while only collisions fail, rounds of
+  re-solves with Coal's distances linearized at the witness points as a few parameter-driven
+  rows (:mod:`problems.collision`), no callback inside Ipopt.
+
+An optional table plane. Every expression is built once per problem and compiled
+(:meth:`GraspSynthesis.build`); solving again only changes the numbers. Measured costs and the
+benchmark: ``python -m firmopt.studies.bench_synthesis``.
 
 Users add their own terms before :meth:`GraspSynthesis.solve`, CasADi ``Opti`` style::
 
@@ -51,25 +64,26 @@ from firmopt.solvers.ipopt_ import NLPResult, ipopt_solver, solve_nlp
 from firmopt.wrench import ContactSet, check_mu
 
 from .checks import FeasibilityReport, check_grasp
-from .collision import WitnessSlots, rounded_box, support_width
+from .collision import WitnessSlots
+from .standins import finger_gap_rows, palm_plane_rows, tip_plane_rows
 from .samplers import SamplerConfig, sample_initial, sampler_for
 
 __all__ = ["GraspSynthesis", "SynthesisResult", "AttemptRecord", "OBJECTIVES", "STATUSES"]
 
 OBJECTIVES = ("min_weight", "risk_min_weight", "risk_l1")
 
-#: Temperature (m) of the soft minimum/maximum in the finger-gap rows.
-GAP_TAU = 1e-3
-
 #: Default ``l_target``: the min-weight objectives reward ``m l`` up to this level only. ``l`` saturates
 #: at ``1/m`` on every grasp whose normals balance, so pushing the last 30% makes Ipopt drive all m
-#: weights to equality (a degenerate vertex) for little change of the grasp; measured on
-#: Allegro/cylinder (12 seeds): median 226 -> 32 Ipopt iterations.
+#: weights to one value for little change of the grasp; measured on Allegro/cylinder (12 seeds,
+#: slack form): median 226 -> 32 Ipopt iterations.
 L_TARGET = 0.7
 
-#: Re-solves with Coal-linearized collision rows after the first solve (see ``_run_attempt``) and the
+#: Re-solves with Coal-linearized collision rows after the first solve (see ``_run_attempt``), their
+#: Ipopt iteration cap (one that has not converged by then rarely does: resample instead; measured
+#: on Allegro and Shadow, big cans and the mustard bottle: 300 -> 80 cut the median by 0-20%) and the
 #: number of rows (slots) for hand-object and self-collision constraints.
 COLLISION_ROUNDS = 4
+ROUND_MAX_ITER = 80
 OBJECT_SLOTS = 6
 PAIR_SLOTS = 6
 
@@ -86,13 +100,15 @@ SYNTHESIS_IPOPT_OPTIONS = {
     "acceptable_tol": 1e-2,
     "acceptable_iter": 1,
     "acceptable_constr_viol_tol": 5e-5,
+    "max_iter": 150,
 }
 STATUSES = ("converged", "infeasible", "budget_exhausted", "error")
 
 
 @dataclass(frozen=True)
 class AttemptRecord:
-    """One sampled initial condition and what became of it."""
+    """One sampled initial condition and what became of it (``rounds``: re-solves with
+    Coal-linearized collision rows; ``wall_time``: its Ipopt solves)."""
 
     attempt: int
     nlp_status: str
@@ -100,6 +116,7 @@ class AttemptRecord:
     wall_time: float
     accepted: bool
     failed_checks: tuple[str, ...] = ()
+    rounds: int = 0
 
 
 @dataclass(frozen=True)
@@ -121,10 +138,15 @@ class SynthesisResult:
     iterations : int
         Ipopt iterations over all attempts.
     wall_time : float
-        Seconds, all attempts included.
+        Seconds over all attempts (sampling, Ipopt, checks, the certificate), without the one-off
+        compilation of the programs (``build_time``).
     log : tuple of AttemptRecord
     seed : int
     message : str
+    build_time : float
+        Seconds this call spent compiling (0 once the problem is built, see :meth:`GraspSynthesis.build`).
+    certify_time : float
+        Seconds of ``wall_time`` spent in the certificate.
     """
 
     status: str
@@ -137,6 +159,8 @@ class SynthesisResult:
     log: tuple[AttemptRecord, ...]
     seed: int
     message: str = ""
+    build_time: float = 0.0
+    certify_time: float = 0.0
 
     @property
     def success(self) -> bool:
@@ -356,20 +380,39 @@ class GraspSynthesis:
         tips = ca.mtimes(R, tips0) + ca.repmat(t, 1, n_tips)
         shape_p = ca.mtimes(R, palm_p) + ca.repmat(t, 1, palm_p.shape[1])
         shape_R = ca.mtimes(R, palm_R)
+        #: fingertip sphere centres by forward kinematics (3 x n_tips) and as decision variables
+        #: ``tip_positions`` (``== tips`` is a constraint): the object's SDF and everything built on it
+        #: (contacts, normals, wrenches) read the lifted centres. When the SDF is a call node (a mesh's
+        #: B-spline), its values and gradients at them are lifted too (``tip_sdf``, ``tip_gradients``
+        #: with equality rows): CasADi's SX Jacobian then differentiates the call nodes in 3 directions
+        #: each instead of once per column colour of every row that uses a normal. Measured on the
+        #: tennis-ball mesh: 4.9 ms -> 0.7 ms per constraint Jacobian.
         self.tips = tips
+        self.tip_positions = ca.SX.sym("tip_positions", 3, n_tips)
         sdf = self.obj.casadi_sdf(self.sdf_backend)
         self._sdf = sdf
         p_sym = ca.MX.sym("p", 3) if sdf.is_a("MXFunction") else ca.SX.sym("p", 3)
-        sdf_grad = ca.Function("sdf_grad", [p_sym], [sdf(p_sym), ca.gradient(sdf(p_sym), p_sym)])
+        self._sdf_grad = ca.Function("sdf_grad", [p_sym], [sdf(p_sym), ca.gradient(sdf(p_sym), p_sym)])
         d, g = [], []
         for i in range(n_tips):
-            di, gi = sdf_grad(tips[:, i])
+            di, gi = self._sdf_grad(self.tip_positions[:, i])
             d.append(di)
             g.append(gi)
-        self.tip_sdf = ca.vertcat(*d)
-        W, points, normals = _wrench_function(n_tips, self.n_edges)(tips, self.tip_sdf, ca.horzcat(*g), self.mu, self._axes)
+        d, g = ca.vertcat(*d), ca.horzcat(*g)
+        lifted = [ca.vec(self.tip_positions)]
+        self._sdf_rows = []
+        if not sdf.is_a("SXFunction"):
+            values, gradients = ca.SX.sym("tip_sdf", n_tips), ca.SX.sym("tip_gradients", 3, n_tips)
+            self._sdf_rows = [ca.vertcat(values - d, ca.vec(gradients - g))]
+            d, g = values, gradients
+            lifted += [values, ca.vec(gradients)]
+        self.tip_sdf, self.tip_gradients = d, g
+        W, points, normals = _wrench_function(n_tips, self.n_edges)(self.tip_positions, d, g, self.mu, self._axes)
         #: contact points (3 x n_tips), inward normals, primitive wrenches (6 x m) at ``mu``
         self.contact_points, self.normals, self.W = points, normals, W
+        #: the decision variables before the weights: palm position, quaternion, q, the lifted ones
+        self._hand_x = ca.vertcat(self.palm_position, self.palm_quaternion, self.q, *lifted)
+        self._n_lifted = self._hand_x.shape[0] - 7 - hand.n_act
         self._shape_p, self._shape_R = shape_p, shape_R
         self._palm_shape_p, self._palm_shape_R = palm_p, palm_R
         #: Coal-linearized collision rows (parameters refreshed between rounds, see ``_run_attempt``)
@@ -382,7 +425,7 @@ class GraspSynthesis:
     def variables(self) -> dict[str, ca.SX]:
         """The decision variables by name (``alpha`` and ``l`` are expressions of ``slack``)."""
         return {"palm_position": self.palm_position, "palm_quaternion": self.palm_quaternion, "q": self.q,
-                "slack": self.slack}
+                "tip_positions": self.tip_positions, "slack": self.slack}
 
     def subject_to(self, expr: ca.SX, lower: Any = None, upper: Any = None) -> None:
         """Add a constraint on the problem's symbols: a CasADi relation (``a <= b``, ``a >= b``,
@@ -422,27 +465,25 @@ class GraspSynthesis:
         self._compiled.clear()
 
     # ------------------------------------------------------------------ compilation
-    def _run_attempt(self, x0: np.ndarray, p: np.ndarray, phase: str) -> tuple[NLPResult, FeasibilityReport]:
+    def _run_attempt(self, x0: np.ndarray, p: np.ndarray, phase: str) -> tuple[NLPResult, FeasibilityReport, int]:
         """Solve from ``x0``; while only collisions fail the independent check, linearize the
         collision rows at Coal's witness points there (:class:`WitnessSlots`) and re-solve from the
-        last solution, at most ``COLLISION_ROUNDS`` times. Returns the last solution and its check."""
+        last solution, at most ``COLLISION_ROUNDS`` times. Returns the last solution (iterations
+        and time summed over the solves), its check and the number of re-solves."""
         solver, lbx, ubx, lbg, ubg = self._compile(phase)
-        witness = self._witness
-        slots = witness.empty()
-        nlp = solve_nlp(solver, x0, np.concatenate([p, slots.values]), lbx, ubx, lbg, ubg)
-        iterations, wall = nlp.iterations, nlp.wall_time
-        for round_ in range(COLLISION_ROUNDS + 1):
-            report = self._check(nlp.x)
-            collisions = [f for f in report.failed if "collision" in f]
-            if nlp.status == "error" or not collisions or len(collisions) < len(report.failed) or round_ == COLLISION_ROUNDS:
-                break
-            slots = witness.assign(report.placements, quat_rotation(nlp.x[3:7]), slots)
+        nlp = solve_nlp(solver, x0, p, lbx, ubx, lbg, ubg)
+        iterations, wall, rounds, slots = nlp.iterations, nlp.wall_time, 0, None
+        report = self._check(nlp.x)
+        while rounds < COLLISION_ROUNDS and nlp.status != "error" and report.failed \
+                and all("collision" in f for f in report.failed):
+            slots = self._witness.assign(report.placements, quat_rotation(nlp.x[3:7]), slots)
+            solver, lbx, ubx, lbg, ubg = self._compile(phase, slots=True)
             again = solve_nlp(solver, nlp.x, np.concatenate([p, slots.values]), lbx, ubx, lbg, ubg)
-            iterations, wall = iterations + again.iterations, wall + again.wall_time
+            rounds, iterations, wall = rounds + 1, iterations + again.iterations, wall + again.wall_time
             if again.status == "error":
                 break
-            nlp = again
-        return NLPResult(nlp.x, nlp.f, nlp.g, nlp.status, nlp.return_status, iterations, wall), report
+            nlp, report = again, self._check(again.x)
+        return NLPResult(nlp.x, nlp.f, nlp.g, nlp.status, nlp.return_status, iterations, wall), report, rounds
 
     def _check(self, x: np.ndarray) -> FeasibilityReport:
         T, q = self._unpack(x)
@@ -459,108 +500,15 @@ class GraspSynthesis:
             else self.d_min for k in others
         ])
 
-    def _tip_plane_terms(self):
-        """The shapes on each fingertip's link stay behind the tangent plane at its contact.
-
-        Row ``n . (p_k - c_i) - s_k(n)`` per such shape ``k`` (``n`` the outward normal at the
-        contact ``c_i``, ``s_k`` its support half-width, :func:`collision.support_width`): smooth,
-        cheap (no object query) and, for a convex object, sufficient for no penetration. Measured
-        on Allegro: the distal box (27.5 mm wide behind a 12 mm sphere) entered the object in most
-        solutions without it; sampling the SDF at its surface points instead cost 3-4x the Ipopt
-        iterations.
-        """
+    def _standin_terms(self):
+        """The smooth collision stand-ins of :mod:`problems.standins` with their clearances."""
         hand = self.hand
-        rows = []
-        for i, tip in enumerate(hand.fingertips):
-            joint = hand.model.frames[hand.model.getFrameId(tip.frame)].parentJoint
-            outward = -self.normals[:, i]
-            for k, s in enumerate(hand.collision_shapes):
-                if s.is_fingertip or hand.model.frames[hand.model.getFrameId(s.frame)].parentJoint != joint:
-                    continue
-                h, r = rounded_box(s.kind, s.size)
-                R = self._shape_R[:, 3 * k:3 * k + 3]
-                rows.append(ca.dot(outward, self._shape_p[:, k] - self.contact_points[:, i]) - support_width(R, outward, h, r))
-        if not rows:
-            return []
-        return [(ca.vertcat(*rows), np.zeros(len(rows)), np.full(len(rows), np.inf))]
-
-    def _finger_gap_terms(self):
-        """Neighbouring fingers stay apart along their flexion axes (smooth, no Coal query).
-
-        For each pair of adjacent non-thumb fingers (ordered across the palm at ``q_open``), the
-        axis ``a`` is the normalized sum of the two fingers' distal flexion axes (the axis of each
-        finger's last joint, signed to point from the first finger to the second); the row is the
-        gap between the fingers' shapes projected on ``a`` (a soft minimum and maximum of
-        ``a . p_k -+ s_k(a)``, temperature ``GAP_TAU``): a separating-axis bound, so a row that holds
-        keeps the two fingers apart. Measured on Allegro/cylinder: most fast solutions crossed the
-        middle finger into a neighbour without it.
-        """
-        fingers = self._finger_shapes()
-        pairs = self._adjacent_fingers(fingers)
-        if not pairs:
-            return []
-        rows = []
-        for f, g, axis_f, axis_g in pairs:
-            axis = axis_f + axis_g
-            axis = axis / ca.sqrt(ca.sumsqr(axis))
-            lows, highs = [], []
-            for k in fingers[g]:
-                h, r = rounded_box(self.hand.collision_shapes[k].kind, self.hand.collision_shapes[k].size)
-                lows.append(ca.dot(axis, self._palm_shape_p[:, k]) - support_width(self._palm_shape_R[:, 3 * k:3 * k + 3], axis, h, r))
-            for k in fingers[f]:
-                h, r = rounded_box(self.hand.collision_shapes[k].kind, self.hand.collision_shapes[k].size)
-                highs.append(ca.dot(axis, self._palm_shape_p[:, k]) + support_width(self._palm_shape_R[:, 3 * k:3 * k + 3], axis, h, r))
-            rows.append(-GAP_TAU * ca.logsumexp(-ca.vertcat(*lows) / GAP_TAU) - GAP_TAU * ca.logsumexp(ca.vertcat(*highs) / GAP_TAU))
-        return [(ca.vertcat(*rows), np.full(len(rows), self.self_margin), np.full(len(rows), np.inf))]
-
-    def _finger_shapes(self) -> list[list[int]]:
-        """Per fingertip, the collision shapes on its own chain (after the joints fingers share)."""
-        model = self.hand.model
-
-        def chain(frame):
-            j, joints = model.frames[model.getFrameId(frame)].parentJoint, set()
-            while j > 0:
-                joints.add(j)
-                j = model.parents[j]
-            return joints
-
-        tips = [chain(t.frame) for t in self.hand.fingertips]
-        shared = set.intersection(*tips) if tips else set()
-        return [[k for k, s in enumerate(self.hand.collision_shapes) if chain(s.frame) and chain(s.frame) - shared
-                 and chain(s.frame) <= tips[f]] for f in range(len(tips))]
-
-    def _adjacent_fingers(self, fingers):
-        """``(f, g, axis_f, axis_g)`` for neighbouring non-thumb fingers: SX flexion axes (palm
-        frame) of each finger's last joint, signed from f towards g at ``q_open``."""
-        from firmopt.robots import forward_kinematics
-        from firmopt.robots.casadi_fk import _joint_axis
-
-        hand, model = self.hand, self.hand.model
-        P = forward_kinematics(hand, hand.data(), hand.q_open)  # palm frame
-        candidates = [f for f, t in enumerate(hand.fingertips) if t.name != "thumb" and fingers[f]]
-        if len(candidates) < 2:
-            return []
-        axes, numeric = {}, {}
-        for f in candidates:
-            tip = hand.fingertips[f]
-            frame = model.frames[model.getFrameId(tip.frame)]
-            joint = frame.parentJoint
-            kind, local = _joint_axis(model.joints[joint])
-            if kind != "R":
-                return []
-            k = hand.fingertip_shape_indices[f]  # the tip sphere's frame rides on that joint
-            shape = hand.collision_shapes[k]
-            in_shape = (frame.placement * shape.placement).rotation.T @ local
-            axes[f] = ca.mtimes(self._palm_shape_R[:, 3 * k:3 * k + 3], ca.DM(in_shape))
-            numeric[f] = P.shape_rotations[k] @ in_shape
-        centres = {f: P.shape_positions[fingers[f]].mean(axis=0) for f in candidates}
-        lateral = sum(numeric[f] * np.sign(numeric[f] @ numeric[candidates[0]]) for f in candidates)
-        order = sorted(candidates, key=lambda f: centres[f] @ lateral)
-        out = []
-        for f, g in zip(order[:-1], order[1:]):
-            d = centres[g] - centres[f]
-            out.append((f, g, float(np.sign(numeric[f] @ d)) * axes[f], float(np.sign(numeric[g] @ d)) * axes[g]))
-        return out
+        terms = [
+            (tip_plane_rows(hand, self._shape_p, self._shape_R, self.contact_points, -self.normals), 0.0),
+            (finger_gap_rows(hand, self._palm_shape_p, self._palm_shape_R), self.self_margin),
+            (palm_plane_rows(hand, self.obj, self._shape_p, self._shape_R, self.palm_rotation[:, 2]), self.d_min),
+        ]
+        return [(rows, np.full(rows.shape[0], low), np.full(rows.shape[0], np.inf)) for rows, low in terms if rows.shape[0]]
 
     def _table_term(self):
         hand = self.hand
@@ -580,15 +528,19 @@ class GraspSynthesis:
         e = ca.vertcat(*lows)
         return e, np.full(e.shape[0], self.table_height), np.full(e.shape[0], np.inf)
 
-    def _compile(self, phase: str):
+    def _compile(self, phase: str, slots: bool = False):
         """Build (once) the NLP of a phase: ``"min_weight"`` (l_star at the objective's friction) or
-        ``"l1"`` (the inscribed L1 ball). Parameters: the friction, the tangent reference axes and
-        the collision rows' witness data."""
-        if phase in self._compiled:
-            return self._compiled[phase]
+        ``"l1"`` (the inscribed L1 ball); ``slots`` adds the Coal-linearized collision rows
+        (:class:`WitnessSlots`, for the re-solves; they cost the first solve ~2x per iteration).
+        Parameters: the friction, the tangent reference axes (and the slots' witness data)."""
+        key = (phase, slots)
+        if key in self._compiled:
+            return self._compiled[key]
         hand, n_tips = self.hand, self.hand.n_tips
         g_terms = [
             (ca.sumsqr(self.palm_quaternion) - 1.0, np.zeros(1), np.zeros(1)),
+            (ca.vertcat(ca.vec(self.tip_positions - self.tips), *self._sdf_rows), np.zeros(self._n_lifted),
+             np.zeros(self._n_lifted)),
             (self.tip_sdf - ca.DM([t.radius for t in hand.fingertips]), np.full(n_tips, -self.d_pen), np.zeros(n_tips)),
         ]
         if phase == "min_weight":
@@ -612,24 +564,30 @@ class GraspSynthesis:
             extra_ub = np.concatenate([np.ones(12 * self.m), [1.0]])
         if self.table_height is not None:
             g_terms.append(self._table_term())
-        g_terms += self._tip_plane_terms()
-        g_terms += self._finger_gap_terms()
+        g_terms += self._standin_terms()
         witness = self._witness
-        g_terms.append((witness.rows, np.zeros(witness.n_slots), np.full(witness.n_slots, np.inf)))
+        if slots:
+            g_terms.append((witness.rows, np.zeros(witness.n_slots), np.full(witness.n_slots, np.inf)))
         g_terms += self._user_constraints
         objective = objective + sum(self._user_costs, ca.SX(0))
-        x = ca.vertcat(self.palm_position, self.palm_quaternion, self.q, extra)
-        p = ca.vertcat(self.mu, ca.vec(self._axes), witness.params)
+        x = ca.vertcat(self._hand_x, extra)
+        p = ca.vertcat(self.mu, ca.vec(self._axes), witness.params) if slots else ca.vertcat(self.mu, ca.vec(self._axes))
         g = ca.vertcat(*[t[0] for t in g_terms])
         lbg = np.concatenate([np.atleast_1d(t[1]) for t in g_terms])
         ubg = np.concatenate([np.atleast_1d(t[2]) for t in g_terms])
         reach = float(self.obj.bounding_radius) + 0.35
-        lbx = np.concatenate([np.full(3, -reach), np.full(4, -1.01), self.hand.lower, extra_lb])
-        ubx = np.concatenate([np.full(3, reach), np.full(4, 1.01), self.hand.upper, extra_ub])
+        lifted = np.full(self._n_lifted, reach)
+        lifted[4 * n_tips:] = 2.0  # SDF gradients (unit vectors up to the B-spline's error)
+        lbx = np.concatenate([np.full(3, -reach), np.full(4, -1.01), self.hand.lower, -lifted, extra_lb])
+        ubx = np.concatenate([np.full(3, reach), np.full(4, 1.01), self.hand.upper, lifted, extra_ub])
         nlp = {"x": x, "p": p, "f": objective, "g": g}
-        solver = ipopt_solver(nlp, name=f"grasp_{phase}", options=self.ipopt_options, verbose=self._verbose)
+        options = dict(self.ipopt_options)
+        if slots:  # a re-solve that has not converged by then rarely does: resample instead
+            options["max_iter"] = min(int(options.get("max_iter", ROUND_MAX_ITER)), ROUND_MAX_ITER)
+        solver = ipopt_solver(nlp, name=f"grasp_{phase}{'_slots' if slots else ''}", options=options,
+                              verbose=self._verbose)
         compiled = (solver, lbx, ubx, lbg, ubg)
-        self._compiled[phase] = compiled
+        self._compiled[key] = compiled
         return compiled
 
     def _l1_scale(self) -> float:
@@ -657,7 +615,11 @@ class GraspSynthesis:
 
         tips = forward_kinematics(self.hand, self.hand.data(), guess.q, palm_pose=guess.palm_pose).tips
         axes = self._axes_for(self.obj.normal(tips))
-        x0 = np.concatenate([guess.palm_pose[:3, 3], _rot_to_quat(guess.palm_pose[:3, :3]), guess.q,
+        lifted = [tips.ravel()]
+        if self._n_lifted > tips.size:  # the SDF's values and gradients there
+            values = [self._sdf_grad(c) for c in tips]
+            lifted += [np.array([float(v) for v, _ in values]), np.concatenate([np.asarray(g).ravel() for _, g in values])]
+        x0 = np.concatenate([guess.palm_pose[:3, 3], _rot_to_quat(guess.palm_pose[:3, :3]), guess.q, *lifted,
                              np.full(self.m, (1.0 - self.l_target) / self.m)])
         return x0, axes
 
@@ -690,7 +652,7 @@ class GraspSynthesis:
                 alphas[:, k] = lam * sol_w + (1 - lam) * a0
             else:
                 alphas[:, k] = a0
-        n = 7 + self.hand.n_act
+        n = self._hand_x.shape[0]
         return np.concatenate([x_mw[:n], alphas.ravel(order="F"), [r0]])
 
     @staticmethod
@@ -702,9 +664,8 @@ class GraspSynthesis:
 
     def _numeric_W(self, x: np.ndarray, axes: np.ndarray) -> np.ndarray:
         if "W_num" not in self._compiled:
-            xs = ca.vertcat(self.palm_position, self.palm_quaternion, self.q)
-            self._compiled["W_num"] = ca.Function("W_num", [xs, self.mu, self._axes], [self.W])
-        n = 7 + self.hand.n_act
+            self._compiled["W_num"] = ca.Function("W_num", [self._hand_x, self.mu, self._axes], [self.W])
+        n = self._hand_x.shape[0]
         return np.asarray(self._compiled["W_num"](x[:n], self.mu_objective, axes), dtype=float)
 
     def _make_grasp(self, T: np.ndarray, q: np.ndarray, seed: int, attempt: int, nlp: NLPResult,
@@ -727,12 +688,24 @@ class GraspSynthesis:
                 "attempt": attempt,
                 "nlp_status": nlp.status,
                 "iterations": nlp.iterations,
+                "nlp_objective": float(nlp.f),
+                "l_target": self.l_target,
             },
             meta={"stand_in": bool(getattr(self.obj, "stand_in", False))},
             id=f"{self.hand.name}/{self.obj.id}/{self.objective}/seed-{seed}",
         )
 
-    def solve(self, seed: int = 0, max_attempts: int = 10, time_limit: float | None = None, verbose: bool = False) -> SynthesisResult:
+    def build(self) -> float:
+        """Compile every program :meth:`solve` uses (once per problem and verbosity; :meth:`solve`
+        calls it, later calls cost nothing). Returns the seconds spent."""
+        t0 = time.perf_counter()
+        for phase in ("min_weight", "l1") if self.objective == "risk_l1" else ("min_weight",):
+            self._compile(phase)
+            self._compile(phase, slots=True)
+        return time.perf_counter() - t0
+
+    def solve(self, seed: int = 0, max_attempts: int = 10, time_limit: float | None = None,
+              verbose: bool = False) -> SynthesisResult:
         """Sample initial conditions and solve until a grasp passes every independent check.
 
         Parameters
@@ -743,7 +716,8 @@ class GraspSynthesis:
         max_attempts : int
             Largest number of sampled initial conditions.
         time_limit : float, optional
-            Wall-clock budget (s) over all attempts (checked between attempts and passed to Ipopt).
+            Wall-clock budget (s) over the attempts, checked between attempts (the one-off
+            compilation does not count).
         verbose : bool
             Print Ipopt's log.
         """
@@ -757,47 +731,49 @@ class GraspSynthesis:
         if verbose != self._verbose:
             self._compiled.clear()
         self._verbose = bool(verbose)
+        try:
+            build_time = self.build()
+        except Exception as exc:  # a problem that cannot be built is an error status, not a traceback
+            return SynthesisResult("error", None, None, None, 0, 0, 0.0, (), seed,
+                                   f"could not build the NLP: {type(exc).__name__}: {exc}")
         t0 = time.perf_counter()
         log: list[AttemptRecord] = []
-        iterations = 0
-        try:
-            self._compile("min_weight")
-            if self.objective == "risk_l1":
-                self._compile("l1")
-        except Exception as exc:  # a problem that cannot be built is an error status, not a traceback
-            return SynthesisResult("error", None, None, None, 0, 0, time.perf_counter() - t0, (), seed,
-                                   f"could not build the NLP: {type(exc).__name__}: {exc}")
+        iterations, certify_time = 0, 0.0
         for attempt in range(int(max_attempts)):
             elapsed = time.perf_counter() - t0
             if time_limit is not None and elapsed >= time_limit:
-                return SynthesisResult("budget_exhausted", None, None, None, attempt, iterations, elapsed,
-                                       tuple(log), seed, f"time limit of {time_limit:g} s reached")
+                return SynthesisResult("budget_exhausted", None, None, None, attempt, iterations, elapsed, tuple(log),
+                                       seed, f"time limit of {time_limit:g} s reached", build_time, certify_time)
             rng = np.random.default_rng([seed, attempt])
             guess = sample_initial(self.hand, self.obj, rng, self.sampler)
             x0, axes = self._initial_x(guess)
             p = np.concatenate([[self.mu_objective], axes.ravel(order="F")])
-            nlp, report = self._run_attempt(x0, p, "min_weight")
+            nlp, report, rounds = self._run_attempt(x0, p, "min_weight")
             iterations += nlp.iterations
-            x = nlp.x
             if self.objective == "risk_l1" and nlp.status != "error":
-                nlp_l1, report_l1 = self._run_attempt(self._l1_warm_start(x, axes), p, "l1")
+                nlp_l1, report_l1, rounds_l1 = self._run_attempt(self._l1_warm_start(nlp.x, axes), p, "l1")
                 iterations += nlp_l1.iterations
                 if nlp_l1.status != "error":
-                    nlp, x, report = nlp_l1, nlp_l1.x, report_l1
-            T, q = self._unpack(x)
+                    nlp, report, rounds = nlp_l1, report_l1, rounds + rounds_l1
+            T, q = self._unpack(nlp.x)
             q = np.clip(q, self.hand.lower, self.hand.upper)
             grasp = self._make_grasp(T, q, seed, attempt, nlp, report)
             cert = None
             failed = list(report.failed)
             if not failed:
+                tc = time.perf_counter()
                 cert = certify(grasp, self.prior, beta=self.beta, mu_nom=self.mu_nom, n_edges=self.n_edges,
                                qp_solver=self.qp_solver, q_beta_method=None)
+                certify_time += time.perf_counter() - tc
                 if not (cert.eps_nom > cert.tol and self.m * cert.l_star >= self.accept_l_star):
-                    failed.append(f"not force-closed at mu_nom (eps_nom {cert.eps_nom:.3g}, m*l_star {self.m * cert.l_star:.3g})")
-            log.append(AttemptRecord(attempt, nlp.status, nlp.iterations, nlp.wall_time, not failed, tuple(failed)))
+                    failed.append(f"not force-closed at mu_nom (eps_nom {cert.eps_nom:.3g}, "
+                                  f"m*l_star {self.m * cert.l_star:.3g})")
+            log.append(AttemptRecord(attempt, nlp.status, nlp.iterations, nlp.wall_time, not failed, tuple(failed),
+                                     rounds))
             if not failed:
                 return SynthesisResult("converged", grasp, cert, report, attempt + 1, iterations,
-                                       time.perf_counter() - t0, tuple(log), seed, "")
+                                       time.perf_counter() - t0, tuple(log), seed, "", build_time, certify_time)
         reasons = sorted({f.split(" (")[0] for rec in log for f in rec.failed_checks})
         return SynthesisResult("infeasible", None, None, None, int(max_attempts), iterations, time.perf_counter() - t0,
-                               tuple(log), seed, f"no attempt passed the checks ({'; '.join(reasons)})")
+                               tuple(log), seed, f"no attempt passed the checks ({'; '.join(reasons)})", build_time,
+                               certify_time)

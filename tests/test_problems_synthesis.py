@@ -114,9 +114,11 @@ def test_risk_objective_is_built_at_v_beta(allegro, cylinder):
     assert risk.mu_objective == pytest.approx(PRIOR.cvar(0.9)) == pytest.approx(0.12)
     assert base.mu_objective == pytest.approx(0.7)
     # the NLP's wrench matrix is W(v_beta): its tangential part scales with the parameter
-    x = ca.vertcat(risk.palm_position, risk.palm_quaternion, risk.q)
+    v = risk.variables
+    x = ca.vertcat(v["palm_position"], v["palm_quaternion"], v["q"], ca.vec(v["tip_positions"]))
     f = ca.Function("W", [x, risk.mu, risk._axes], [risk.W])
-    x0 = np.concatenate([[0, 0, 0.15], [1, 0, 0, 0], allegro.q_open])
+    tips = fo.robots.forward_kinematics(allegro, allegro.data(), allegro.q_open).tips + [0, 0, 0.15]
+    x0 = np.concatenate([[0, 0, 0.15], [1, 0, 0, 0], allegro.q_open, tips.ravel()])
     axes = np.tile(np.array([[1.0], [0.0], [0.0]]), (1, allegro.n_tips))
     W1, W2 = np.asarray(f(x0, 0.12, axes)), np.asarray(f(x0, 0.24, axes))
     W0 = np.asarray(f(x0, 0.0, axes))
