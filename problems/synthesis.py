@@ -65,8 +65,8 @@ from firmopt.wrench import ContactSet, check_mu
 
 from .checks import FeasibilityReport, check_grasp
 from .collision import WitnessSlots
-from .standins import finger_gap_rows, palm_plane_rows, tip_plane_rows
 from .samplers import SamplerConfig, sample_initial, sampler_for
+from .standins import finger_gap_rows, palm_plane_rows, tip_plane_rows
 
 __all__ = ["GraspSynthesis", "SynthesisResult", "AttemptRecord", "OBJECTIVES", "STATUSES"]
 
