@@ -84,6 +84,7 @@ L_TARGET = 0.7
 #: number of rows (slots) for hand-object and self-collision constraints.
 COLLISION_ROUNDS = 4
 ROUND_MAX_ITER = 80
+L1_MAX_ITER = 60
 OBJECT_SLOTS = 6
 PAIR_SLOTS = 6
 
@@ -582,8 +583,9 @@ class GraspSynthesis:
         ubx = np.concatenate([np.full(3, reach), np.full(4, 1.01), self.hand.upper, lifted, extra_ub])
         nlp = {"x": x, "p": p, "f": objective, "g": g}
         options = dict(self.ipopt_options)
-        if slots:  # a re-solve that has not converged by then rarely does: resample instead
-            options["max_iter"] = min(int(options.get("max_iter", ROUND_MAX_ITER)), ROUND_MAX_ITER)
+        cap = ROUND_MAX_ITER if slots else L1_MAX_ITER if phase == "l1" else None
+        if cap is not None:
+            options["max_iter"] = min(int(options.get("max_iter", cap)), cap)
         solver = ipopt_solver(nlp, name=f"grasp_{phase}{'_slots' if slots else ''}", options=options,
                               verbose=self._verbose)
         compiled = (solver, lbx, ubx, lbg, ubg)
@@ -750,11 +752,14 @@ class GraspSynthesis:
             p = np.concatenate([[self.mu_objective], axes.ravel(order="F")])
             nlp, report, rounds = self._run_attempt(x0, p, "min_weight")
             iterations += nlp.iterations
-            if self.objective == "risk_l1" and nlp.status != "error":
+            if self.objective == "risk_l1" and nlp.status != "error" and not report.failed:
+                # enlarge the L1 ball from the feasible min-weight grasp; keep the latter unless the
+                # polished grasp passes the checks too
                 nlp_l1, report_l1, rounds_l1 = self._run_attempt(self._l1_warm_start(nlp.x, axes), p, "l1")
                 iterations += nlp_l1.iterations
-                if nlp_l1.status != "error":
-                    nlp, report, rounds = nlp_l1, report_l1, rounds + rounds_l1
+                rounds += rounds_l1
+                if nlp_l1.status != "error" and not report_l1.failed:
+                    nlp, report = nlp_l1, report_l1
             T, q = self._unpack(nlp.x)
             q = np.clip(q, self.hand.lower, self.hand.upper)
             grasp = self._make_grasp(T, q, seed, attempt, nlp, report)

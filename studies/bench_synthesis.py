@@ -1,14 +1,19 @@
 """Benchmark of grasp synthesis per hand x object: acceptance, time per accepted grasp, quality.
 
 For every hand and object, ``--seeds`` seeds are solved one after the other on one core (the
-problem is built once per pair, as a user would). A seed counts as accepted when it returns a grasp
-within its attempt budget; the time of a seed includes its rejected attempts (resampling). The
-table reports the acceptance rate, the median and IQR of the wall time per accepted grasp, the
-median eps_nom / eps_beta and the certified fraction (eps_beta > 0) under the problem's prior.
+problem is built once per pair, as a user would; the build is timed apart). A seed counts as
+accepted when it returns a grasp within its attempt budget; the time of a seed includes its
+rejected attempts (resampling) and the certificate of the accepted grasp. The table reports per
+hand x object and per hand (``all``): the acceptance rate, the median and IQR of the wall time per
+accepted seed, the median time without the certificate, the median attempts, Ipopt iterations
+and collision re-solves, the median eps_nom / eps_beta, the certified fraction (eps_beta > 0)
+under the problem's prior and the build time.
 
     python -m firmopt.studies.bench_synthesis --hands allegro,leap --objects cylinder,sphere --seeds 20
+    python -m firmopt.studies.bench_synthesis --ycb --ycb-root ../shared/assets/ycb     # + the YCB meshes
 
-Records (one per seed) are appended to ``<out>.jsonl`` as they finish, so an interrupted run resumes.
+Records (one per seed) are appended to ``<out>.jsonl`` as they finish, so an interrupted run resumes;
+records of another objective, prior or beta in the same file are kept apart.
 """
 
 from __future__ import annotations
@@ -17,79 +22,108 @@ import argparse
 import os
 import platform
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-__all__ = ["run_benchmark", "summarize", "main"]
+__all__ = ["main", "run_benchmark", "summarize"]
 
 DEFAULT_HANDS = ("allegro", "leap", "realhand_l6", "shadow")
 DEFAULT_OBJECTS = ("sphere", "cube", "box", "cylinder", "tennis_ball", "master_chef_can", "tomato_soup_can",
                    "potted_meat_can")
-COLUMNS = ("hand", "object", "seeds", "accepted", "acceptance", "median_s", "iqr_s", "median_attempts",
-           "median_eps_nom", "median_eps_beta", "certified")
+YCB_OBJECTS = ("002_master_chef_can", "005_tomato_soup_can", "006_mustard_bottle", "010_potted_meat_can",
+               "056_tennis_ball")
+COLUMNS = ("hand", "object", "seeds", "accepted", "acceptance", "median_s", "iqr_s", "median_synth_s",
+           "median_attempts", "median_iterations", "median_rounds", "median_eps_nom", "median_eps_beta", "certified",
+           "build_s")
+
+
+def _key(rec: dict) -> tuple:
+    return rec["hand"], rec["object"], rec["seed"], rec.get("objective"), rec.get("prior"), rec.get("beta")
 
 
 def run_benchmark(hands, objects, seeds: int, out: Path, objective: str = "risk_min_weight", prior: str = "adverse",
-                  beta: float = 0.9, max_attempts: int = 10, ycb_root: Path | None = None) -> list[dict]:
-    """Solve every (hand, object, seed) not yet in ``out`` (JSONL) and return all records."""
+                  beta: float = 0.9, max_attempts: int = 10, ycb_root: Path | None = None,
+                  progress: bool = True) -> list[dict]:
+    """Solve every (hand, object, seed) not yet in ``out`` (JSONL) and return this run's records."""
     import firmopt as fo
     from firmopt.problems.cli import resolve_object
     from firmopt.records import append_jsonl, read_jsonl
 
-    done = {(r["hand"], r["object"], r["seed"]): r for r in read_jsonl(out)} if out.exists() else {}
+    done = {_key(r): r for r in read_jsonl(out)} if out.exists() else {}
+
+    def key(hand, name, s):
+        return hand, name, s, objective, prior, beta
+
     total = len(hands) * len(objects) * seeds
-    bar = tqdm(total=total, initial=sum(1 for k in done if k[0] in hands and k[1] in objects), unit="seed",
-               desc="bench_synthesis", file=sys.stderr)
+    bar = tqdm(total=total, initial=sum(key(h, o, s) in done for h in hands for o in objects for s in range(seeds)),
+               unit="seed", desc="bench_synthesis", file=sys.stderr, disable=not progress)
+
+    def keep(rec: dict) -> None:
+        append_jsonl(out, rec)
+        done[_key(rec)] = rec
+        bar.update(1)
+
     for hand in hands:
         for name in objects:
-            todo = [s for s in range(seeds) if (hand, name, s) not in done]
+            todo = [s for s in range(seeds) if key(hand, name, s) not in done]
             if not todo:
                 continue
-            obj = resolve_object(name, ycb_root)
+            base = {"hand": hand, "object": name, "objective": objective, "prior": prior, "beta": beta}
             try:
-                prob = fo.problems.GraspSynthesis(hand, obj, prior=prior, beta=beta, objective=objective)
+                t0 = time.perf_counter()
+                prob = fo.problems.GraspSynthesis(hand, resolve_object(name, ycb_root), prior=prior, beta=beta,
+                                                  objective=objective)
+                prob.build()
+                build = time.perf_counter() - t0
             except ValueError as exc:  # e.g. an object the hand cannot span: recorded, not fatal
                 for s in todo:
-                    rec = {"hand": hand, "object": name, "seed": s, "status": "error", "message": str(exc)}
-                    append_jsonl(out, rec)
-                    done[(hand, name, s)] = rec
-                    bar.update(1)
+                    keep({**base, "seed": s, "status": "error", "message": str(exc)})
                 continue
             for s in todo:
                 r = prob.solve(seed=s, max_attempts=max_attempts)
-                rec = {"hand": hand, "object": name, "seed": s, "status": r.status, "attempts": r.attempts,
-                       "iterations": r.iterations, "wall_time": r.wall_time, "message": r.message}
+                rec = {**base, "seed": s, "status": r.status, "attempts": r.attempts, "iterations": r.iterations,
+                       "rounds": sum(a.rounds for a in r.log), "wall_time": r.wall_time,
+                       "certify_time": r.certify_time, "build_time": build, "message": r.message}
                 if r.certificate is not None:
                     rec.update(eps_nom=r.certificate.eps_nom, eps_beta=r.certificate.eps_beta,
                                certified=r.certificate.certified)
-                append_jsonl(out, rec)
-                done[(hand, name, s)] = rec
-                bar.update(1)
+                keep(rec)
     bar.close()
-    return [done[(h, o, s)] for h in hands for o in objects for s in range(seeds) if (h, o, s) in done]
+    return [done[key(h, o, s)] for h in hands for o in objects for s in range(seeds) if key(h, o, s) in done]
+
+
+def _median(values) -> float:
+    values = [v for v in values if v is not None]
+    return float(np.median(values)) if values else float("nan")
 
 
 def summarize(records: list[dict]) -> list[dict]:
     """One row per (hand, object) and one per hand (``object = "all"``)."""
     rows = []
-    keys = sorted({(r["hand"], r["object"]) for r in records}, key=lambda k: (k[0], k[1]))
+    keys = sorted({(r["hand"], r["object"]) for r in records})
     groups = [(h, o, [r for r in records if (r["hand"], r["object"]) == (h, o)]) for h, o in keys]
     for hand in sorted({r["hand"] for r in records}):
         groups.append((hand, "all", [r for r in records if r["hand"] == hand]))
     for hand, obj, recs in groups:
         ok = [r for r in recs if r["status"] == "converged"]
         t = np.array([r["wall_time"] for r in ok])
+        builds = {(r["hand"], r["object"]): r.get("build_time") for r in recs}
         rows.append({
             "hand": hand, "object": obj, "seeds": len(recs), "accepted": len(ok),
             "acceptance": len(ok) / max(len(recs), 1),
-            "median_s": float(np.median(t)) if ok else float("nan"),
+            "median_s": _median(t),
             "iqr_s": float(np.subtract(*np.percentile(t, [75, 25]))) if ok else float("nan"),
-            "median_attempts": float(np.median([r["attempts"] for r in ok])) if ok else float("nan"),
-            "median_eps_nom": float(np.median([r["eps_nom"] for r in ok])) if ok else float("nan"),
-            "median_eps_beta": float(np.median([r["eps_beta"] for r in ok])) if ok else float("nan"),
+            "median_synth_s": _median([r["wall_time"] - r.get("certify_time", 0.0) for r in ok]),
+            "median_attempts": _median([r["attempts"] for r in ok]),
+            "median_iterations": _median([r["iterations"] for r in ok]),
+            "median_rounds": _median([r.get("rounds") for r in ok]),
+            "median_eps_nom": _median([r["eps_nom"] for r in ok]),
+            "median_eps_beta": _median([r["eps_beta"] for r in ok]),
             "certified": sum(bool(r.get("certified")) for r in ok) / max(len(ok), 1),
+            "build_s": _median(builds.values()),
         })
     return rows
 
@@ -99,25 +133,27 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--hands", default=",".join(DEFAULT_HANDS))
     parser.add_argument("--objects", default=",".join(DEFAULT_OBJECTS))
+    parser.add_argument("--ycb", action="store_true", help=f"also the YCB meshes {', '.join(YCB_OBJECTS)}")
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--objective", default="risk_min_weight")
     parser.add_argument("--prior", default="adverse")
     parser.add_argument("--beta", type=float, default=0.9)
     parser.add_argument("--max-attempts", type=int, default=10)
-    parser.add_argument("--ycb-root", type=Path, default=None)
+    parser.add_argument("--ycb-root", type=Path, default=None, help="YCB folder (default FIRMOPT_YCB_DIR)")
     parser.add_argument("--out", type=Path, default=Path("bench_synthesis"), help="output stem (.jsonl, .md, .csv)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from firmopt.records import write_table
 
     hands = [h for h in args.hands.split(",") if h]
-    objects = [o for o in args.objects.split(",") if o]
+    objects = [o for o in args.objects.split(",") if o] + (list(YCB_OBJECTS) if args.ycb else [])
     records = run_benchmark(hands, objects, args.seeds, args.out.with_suffix(".jsonl"), args.objective, args.prior,
-                            args.beta, args.max_attempts, args.ycb_root)
+                            args.beta, args.max_attempts, args.ycb_root, progress=not args.quiet)
     rows = summarize(records)
     title = (f"Synthesis benchmark: {args.objective}, prior {args.prior}, beta {args.beta:g}, {args.seeds} seeds, "
              f"<= {args.max_attempts} attempts per seed, one core ({platform.processor() or platform.machine()})")
-    md, csv = write_table(args.out, rows, COLUMNS, title=title)
+    md, _ = write_table(args.out, rows, COLUMNS, title=title)
     print(md.read_text())
     return 0
 
