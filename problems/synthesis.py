@@ -699,11 +699,14 @@ class GraspSynthesis:
 
     def build(self) -> float:
         """Compile every program :meth:`solve` uses (once per problem and verbosity; :meth:`solve`
-        calls it, later calls cost nothing). Returns the seconds spent."""
+        calls it). Returns the seconds spent, 0.0 when everything was built already."""
+        keys = [(phase, slots) for phase in (("min_weight", "l1") if self.objective == "risk_l1" else ("min_weight",))
+                for slots in (False, True)]
+        if all(k in self._compiled for k in keys):
+            return 0.0
         t0 = time.perf_counter()
-        for phase in ("min_weight", "l1") if self.objective == "risk_l1" else ("min_weight",):
-            self._compile(phase)
-            self._compile(phase, slots=True)
+        for phase, slots in keys:
+            self._compile(phase, slots)
         return time.perf_counter() - t0
 
     def solve(self, seed: int = 0, max_attempts: int = 10, time_limit: float | None = None,

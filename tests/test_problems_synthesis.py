@@ -66,44 +66,57 @@ def _placement(hand, data, q, palm_pose, shape):
     return coal.Transform3s(M.rotation, M.translation)
 
 
-def test_accepted_grasp_satisfies_every_constraint_by_independent_code(solved, allegro, cylinder, problem):
-    g = solved.grasp
-    assert g.hand == "allegro" and g.object == cylinder.id and g.n_contacts == allegro.n_tips
-    q, T = g.q, g.palm_pose
+def _object_geometry(obj):
+    """The object for coal.distance: the exact primitive, or the mesh's convex pieces."""
+    if isinstance(obj, fo.objects.Cylinder):
+        return [coal.Cylinder(obj.radius, obj.height)]
+    return list(obj.collision_geometries)
+
+
+def assert_feasible_by_independent_code(grasp, hand, obj, d_pen=0.002, mesh_tol=1e-3):
+    """Every constraint of an accepted grasp, re-checked without the synthesis' check module."""
+    assert grasp.hand == hand.name and grasp.object == obj.id and grasp.n_contacts == hand.n_tips
+    q, T = grasp.q, grasp.palm_pose
     # joint limits
-    assert np.all(q >= allegro.lower - 1e-6) and np.all(q <= allegro.upper + 1e-6)
+    assert np.all(q >= hand.lower - 1e-6) and np.all(q <= hand.upper + 1e-6)
     # fingertip spheres on the surface (trimesh's signed distance: positive inside)
-    tips = _tips_by_pinocchio(allegro, q, T)
-    radii = np.array([t.radius for t in allegro.fingertips])
-    mesh = cylinder.mesh
+    tips = _tips_by_pinocchio(hand, q, T)
+    radii = np.array([t.radius for t in hand.fingertips])
+    mesh = obj.mesh
     gap = -trimesh.proximity.signed_distance(mesh, tips) - radii
-    # the cylinder mesh is a polygonal approximation: allow its chordal error
-    assert np.all(gap <= 1e-3) and np.all(gap >= -problem.d_pen - 1e-3), gap
+    # a primitive's mesh is a polygonal approximation: allow its chordal error
+    assert np.all(gap <= mesh_tol) and np.all(gap >= -d_pen - mesh_tol), gap
     # contacts of the record: on the surface, inward normals, under the fingertips
-    closest, dist, _ = trimesh.proximity.closest_point(mesh, g.contacts.points)
-    assert np.max(dist) < 1e-3
-    assert np.all(np.linalg.norm(g.contacts.points - tips, axis=1) <= radii + problem.d_pen + 1e-3)
-    assert np.all(np.sum(g.contacts.normals * (tips - g.contacts.points), axis=1) < 0)  # inward = away from the tip
+    closest, dist, _ = trimesh.proximity.closest_point(mesh, grasp.contacts.points)
+    assert np.max(dist) < mesh_tol
+    assert np.all(np.linalg.norm(grasp.contacts.points - tips, axis=1) <= radii + d_pen + mesh_tol)
+    assert np.all(np.sum(grasp.contacts.normals * (tips - grasp.contacts.points), axis=1) < 0)  # inward
     # no collision of the other shapes with the object, no self-collision (coal directly)
-    data = allegro.model.createData()
+    data = hand.model.createData()
     request = coal.DistanceRequest()
-    obj_geom, obj_tf = coal.Cylinder(cylinder.radius, cylinder.height), coal.Transform3s()
-    for s in allegro.collision_shapes:
+    request.enable_signed_distance = True
+    pieces = _object_geometry(obj)
+    for s in hand.collision_shapes:
         if s.is_fingertip:
             continue
-        d = coal.distance(s.geometry, _placement(allegro, data, q, T, s), obj_geom, obj_tf, request, coal.DistanceResult())
+        d = min(coal.distance(s.geometry, _placement(hand, data, q, T, s), g, coal.Transform3s(), request,
+                              coal.DistanceResult()) for g in pieces)
         assert d >= -2e-4, (s.name, d)
-    for i, j in allegro.self_collision_pairs:
-        a, b = allegro.collision_shapes[i], allegro.collision_shapes[j]
-        d = coal.distance(a.geometry, _placement(allegro, data, q, T, a), b.geometry, _placement(allegro, data, q, T, b),
+    for i, j in hand.self_collision_pairs:
+        a, b = hand.collision_shapes[i], hand.collision_shapes[j]
+        d = coal.distance(a.geometry, _placement(hand, data, q, T, a), b.geometry, _placement(hand, data, q, T, b),
                           request, coal.DistanceResult())
         assert d >= -2e-4, (a.name, b.name, d)
     # force-closed at the contacts trimesh finds (normals from the mesh faces)
     _, _, faces = trimesh.proximity.closest_point(mesh, tips)
     contacts = fo.ContactSet(closest, -mesh.face_normals[faces])
     assert fo.metrics.eps(contacts, 0.7) > 0
+
+
+def test_accepted_grasp_satisfies_every_constraint_by_independent_code(solved, allegro, cylinder, problem):
+    assert_feasible_by_independent_code(solved.grasp, allegro, cylinder, d_pen=problem.d_pen)
     # the stored certificate is the certifier's at the record's contacts
-    again = fo.certify(g, PRIOR, beta=0.9, q_beta_method=None)
+    again = fo.certify(solved.grasp, PRIOR, beta=0.9, q_beta_method=None)
     assert again.eps_nom == pytest.approx(solved.certificate.eps_nom, rel=1e-9)
     assert again.eps_beta == pytest.approx(solved.certificate.eps_beta, rel=1e-9)
 
@@ -131,6 +144,89 @@ def test_solution_l_matches_l_star_at_the_objective_friction(solved, problem):
     l_lp = fo.metrics.l_star(g.contacts, problem.mu_objective)
     assert solved.certificate.l_star_beta == pytest.approx(l_lp, rel=1e-6)
     assert l_lp > 0
+
+
+def test_slack_form_caps_the_normalized_min_weight_at_l_target(allegro, cylinder):
+    """The NLP rewards m l up to l_target only (its optimum reads -m l = -l_target); the LP at the
+    grasp's contacts, free of the cap, finds at least as much."""
+    prob = GraspSynthesis(allegro, cylinder, prior=PRIOR, l_target=0.5)
+    r = prob.solve(seed=0)
+    assert r.status == "converged", r.message
+    m_l = -r.grasp.provenance["nlp_objective"]
+    assert m_l == pytest.approx(0.5, abs=1e-3)
+    assert prob.m * r.certificate.l_star_beta >= m_l - 1e-3
+    assert r.grasp.provenance["l_target"] == 0.5
+    # the symbols: alpha = l + slack with l = (1 - sum slack) / m
+    slack = np.linspace(0.0, 0.02, prob.m)
+    f = ca.Function("w", [prob.slack], [prob.alpha, prob.l])
+    alpha, l = (np.asarray(v).ravel() for v in f(slack))
+    assert alpha.sum() == pytest.approx(1.0) and np.allclose(alpha - slack, l)
+
+
+@pytest.mark.parametrize("l_target", [0.0, 1.5, float("nan")])
+def test_l_target_outside_its_range_is_refused(allegro, cylinder, l_target):
+    with pytest.raises(ValueError, match="l_target"):
+        GraspSynthesis(allegro, cylinder, prior=PRIOR, l_target=l_target)
+
+
+def test_programs_are_built_once(problem, solved):
+    assert problem.build() == 0.0
+    r = problem.solve(seed=3, max_attempts=2)
+    assert r.build_time == 0.0 and 0.0 <= r.certify_time <= r.wall_time
+
+
+def test_collision_rounds_repair_colliding_first_solves(allegro):
+    """Seeds whose first solve collides (the log counts re-solves) end as grasps that independent
+    code finds collision-free."""
+    box = fo.objects.get("box")
+    prob = GraspSynthesis(allegro, box, prior=PRIOR)
+    repaired = 0
+    for seed in range(30):
+        r = prob.solve(seed=seed, max_attempts=1)
+        if r.status == "converged" and r.log[-1].rounds > 0:
+            assert_feasible_by_independent_code(r.grasp, allegro, box)
+            repaired += 1
+            if repaired == 2:
+                break
+    assert repaired == 2
+
+
+def test_risk_l1_enlarges_the_l1_ball_of_the_min_weight_grasp(allegro, cylinder):
+    """risk_l1 starts from the risk_min_weight solution of the same attempt and keeps the polished
+    grasp only when it passes the checks: its L1 ball at v_beta (ray-shooting LPs) is at least as large."""
+    from firmopt.solvers.programs import ray_shoot
+
+    def l1_radius(prob, grasp):
+        W = fo.metrics.basis_of(grasp, prob.n_edges).W(prob.v_beta)
+        D = prob._l1_directions()
+        return min(ray_shoot(W, D[:, k] / np.linalg.norm(D[:, k]), "daqp").t / np.linalg.norm(D[:, k]) for k in range(12))
+
+    base = GraspSynthesis(allegro, cylinder, prior=PRIOR, objective="risk_min_weight")
+    l1 = GraspSynthesis(allegro, cylinder, prior=PRIOR, objective="risk_l1")
+    a, b = base.solve(seed=1), l1.solve(seed=1)
+    assert a.status == b.status == "converged"
+    assert b.grasp.provenance["objective"] == "risk_l1" and b.certificate.certified
+    assert l1_radius(l1, b.grasp) >= l1_radius(base, a.grasp) - 1e-9
+    assert_feasible_by_independent_code(b.grasp, allegro, cylinder)
+
+
+@pytest.mark.parametrize("hand_name", ["allegro", "leap", "realhand_l6", "shadow"])
+def test_every_hand_synthesizes_a_feasible_force_closed_grasp(hand_name, cylinder):
+    hand = fo.robots.load(hand_name)
+    r = GraspSynthesis(hand, cylinder, prior=PRIOR).solve(seed=0)
+    assert r.status == "converged", r.message
+    assert_feasible_by_independent_code(r.grasp, hand, cylinder)
+
+
+def test_synthesis_on_a_ycb_mesh(allegro):
+    """The real tennis-ball scan (B-spline SDF in the NLP, exact mesh distances in the checks)."""
+    import os
+
+    root = os.environ.get("FIRMOPT_YCB_DIR", "/work/shared/assets/ycb")
+    obj = fo.objects.ycb("056_tennis_ball", root=root)
+    r = GraspSynthesis(allegro, obj, prior=PRIOR).solve(seed=0)
+    assert r.status == "converged", r.message
+    assert_feasible_by_independent_code(r.grasp, allegro, obj, mesh_tol=2e-4)
 
 
 def test_user_constraint_is_honoured(allegro, cylinder):
