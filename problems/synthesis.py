@@ -338,8 +338,8 @@ class GraspSynthesis:
         #: friction at which the objective's wrench space is built
         self.mu_objective = self.mu_nom if objective == "min_weight" else self.v_beta
         self._check_span()
-        self._user_constraints: list[tuple[ca.MX, np.ndarray, np.ndarray]] = []
-        self._user_costs: list[ca.MX] = []
+        self._user_constraints: list[tuple[ca.SX, np.ndarray, np.ndarray]] = []
+        self._user_costs: list[ca.SX] = []
         self._compiled: dict[Any, Any] = {}
         self._verbose = False
         self._declare()
@@ -356,8 +356,7 @@ class GraspSynthesis:
     def _declare(self) -> None:
         hand, n_tips = self.hand, self.hand.n_tips
         self.m = n_tips * self.n_edges
-        #: decision variables (SX symbols: the whole program is one SX graph, the Coal callbacks of
-        #: the exact phase consume its shape placements)
+        #: decision variables (SX symbols: each program is one SX graph; Coal only runs between solves)
         self.palm_position = ca.SX.sym("palm_position", 3)
         self.palm_quaternion = ca.SX.sym("palm_quaternion", 4)
         self.q = ca.SX.sym("q", hand.n_act)
@@ -377,9 +376,8 @@ class GraspSynthesis:
         self.palm_rotation = R
         # forward kinematics in the palm frame (self-collision rows live there), then placed by the palm
         tips0, _, palm_p, palm_R = hand.casadi_fk()(ca.DM.eye(4), self.q)
-        t = ca.repmat(self.palm_position, 1, 1)
-        tips = ca.mtimes(R, tips0) + ca.repmat(t, 1, n_tips)
-        shape_p = ca.mtimes(R, palm_p) + ca.repmat(t, 1, palm_p.shape[1])
+        tips = ca.mtimes(R, tips0) + ca.repmat(self.palm_position, 1, n_tips)
+        shape_p = ca.mtimes(R, palm_p) + ca.repmat(self.palm_position, 1, palm_p.shape[1])
         shape_R = ca.mtimes(R, palm_R)
         #: fingertip sphere centres by forward kinematics (3 x n_tips) and as decision variables
         #: ``tip_positions`` (``== tips`` is a constraint): the object's SDF and everything built on it
@@ -401,12 +399,14 @@ class GraspSynthesis:
             g.append(gi)
         d, g = ca.vertcat(*d), ca.horzcat(*g)
         lifted = [ca.vec(self.tip_positions)]
-        self._sdf_rows = []
+        self._sdf_rows, self._lifted_sdf = [], {}
         if not sdf.is_a("SXFunction"):
             values, gradients = ca.SX.sym("tip_sdf", n_tips), ca.SX.sym("tip_gradients", 3, n_tips)
             self._sdf_rows = [ca.vertcat(values - d, ca.vec(gradients - g))]
             d, g = values, gradients
             lifted += [values, ca.vec(gradients)]
+            self._lifted_sdf = {"tip_sdf": values, "tip_gradients": gradients}
+        #: the SDF and its gradient at the fingertip centres (n_tips, 3 x n_tips)
         self.tip_sdf, self.tip_gradients = d, g
         W, points, normals = _wrench_function(n_tips, self.n_edges)(self.tip_positions, d, g, self.mu, self._axes)
         #: contact points (3 x n_tips), inward normals, primitive wrenches (6 x m) at ``mu``
@@ -424,9 +424,10 @@ class GraspSynthesis:
 
     @property
     def variables(self) -> dict[str, ca.SX]:
-        """The decision variables by name (``alpha`` and ``l`` are expressions of ``slack``)."""
+        """The decision variables by name (``alpha`` and ``l`` are expressions of ``slack``; with a
+        mesh SDF, ``tip_sdf`` and ``tip_gradients`` are variables too)."""
         return {"palm_position": self.palm_position, "palm_quaternion": self.palm_quaternion, "q": self.q,
-                "tip_positions": self.tip_positions, "slack": self.slack}
+                "tip_positions": self.tip_positions, **self._lifted_sdf, "slack": self.slack}
 
     def subject_to(self, expr: ca.SX, lower: Any = None, upper: Any = None) -> None:
         """Add a constraint on the problem's symbols: a CasADi relation (``a <= b``, ``a >= b``,
