@@ -1,0 +1,67 @@
+"""Grasp synthesis: one seed end to end, its first Ipopt solve, the independent check, one round's slots.
+
+Medians: ``python -m pytest tests/benchmarks/test_bench_synthesis.py --benchmark-enable``. The
+programs are built before timing (a one-off per problem, ``GraspSynthesis.build``). Seeds cycle,
+so every round solves a fresh initial condition; the table of every hand and object is
+``python -m firmopt.studies.bench_synthesis``.
+"""
+
+import itertools
+
+import numpy as np
+import pytest
+
+import firmopt as fo
+from firmopt.problems import GraspSynthesis
+from firmopt.problems.samplers import sample_initial
+from firmopt.solvers.ipopt_ import solve_nlp
+
+
+@pytest.fixture(scope="module", params=["allegro", "shadow"])
+def problem(request):
+    prob = GraspSynthesis(request.param, "cylinder", prior=fo.friction.ADVERSE, beta=0.9)
+    prob.build()
+    return prob
+
+
+def test_solve_one_seed(benchmark, problem):
+    """Sampling, Ipopt (with collision re-solves), checks, resampling and the certificate."""
+    seeds = itertools.count()
+    result = benchmark(lambda: problem.solve(seed=next(seeds)))
+    assert result.status == "converged"
+
+
+def _starts(problem, n=8):
+    out = []
+    for seed in range(n):
+        guess = sample_initial(problem.hand, problem.obj, np.random.default_rng([seed, 0]), problem.sampler)
+        x0, axes = problem._initial_x(guess)
+        out.append((x0, np.concatenate([[problem.mu_objective], axes.ravel(order="F")])))
+    return out
+
+
+def test_first_solve(benchmark, problem):
+    """One Ipopt solve of the program without slots (the stand-in rows only)."""
+    solver, lbx, ubx, lbg, ubg = problem._compile("min_weight")
+    starts = itertools.cycle(_starts(problem))
+
+    def run():
+        x0, p = next(starts)
+        return solve_nlp(solver, x0, p, lbx, ubx, lbg, ubg)
+
+    assert benchmark(run).status != "error"
+
+
+def test_independent_check_and_slot_assignment(benchmark, problem):
+    """What a collision round costs besides Ipopt: the Coal check and linearizing the slots."""
+    from firmopt.problems.synthesis import quat_rotation
+
+    solved = problem.solve(seed=0)
+    x = np.concatenate([solved.grasp.palm_pose[:3, 3], [1.0, 0.0, 0.0, 0.0], solved.grasp.q])
+    x[3:7] = fo.problems.synthesis._rot_to_quat(solved.grasp.palm_pose[:3, :3])
+
+    def run():
+        report = problem._check(x)
+        return problem._witness.assign(report.placements, quat_rotation(x[3:7]), activation=0.02)
+
+    assert benchmark(run).values.shape == (problem._witness.n_params,)
