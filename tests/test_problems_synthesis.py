@@ -328,3 +328,19 @@ def test_cli_bad_object(capsys):
 
     assert main(["synthesize", "--object", "no_such_object", "--quiet"]) == 1
     assert "error" in capsys.readouterr().err
+
+
+def test_table_plane_is_honoured(allegro, cylinder):
+    """A table through the cylinder, 1 cm below its centre: every hand shape stays above it (Coal
+    against a half-space), from the first attempt (the program has the plane, not only the check)."""
+    table = -0.01
+    r = GraspSynthesis(allegro, cylinder, prior=PRIOR, table_height=table).solve(seed=0, max_attempts=2)
+    assert r.status == "converged", r.message
+    data = allegro.model.createData()
+    request = coal.DistanceRequest()
+    request.enable_signed_distance = True
+    floor = coal.Halfspace(np.array([0.0, 0.0, 1.0]), table)  # {z <= table}
+    for s in allegro.collision_shapes:
+        d = coal.distance(s.geometry, _placement(allegro, data, r.grasp.q, r.grasp.palm_pose, s), floor,
+                          coal.Transform3s(), request, coal.DistanceResult())
+        assert d >= -2e-4, (s.name, d)
