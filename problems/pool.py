@@ -92,7 +92,9 @@ def _record(problem, seed: int, solve_kw: dict) -> dict:
         "objective": problem.objective,
         "attempts": result.attempts,
         "iterations": result.iterations,
+        "rounds": sum(a.rounds for a in result.log),
         "wall_time": result.wall_time,
+        "certify_time": result.certify_time,
         "message": result.message,
     }
     if result.grasp is not None:
