@@ -20,8 +20,8 @@ The rows are *slots*: a few SX rows whose shapes (one-hot selections) and witnes
 parameters, so one compiled program serves every round and every attempt and no callback runs
 inside Ipopt. Measured on Allegro: an exact phase with a Coal callback cost 6-9 ms per Ipopt
 iteration; one row per self-collision pair (185) 4.4 ms (Ipopt's cost grows with the rows, free
-rows included); a handful of slots ~1.3 ms, as without them. An unused slot reads 1 m with a zero
-gradient.
+rows included); 6 + 6 slots 1.8 ms, against 1.4 ms without collision rows. An unused slot reads
+1 m with a zero gradient.
 """
 
 from __future__ import annotations

@@ -533,7 +533,8 @@ class GraspSynthesis:
     def _compile(self, phase: str, slots: bool = False):
         """Build (once) the NLP of a phase: ``"min_weight"`` (l_star at the objective's friction) or
         ``"l1"`` (the inscribed L1 ball); ``slots`` adds the Coal-linearized collision rows
-        (:class:`WitnessSlots`, for the re-solves; they cost the first solve ~2x per iteration).
+        (:class:`WitnessSlots`, for the re-solves; measured on Allegro/cylinder they cost 1.8 ms per
+        Ipopt iteration against 1.4 ms without, so the first solve goes without).
         Parameters: the friction, the tangent reference axes (and the slots' witness data)."""
         key = (phase, slots)
         if key in self._compiled:
