@@ -8,6 +8,7 @@ resumable), one line per seed to ``<out>.runs.jsonl``; the certificate of each g
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from pathlib import Path
 
@@ -56,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
 
     obj = resolve_object(args.object, args.ycb_root)
     prior = parse_prior(args.prior)
-    out = args.out or Path("firmopt_out") / f"{args.hand}_{obj.name}_{args.objective}.jsonl"
+    label = re.sub(r"[^A-Za-z0-9.,-]+", "_", f"{args.prior}_beta{args.beta:g}")  # one default file per setting
+    out = args.out or Path("firmopt_out") / f"{args.hand}_{obj.name}_{args.objective}_{label}.jsonl"
     seeds = range(args.seed, args.seed + args.n)
     result = synthesize_pool(args.hand, obj, prior=prior, objective=args.objective, workers=args.workers, out=out,
                              seeds=seeds, max_attempts=args.max_attempts, time_limit=args.time_limit,

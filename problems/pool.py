@@ -5,11 +5,15 @@ in worker processes (each builds the problem once), shows a progress bar and app
 result as it arrives: accepted grasps to ``out`` (a JSONL pool of :class:`~firmopt.grasp.Grasp`
 records, certificate and synthesis statistics in ``meta``) and one line per seed to
 ``<out>.runs.jsonl`` (status, attempts, iterations, wall time). An interrupted run resumes where
-it stopped: seeds already in the runs file are not solved again.
+it stopped: seeds already in the runs file are not solved again (seeds that ended in ``error``
+are). Every run records a fingerprint of the problem and budget settings; resuming a file written
+with other settings is refused rather than mixing two pools in one file.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
@@ -55,6 +59,13 @@ def _problem_spec(hand, obj, prior, objective, problem_kw) -> dict:
     return {"hand": hand, "obj": obj.to_dict() if hasattr(obj, "to_dict") else obj,
             "prior": prior.to_dict() if hasattr(prior, "to_dict") else prior,
             "objective": objective, "kw": dict(problem_kw)}
+
+
+def settings_key(spec: dict, solve_kw: dict) -> str:
+    """Fingerprint of what determines a seed's result: hand, object, prior, objective, options, budget."""
+    hand = spec["hand"] if isinstance(spec["hand"], str) else spec["hand"].name
+    text = json.dumps({**spec, "hand": hand, "budget": solve_kw}, sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 _WORKER: dict[str, Any] = {}
@@ -108,6 +119,17 @@ def _record(problem, seed: int, solve_kw: dict) -> dict:
     return run
 
 
+def _resumable_runs(out: Path, key: str) -> dict[int, dict]:
+    """Finished seeds of an existing pool file (seeds that ended in ``error`` are solved again)."""
+    runs = read_runs(out)
+    other = {r.get("settings") for r in runs} - {key}
+    if other:
+        raise ValueError(f"{runs_path(out)} holds runs made with other settings (hand, object, prior, objective, "
+                         f"options or budget): resuming would mix two pools; choose another `out` or delete "
+                         f"{out} and {runs_path(out)}")
+    return {r["seed"]: r for r in runs if r["status"] != "error"}
+
+
 def synthesize_pool(
     hand: Any,
     obj: Any,
@@ -149,17 +171,18 @@ def synthesize_pool(
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     seed_list: Sequence[int] = list(range(int(n))) if seeds is None else [int(s) for s in seeds]
     obj_ = objects.get(obj) if isinstance(obj, str) else obj
-    hand_ = hand if isinstance(hand, str) else hand
-    spec = _problem_spec(hand_, obj_, prior, objective, problem_kw)
+    spec = _problem_spec(hand, obj_, prior, objective, problem_kw)
     problem = _build(spec)  # validates every option here, before any worker starts
-    out_path = None if out is None else Path(out)
-    done = {r["seed"]: r for r in read_runs(out_path)} if out_path is not None else {}
-    todo = [s for s in seed_list if s not in done]
     solve_kw = {"max_attempts": max_attempts, "time_limit": time_limit}
+    key = settings_key(spec, solve_kw)
+    out_path = None if out is None else Path(out)
+    done = _resumable_runs(out_path, key) if out_path is not None else {}
+    todo = [s for s in seed_list if s not in done]
     bar = tqdm(total=len(seed_list), initial=len(seed_list) - len(todo), desc=f"{problem.hand.name}/{problem.obj.id}",
                unit="seed", disable=not progress)
 
     def keep(run: dict) -> None:
+        run["settings"] = key
         done[run["seed"]] = run
         if out_path is not None:
             if "grasp" in run:
@@ -186,7 +209,8 @@ def synthesize_pool(
         from firmopt.grasp import load_grasps
 
         wanted = {f"{problem.hand.name}/{problem.obj.id}/{problem.objective}/seed-{s}" for s in seed_list}
-        grasps = [g for g in load_grasps(out_path) if g.id in wanted]
+        # a seed interrupted between its grasp and its run line is solved again: keep one copy
+        grasps = list({g.id: g for g in load_grasps(out_path) if g.id in wanted}.values())
     else:
         grasps = [Grasp.from_dict(r["grasp"]) for r in runs if "grasp" in r]
     return PoolResult(grasps, runs, out_path)

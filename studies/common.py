@@ -49,7 +49,6 @@ __all__ = [
     "score",
     "simulate",
     "repair_torn_tail",
-    "forget_errors",
     "force_closed",
     "require_grasps",
     "evaluated_pools",
@@ -401,24 +400,6 @@ def repair_torn_tail(path: Path) -> bool:
     return True
 
 
-def forget_errors(runs: Path) -> int:
-    """Drop the seeds whose problem could not even be built (status ``"error"``) from a pool's runs
-    log, so a rerun solves them again; returns how many were dropped.
-
-    Such a seed says nothing about synthesis (e.g. a broken installation or a code change), and
-    :func:`firmopt.problems.synthesize_pool` would otherwise count it as done for good.
-    """
-    from firmopt.records import atomic_write_text
-
-    if not runs.exists():
-        return 0
-    lines = runs.read_text(encoding="utf-8").splitlines(keepends=True)
-    keep = [ln for ln in lines if json.loads(ln).get("status") != "error"]
-    if len(keep) < len(lines):
-        atomic_write_text(runs, "".join(keep))
-    return len(lines) - len(keep)
-
-
 # ---------------------------------------------------------------------------------- 1. pools
 @dataclass(frozen=True)
 class PoolSet:
@@ -473,7 +454,7 @@ def _ray_pool(cfg: StudyConfig, executor: Executor, hand: str, arm: Arm, obj, pa
 
     from firmopt.problems.pool import read_runs, runs_path
 
-    done = {r["seed"] for r in read_runs(path)}
+    done = {r["seed"] for r in read_runs(path) if r["status"] != "error"}  # as synthesize_pool resumes
     todo = [s for s in cfg.seeds if s not in done]
     if not todo:
         return
@@ -515,7 +496,6 @@ def build_pools(cfg: StudyConfig, arm: Arm, objects: Mapping[str, Any], executor
             path.parent.mkdir(parents=True, exist_ok=True)
             for p in (path, runs_path(path)):
                 repair_torn_tail(p)
-            forget_errors(runs_path(path))
             if executor.name == "ray":
                 _ray_pool(cfg, executor, hand, arm, obj, path)
             res = synthesize_pool(hand, obj, prior=arm.prior, objective=arm.objective, seeds=cfg.seeds, out=path,

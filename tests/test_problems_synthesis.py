@@ -8,6 +8,8 @@ the contacts trimesh finds.
 
 from __future__ import annotations
 
+import json
+
 import casadi as ca
 import coal
 import numpy as np
@@ -308,6 +310,27 @@ def test_pool_resumes(tmp_path, allegro, cylinder):
     assert len(read_runs(out)) == 2  # seed 0 was not solved again
     assert all(g.meta["certificate"]["eps_nom"] > 0 for g in second.grasps)
     assert len(fo.load_grasps(out)) == sum(r["status"] == "converged" for r in second.runs)
+
+
+def test_pool_resume_redoes_errors_dedupes_and_refuses_other_settings(tmp_path, allegro, cylinder):
+    from firmopt.problems.pool import read_runs, runs_path
+
+    out = tmp_path / "pool.jsonl"
+    first = synthesize_pool(allegro, cylinder, prior=PRIOR, n=1, out=out, progress=False)
+    assert first.runs[0]["status"] == "converged"
+    # a kill between the grasp line and its run line, then an error logged for that seed
+    grasp_line = out.read_text().splitlines(keepends=True)[0]
+    out.write_text(grasp_line * 2)
+    run = dict(read_runs(out)[0], status="error")
+    runs_path(out).write_text(json.dumps(run) + "\n")
+    again = synthesize_pool(allegro, cylinder, prior=PRIOR, n=1, out=out, progress=False)
+    assert [r["status"] for r in read_runs(out)] == ["error", "converged"]  # the error seed was solved again
+    assert len(again.grasps) == 1 and again.grasps[0].id == first.grasps[0].id
+    np.testing.assert_array_equal(again.grasps[0].q, first.grasps[0].q)  # the same seed, the same grasp
+    for other in ({"objective": "min_weight"}, {"max_attempts": 3}, {"prior": "nominal"}, {"d_min": 0.004}):
+        kw = {"prior": PRIOR, **other}
+        with pytest.raises(ValueError, match="other settings"):
+            synthesize_pool(allegro, cylinder, n=1, out=out, progress=False, **kw)
 
 
 def test_cli_synthesize(tmp_path, capsys):

@@ -11,7 +11,7 @@ import firmopt as fo
 from firmopt import metrics
 from firmopt.examples import example_grasps
 from firmopt.studies import MODES, STUDIES, config_for, study_module
-from firmopt.studies.common import ScoreRequest, StudyConfig, forget_errors, repair_torn_tail, score, v_beta
+from firmopt.studies.common import ScoreRequest, StudyConfig, repair_torn_tail, score, v_beta
 from firmopt.studies.executor import LocalExecutor, make_executor
 
 
@@ -67,15 +67,6 @@ def test_repair_torn_tail(tmp_path):
     assert not repair_torn_tail(p)
     p.write_text('{"c": ')
     assert repair_torn_tail(p) and p.read_text() == ""
-
-
-def test_forget_errors(tmp_path):
-    runs = tmp_path / "p.runs.jsonl"
-    assert forget_errors(runs) == 0
-    recs = [{"seed": 0, "status": "converged"}, {"seed": 1, "status": "error"}, {"seed": 2, "status": "infeasible"}]
-    runs.write_text("".join(json.dumps(r) + "\n" for r in recs))
-    assert forget_errors(runs) == 1
-    assert [json.loads(x)["seed"] for x in runs.read_text().splitlines()] == [0, 2]
 
 
 def test_scores_match_the_metrics_and_resume_after_a_kill(tmp_path):
