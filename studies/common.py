@@ -4,7 +4,7 @@ Stages (each resumable, each writing as it goes, each usable by several studies 
 reused):
 
 1. **pools** — :func:`build_pools`: for every hand x object, :func:`firmopt.problems.synthesize_pool`
-   into ``OUT/pools/<hand>/<objective>@<prior>/<object>.jsonl`` (seeds ``0..n-1``).
+   into ``OUT/pools/<hand>/<objective>@<prior>/<settings>/<object>.jsonl`` (seeds ``0..n-1``).
 2. **scores** — :func:`score`: certificates per grasp x prior x beta, margins ``eps(mu)`` at given
    frictions and ``eps(mu)`` curves, appended to ``OUT/records/scores.jsonl`` and keyed by
    (pool, grasp id, what, prior, beta, mu, settings): a rerun computes only the missing keys.
@@ -428,7 +428,10 @@ class PoolSet:
 
 
 def pool_path(cfg: StudyConfig, hand: str, arm: Arm, obj) -> Path:
-    return cfg.out / "pools" / hand / arm.folder / f"{_sanitize(obj.name)}.jsonl"
+    """``OUT/pools/<hand>/<objective>@<prior>/<settings>/<object>.jsonl``: ``<settings>`` fingerprints
+    the options and budget a pool is synthesized with, so a study rerun with others starts a new pool."""
+    settings = _settings_key({**_synth_kw(cfg), **_problem_kw(cfg)})
+    return cfg.out / "pools" / hand / arm.folder / settings / f"{_sanitize(obj.name)}.jsonl"
 
 
 def _pool_chunk(unit: dict) -> list[dict]:

@@ -83,7 +83,7 @@ def test_aggregate_quick_end_to_end_and_resume(tmp_path):
     base = ["study", "aggregate", "--hand", "realhand_l6", "--quick", "--objects", "cube", "cylinder", "--out", str(out),
             "--quiet"]
     assert main([*base, "--n", "2"]) == 0
-    runs = out / "pools" / "realhand_l6" / "min_weight@adverse" / "cube.runs.jsonl"
+    (runs,) = (out / "pools" / "realhand_l6" / "min_weight@adverse").glob("*/cube.runs.jsonl")
     assert len(runs.read_text().splitlines()) == 2
     scores = out / "records" / "scores.jsonl"
     first = scores.read_text()
@@ -102,8 +102,7 @@ def test_aggregate_quick_end_to_end_and_resume(tmp_path):
     assert pair["paper"] == 0.32 and -1.0 <= pair["ours"] <= 1.0
     with open(out / "aggregate" / "tables" / "grasps.csv") as fh:
         rows = list(csv.DictReader(fh))
-    assert len(rows) == sum(1 for _ in open(out / "pools" / "realhand_l6" / "min_weight@adverse" / "cube.jsonl")) + sum(
-        1 for _ in open(out / "pools" / "realhand_l6" / "min_weight@adverse" / "cylinder.jsonl"))
+    assert len(rows) == sum(1 for o in ("cube", "cylinder") for _ in open(runs.parent / f"{o}.jsonl"))
     summary = (out / "aggregate" / "summary.md").read_text()
     assert "tab:aggregate" in summary and "seeds 0..2" in summary and "Stage wall times" in summary
 

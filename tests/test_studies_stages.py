@@ -58,6 +58,22 @@ def test_config_roles_and_presets(tmp_path):
     assert "tomato_soup_can" in study_module("per-object").SIZES["full"]["objects"]
 
 
+def test_pool_folder_follows_the_pool_settings(tmp_path):
+    """Pools synthesized with other options or budget land in another folder (never mixed in one file)."""
+    from firmopt.objects import get
+    from firmopt.studies.common import pool_path
+
+    def path(**kw):
+        cfg = cfg_(tmp_path, **kw)
+        return pool_path(cfg, "realhand_l6", cfg.eval_arm, get("cube"))
+
+    assert path() == path()
+    assert path().name == "cube.jsonl" and path().parent.parent.name == "min_weight@adverse"
+    for kw in ({"beta": 0.8}, {"n_edges": 6}, {"max_attempts": 3}, {"qp_solver": "daqp"}):
+        assert path(**kw).parent != path().parent, kw
+    assert path(n=5) == path()  # more seeds grow the same pool
+
+
 def test_repair_torn_tail(tmp_path):
     p = tmp_path / "r.jsonl"
     assert not repair_torn_tail(p)  # missing file
