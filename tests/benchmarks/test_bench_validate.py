@@ -10,6 +10,7 @@ suite) the sweep runs once on 10 grasps as a smoke test.
 
 from __future__ import annotations
 
+import itertools
 import math
 import sys
 from pathlib import Path
@@ -91,9 +92,10 @@ def test_sweep_100_grasps_4_frictions_2_workers(benchmark, tmp_path, infer_lower
     grasps, objects = random_pool(n)
     mus = (0.2, 0.3, 0.4, 0.7)
 
-    def run(k=[0]):  # a fresh output file per round: nothing resumed
-        k[0] += 1
-        return fv.sweep(grasps, objects, mus, out=tmp_path / f"t{k[0]}.jsonl", workers=2, infer_lower=infer_lower,
+    rounds = itertools.count()
+
+    def run():  # a fresh output file per round: nothing resumed
+        return fv.sweep(grasps, objects, mus, out=tmp_path / f"t{next(rounds)}.jsonl", workers=2, infer_lower=infer_lower,
                         progress=False)
 
     records = benchmark.pedantic(run, rounds=1, iterations=1)
