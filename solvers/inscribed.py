@@ -15,7 +15,8 @@ width along the last singular vector is at most ``sigma_6``, so ``sigma_6 <= tol
 ``|eps| <= tol`` on the inside) and never reach qhull. Then:
 
 ``method="qhull"`` (default)
-    Facets from qhull (scipy ``ConvexHull``, no joggle). All facet offsets ``<= 0``: the origin is
+    Facets from qhull (scipy ``ConvexHull``, no joggle; wide merges allowed on a second try, see
+    :data:`QHULL_OPTIONS`). All facet offsets ``<= 0``: the origin is
     inside and the radius is the smallest facet distance (0 on the boundary, within ``tol``); a
     positive offset is a certified lower bound of the outside distance (the QP gives its value).
     If qhull fails, the LP method takes over.
@@ -176,10 +177,7 @@ def signed_radius(
         return exterior(d, method)
 
     if method == "qhull":
-        try:
-            offsets = ConvexHull(Wu.T).equations[:, -1]
-        except (QhullError, ValueError):
-            offsets = None
+        offsets = _facet_offsets(Wu)
         if offsets is not None:
             worst = float(offsets.max())
             if worst <= 0.0:  # origin inside the closed hull: eps = smallest facet distance
@@ -192,6 +190,24 @@ def signed_radius(
         return exterior(d, "lp")
     lower, upper, n_lps = _bnb_inradius(Wu, lp, tol, max_lps)
     return result(max(lower, -d.distance), upper, upper, "lp", n_lps)
+
+
+#: qhull options tried in turn: scipy's default for 6-D, then the same allowing wide merges. Grasps
+#: with several contacts on one face (parallel normals) give many coplanar wrenches; at low friction
+#: qhull then stops on a merge it finds too wide ("QH6347 ... Allow with 'Q12'"), measured on a
+#: RealHand L6 box grasp with merge widths of 3e-11 (below ``DEFAULT_TOL``), where the LP method
+#: needs 10 s instead of 10 ms.
+QHULL_OPTIONS = ("Qx", "Qx Q12")
+
+
+def _facet_offsets(W: np.ndarray) -> np.ndarray | None:
+    """Offsets of the hull's facet planes (``n'x + offset = 0``, unit outward ``n``), None if qhull fails."""
+    for options in QHULL_OPTIONS:
+        try:
+            return ConvexHull(W.T, qhull_options=options).equations[:, -1]
+        except (QhullError, ValueError):
+            continue
+    return None
 
 
 def _cross_polytope_simplices():

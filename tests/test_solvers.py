@@ -114,6 +114,28 @@ def test_tolerance_moves_the_boundary_band():
     assert signed_radius(W, tol=1e-9).status == "boundary"
 
 
+def test_coplanar_wrenches_that_stop_a_bare_qhull_stay_on_the_qhull_path():
+    """A synthesized RealHand L6 box grasp (four contacts on one face) at mu = 0.12: a bare qhull
+    stops on a wide merge; signed_radius retries with merges allowed instead of falling back to
+    the (here 1000x slower) LP method, and agrees with a joggled hull."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    from firmopt import ContactSet
+
+    points = [[0.02, -0.029690495630091067, -0.03780594324517686], [0.02, -0.0086996882949279, -0.04098218347095264],
+              [0.02, 0.010924721066776864, -0.04572381586275416], [0.02, 0.02970934294361354, -0.05],
+              [-0.02, 0.0005609701551327773, -0.04362798569318377]]  # full precision: qhull's failure is numerical
+    normals = [[-1.0, 0, 0], [-1.0, 0, 0], [-1.0, 0, 0], [-1.0, 0, 1.6014790403698837e-09], [1.0, 0, 0]]
+    W = ContactSet(points, normals).basis(8).W(0.12)
+    Wu = np.unique(np.round(W, 15), axis=1)
+    with pytest.raises(QhullError, match="Q12"):
+        ConvexHull(Wu.T)
+    joggled = -ConvexHull(Wu.T, qhull_options="QJ").equations[:, -1].max()
+    r = signed_radius(W)
+    assert r.method == "qhull" and r.status == "interior" and r.n_lps == 0
+    assert r.value == pytest.approx(joggled, abs=1e-9) and joggled > 1e-3
+
+
 # -- the facet-free method --------------------------------------------------------------------
 
 def test_lp_method_exact_on_a_small_random_grasp():
