@@ -45,8 +45,10 @@ def test_ray_executor_reproduces_the_local_records(tmp_path, local_ray):
     kw = dict(objects=("cube",), n=2, n_boot=20, progress=False)
     local = run_study("aggregate", "realhand_l6", "quick", out=tmp_path / "local", **kw)
     remote = run_study("aggregate", "realhand_l6", "quick", out=tmp_path / "ray", executor="ray", workers=0, **kw)
-    pool = ("pools", "realhand_l6", "min_weight@adverse", "cube.jsonl")
-    a, b = _lines(tmp_path.joinpath("local", *pool)), _lines(tmp_path.joinpath("ray", *pool))
+    (pa,), (pb,) = ((tmp_path / run / "pools" / "realhand_l6" / "min_weight@adverse").glob("*/cube.jsonl")
+                    for run in ("local", "ray"))
+    assert pa.parent.name == pb.parent.name  # the same pool settings: the executor is not one of them
+    a, b = _lines(pa), _lines(pb)
     assert sorted(g["id"] for g in a) == sorted(g["id"] for g in b) and len(a) == 2
     ra = {g["id"]: g["meta"]["certificate"]["eps_beta"] for g in a}
     rb = {g["id"]: g["meta"]["certificate"]["eps_beta"] for g in b}
@@ -64,7 +66,7 @@ def test_ray_executor_reproduces_the_local_records(tmp_path, local_ray):
     from firmopt.objects import get
     from firmopt.studies import config_for
 
-    grasps = load_grasps(tmp_path.joinpath("ray", *pool))
+    grasps = load_grasps(pb)
     cfg = config_for("predictive", "realhand_l6", "quick", out=tmp_path / "ray", executor="ray", workers=0, mus=(0.3, 0.7),
                      **kw)
     trials = simulate(cfg, grasps, {"cube": get("cube")}, ("shake",))
