@@ -33,6 +33,7 @@ SIZES = {
 def grasp_rows(cfg: StudyConfig, pools, scores) -> list[dict]:
     """One row per grasp: hand, object, eps_nom, l_star, eps_beta per prior (at ``cfg.beta`` and on
     the beta grid), force closure and friction sensitivity under the stress prior."""
+    grid = {(p, b): v_beta(p, b) for p in cfg.priors for b in cfg.beta_grid}  # once, not per grasp
     rows = []
     for ps in pools.values():
         for name, grasps in ps.grasps.items():
@@ -45,7 +46,7 @@ def grasp_rows(cfg: StudyConfig, pools, scores) -> list[dict]:
                     row[f"eps_beta[{p}]"] = float(c["eps_beta"])
                     row[f"certified[{p}]"] = bool(c["certified"])
                     for b in cfg.beta_grid:
-                        row[f"eps[{p}]@{b:g}"] = scores.eps(ps.tag, g.id, v_beta(p, b))
+                        row[f"eps[{p}]@{b:g}"] = scores.eps(ps.tag, g.id, grid[p, b])
                 row["friction_sensitive"] = row["force_closed"] and not row[f"certified[{cfg.stress_prior}]"]
                 rows.append(row)
     return rows
@@ -125,7 +126,7 @@ def _figures(cfg: StudyConfig, out: StudyOutput, rows: list[dict], corr_beta: li
     out.figure(fig, "divergence")
 
     fig, (left, right) = new_figure(2)
-    group = "combined" if len(cfg.hands) > 1 else cfg.hands[0]
+    group = cfg.main_group
     for p in cfg.priors:
         pts = [r for r in corr_beta if r["prior"] == p]
         left.plot([r["beta"] for r in pts], [r[f"r_{group}"] for r in pts], marker="o", label=p)
@@ -171,7 +172,7 @@ def run(cfg: StudyConfig) -> StudyResult:
         corr_beta = _corr_vs_beta(cfg, rows)
         out.table("corr_vs_beta", corr_beta, title="Pearson r(eps_beta, eps_nom) against beta")
         _figures(cfg, out, rows, corr_beta, sens)
-    group = "combined" if len(cfg.hands) > 1 else cfg.hands[0]
+    group = cfg.main_group
     source = f"tab:aggregate ({group})" if group in ("leap", "allegro", "combined") else "tab:aggregate (combined)"
     headline = [Headline(f"Pearson r, {c['pair']} ({group})", c[f"r_{group}"],
                          paper.AGGREGATE.get(c["pair"], {}).get(group, c["paper_combined"]), source) for c in corr]

@@ -33,7 +33,7 @@ import numpy as np
 
 from firmopt.friction import check_beta, parse_prior
 from firmopt.grasp import Grasp
-from firmopt.records import append_jsonl, read_jsonl
+from firmopt.records import _drop_torn_tail, append_jsonl, read_jsonl
 
 from .executor import EXECUTORS, Executor, make_executor
 
@@ -305,6 +305,12 @@ class StudyConfig:
         return self.priors[-1]
 
     @property
+    def main_group(self) -> str:
+        """The hand group the headline numbers and figures report: the hand, or ``"combined"`` for
+        several (:func:`hand_groups`)."""
+        return "combined" if len(self.hands) > 1 else self.hands[0]
+
+    @property
     def eval_arm(self) -> Arm:
         return Arm(self.objective, self.pool_prior)
 
@@ -388,16 +394,12 @@ def repair_torn_tail(path: Path) -> bool:
     the middle of the file; returns whether anything was cut.
     """
     path = Path(path)
-    if not path.exists() or path.stat().st_size == 0:
+    if not path.exists():
         return False
     with open(path, "rb+") as fh:
-        fh.seek(-1, os.SEEK_END)
-        if fh.read(1) == b"\n":
-            return False
-        fh.seek(0)
-        keep = fh.read().rfind(b"\n") + 1
-        fh.truncate(keep)
-    return True
+        size = fh.seek(0, os.SEEK_END)
+        _drop_torn_tail(fh)  # what append_jsonl does before every append
+        return fh.tell() < size
 
 
 # ---------------------------------------------------------------------------------- 1. pools
@@ -559,14 +561,14 @@ def _score_unit(unit: dict) -> list[dict]:
     for job in unit["jobs"]:
         t0 = time.perf_counter()
         if job["what"] == "certificate":
-            cert = certify(g, parse_prior(job["prior"]), beta=job["beta"], mu_nom=s["mu_nom"], n_edges=s["n_edges"],
+            cert = certify(g, job["prior"], beta=job["beta"], mu_nom=s["mu_nom"], n_edges=s["n_edges"],
                            normalization=s["normalization"], qp_solver=s["qp_solver"], q_beta_method=None, tol=s["tol"])
             result = cert.to_dict()
         elif job["what"] == "eps":
             r = metrics.eps_result(B, job["mu"], **kw)
             result = {"eps": r.value, "status": r.status}
         else:
-            result = {"mus": list(CURVE_MUS), "eps": [metrics.eps_result(B, m, **kw).value for m in CURVE_MUS]}
+            result = {"mus": list(CURVE_MUS), "eps": metrics.eps_curve(B, CURVE_MUS, **kw).tolist()}
         out.append(dict(job, schema=SCORE_SCHEMA, result=result, elapsed=time.perf_counter() - t0))
     return out
 

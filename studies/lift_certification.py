@@ -83,12 +83,12 @@ def _figure(cfg: StudyConfig, out: StudyOutput, cert: list[dict]) -> None:
 
 def run(cfg: StudyConfig) -> StudyResult:
     """Run the lift-certification study (stages: pools, scores, MuJoCo lifts, analysis)."""
-    adverse_mus(cfg)
+    adverse = adverse_mus(cfg)  # validates the trial frictions before any stage runs
     out = StudyOutput(cfg)
     objects, pools = evaluated_pools(cfg, out.timings, out.notes, "lift-certification")
     lifts = lift_subset(cfg, pools)
     tag_of = {g.id: ps.tag for ps in pools.values() for g in ps.all_grasps()}
-    req = ScoreRequest(certificates=((cfg.stress_prior, cfg.beta),), mus=adverse_mus(cfg))
+    req = ScoreRequest(certificates=((cfg.stress_prior, cfg.beta),), mus=adverse)
     with timed(out.timings, "scores"):
         scores = score(cfg, [(tag_of[g.id], g, req) for g in lifts])
     with timed(out.timings, "simulation"):

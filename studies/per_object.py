@@ -82,7 +82,8 @@ def _band(cfg: StudyConfig, reps, scores) -> tuple[dict, int]:
     eps_beta rises anywhere with beta (the paper: none, eps_beta is non-increasing)."""
     band, violations = {}, 0
     for p in cfg.priors:
-        vals = np.array([[scores.eps(tag, g.id, v_beta(p, b)) for b in cfg.beta_grid] for tag, _, g in reps])
+        mus = [v_beta(p, b) for b in cfg.beta_grid]
+        vals = np.array([[scores.eps(tag, g.id, m) for m in mus] for tag, _, g in reps])
         band[p] = vals
         violations += int(np.sum(np.any(np.diff(vals, axis=1) > 1e-12, axis=1)))
     return band, violations

@@ -98,13 +98,14 @@ def grasp_table(cfg: StudyConfig, pools, scores, trials: dict, protocol: str, gr
             continue
         established = (nom.directions_held or 0) >= 1 if protocol == "shake" else bool(nom.success)
         adv = [_trial(trials, g.id, protocol, m) for m in adverse]
+        grades = [grade(t) for t in adv]
         rows.append({
             "hand": tag.split("/")[0], "object": obj_of[g.id], "grasp": g.id,
             "eps_beta": float(c["eps_beta"]), "l_star": float(c["l_star"]), "eps_nom": float(c["eps_nom"]),
             "certified": bool(c["certified"]),
             "grip": nom.outcome not in _FAILED_GRIP, "nominal_success": bool(nom.success), "established": established,
-            "adverse_success": [bool(t.success) for t in adv], "adverse_grade": [grade(t) for t in adv],
-            "oracle": [scores.eps(tag, g.id, m) for m in adverse], "realized": float(np.mean([grade(t) for t in adv])),
+            "adverse_success": [bool(t.success) for t in adv], "adverse_grade": grades,
+            "oracle": [scores.eps(tag, g.id, m) for m in adverse], "realized": float(np.mean(grades)),
             "success_rate": {m: bool(_trial(trials, g.id, protocol, m).success) for m in cfg.mus},
         })
     return rows

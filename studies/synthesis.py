@@ -64,8 +64,7 @@ def arm_rows(cfg: StudyConfig, grasps: list[dict], runs: list[dict]) -> list[dic
     for k, tag in enumerate(cfg.arms):
         g_arm = [r for r in grasps if r["arm"] == tag]
         r_arm = [r for r in runs if r["arm"] == tag]
-        for group, gs in hand_groups(cfg.hands, g_arm):
-            rs = r_arm if group == "combined" else [r for r in r_arm if r["hand"] == group]
+        for (group, gs), (_, rs) in zip(hand_groups(cfg.hands, g_arm), hand_groups(cfg.hands, r_arm)):
             fc = [r for r in gs if r["force_closed"]]
             sens = np.array([r["sensitive"] for r in fc], dtype=float)
             cert = np.array([r["certified"] for r in gs], dtype=float)
@@ -108,9 +107,8 @@ def difference_rows(cfg: StudyConfig, grasps: list[dict]) -> list[dict]:
     for tag in cfg.arms:
         if tag == base:
             continue
-        for group in [*cfg.hands, *(["combined"] if len(cfg.hands) > 1 else [])]:
-            pick = lambda a: [r for r in grasps if r["arm"] == a and (group == "combined" or r["hand"] == group)]  # noqa: E731
-            a, b = pick(tag), pick(base)
+        for group, rs in hand_groups(cfg.hands, grasps):
+            a, b = [r for r in rs if r["arm"] == tag], [r for r in rs if r["arm"] == base]
             sa = np.array([r["sensitive"] for r in a if r["force_closed"]], dtype=float)
             sb = np.array([r["sensitive"] for r in b if r["force_closed"]], dtype=float)
             ea, eb = np.array([r["eps_beta"] for r in a]), np.array([r["eps_beta"] for r in b])
@@ -135,7 +133,7 @@ def difference_rows(cfg: StudyConfig, grasps: list[dict]) -> list[dict]:
 
 
 def _figure(cfg: StudyConfig, out: StudyOutput, rows: list[dict], grasps: list[dict]) -> None:
-    group = "combined" if len(cfg.hands) > 1 else cfg.hands[0]
+    group = cfg.main_group
     sel = [r for r in rows if r["hand"] == group]
     fig, (left, right) = new_figure(2)
     x = np.arange(len(sel))
@@ -146,8 +144,8 @@ def _figure(cfg: StudyConfig, out: StudyOutput, rows: list[dict], grasps: list[d
     left.set_ylim(0, 1)
     left.set_ylabel("friction-sensitive fraction")
     left.set_title(f"{group}: {cfg.stress_prior}, beta={cfg.beta:g} (95% CI)")
-    data = [[r["eps_beta"] for r in grasps if r["arm"] == s["arm"] and (group == "combined" or r["hand"] == group)]
-            for s in sel]
+    shown = dict(hand_groups(cfg.hands, grasps))[group]
+    data = [[r["eps_beta"] for r in shown if r["arm"] == s["arm"]] for s in sel]
     right.boxplot([d if d else [np.nan] for d in data], tick_labels=[s["arm"] for s in sel])
     right.axhline(0.0, color="k", lw=0.8, ls="--")
     right.tick_params(axis="x", rotation=30)
@@ -185,7 +183,7 @@ def run(cfg: StudyConfig) -> StudyResult:
         diffs = difference_rows(cfg, grasps)
         out.table("differences", diffs, title="Arm minus baseline (95% bootstrap CIs; paired seeds)")
         _figure(cfg, out, rows, grasps)
-    group = "combined" if len(cfg.hands) > 1 else cfg.hands[0]
+    group = cfg.main_group
     headline = []
     for r in rows:
         if r["hand"] != group:

@@ -291,7 +291,7 @@ class _UnionSurface:
         bvh.endModel()
         com = np.array(mesh.center_mass, dtype=float)
         com.setflags(write=False)
-        boxes = tuple(np.array([s.bounding_box()[:3], s.bounding_box()[3:]]) for s in solids)
+        boxes = tuple(np.reshape(s.bounding_box(), (2, 3)) for s in solids)  # (x, y, z) min, then max
         return cls(path=path, mesh=mesh, com=com, grow=grow, halfspaces=tuple(halfspaces),
                    boxes=boxes, bvh=bvh)
 
@@ -400,10 +400,9 @@ def _qpos_and_scale(rec: Any, hand: DexGraspNetHand, path: Path, k: int) -> tupl
 
 def _as_float(value: Any) -> float:
     try:
-        v = float(value)
+        return float(value)
     except (TypeError, ValueError):
         return math.nan
-    return v
 
 
 def load_dexgraspnet(
