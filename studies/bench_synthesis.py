@@ -9,8 +9,11 @@ accepted seed, the median time without the certificate, the median attempts, Ipo
 and collision re-solves, the median eps_nom / eps_beta, the certified fraction (eps_beta > 0)
 under the problem's prior and the build time.
 
-    python -m firmopt.studies.bench_synthesis --hands allegro,leap --objects cylinder,sphere --seeds 20
-    python -m firmopt.studies.bench_synthesis --ycb --ycb-root ../shared/assets/ycb     # + the YCB meshes
+    OMP_NUM_THREADS=1 python -m firmopt.studies.bench_synthesis --hands allegro,leap --objects cylinder,sphere --seeds 20
+    OMP_NUM_THREADS=1 python -m firmopt.studies.bench_synthesis --ycb --ycb-root ../shared/assets/ycb  # + YCB meshes
+
+(``OMP_NUM_THREADS`` belongs in the environment: numpy's BLAS reads it when it is imported, before
+this module runs; the benchmark only sets it, for the plugins CasADi loads later, when missing.)
 
 Records (one per seed) are appended to ``<out>.jsonl`` as they finish, so an interrupted run resumes;
 records of another objective, prior or beta in the same file are kept apart.
