@@ -14,7 +14,6 @@ from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
-import pinocchio as pin
 
 if TYPE_CHECKING:  # pragma: no cover
     from .hand import Hand
@@ -102,28 +101,20 @@ def build_casadi_fk(hand: "Hand") -> ca.Function:
         rotations.append(R)
         positions.append(p)
 
-    def attach(frame: str, placement_in_frame):
-        f = model.frames[model.getFrameId(frame)]
-        M = f.placement * placement_in_frame
-        j = f.parentJoint
+    def attach(joints, R_in_joint, p_in_joint):  # placements rigidly attached to joint frames
         return (
-            ca.mtimes(rotations[j], _dm(M.translation)) + positions[j],
-            ca.mtimes(rotations[j], _dm(M.rotation)),
+            ca.horzcat(*[ca.mtimes(rotations[j], _dm(p)) + positions[j] for j, p in zip(joints, p_in_joint)]),
+            ca.horzcat(*[ca.mtimes(rotations[j], _dm(R)) for j, R in zip(joints, R_in_joint)]),
         )
 
-    tips = [attach(t.frame, pin.SE3(np.eye(3), t.offset)) for t in hand.fingertips]
-    tip_R = [attach(t.frame, pin.SE3.Identity())[1] for t in hand.fingertips]
-    shapes = [attach(s.frame, s.placement) for s in hand.collision_shapes]
+    tips, shapes = hand._attachments
+    tip_p, tip_R = attach(*tips)
+    shape_p, shape_R = attach(*shapes)
     name = re.sub(r"[^A-Za-z0-9]+", "_", hand.name).strip("_")
     return ca.Function(
         f"fk_{name}" if name else "fk",
         [T, q_act],
-        [
-            ca.horzcat(*[p for p, _ in tips]),
-            ca.horzcat(*tip_R),
-            ca.horzcat(*[p for p, _ in shapes]),
-            ca.horzcat(*[R for _, R in shapes]),
-        ],
+        [tip_p, tip_R, shape_p, shape_R],
         ["T_palm", "q_act"],
         ["tips", "tip_R", "shape_p", "shape_R"],
         {"cse": True},

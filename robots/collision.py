@@ -194,12 +194,68 @@ def pair_gradients(query: PairQuery, pairs: np.ndarray, positions: np.ndarray, r
         The same for the rotation entries ``R[a, b]``.
     """
     i, j = pairs[:, 0], pairs[:, 1]
-    local_i = np.einsum("mba,mb->ma", rotations[i], query.points_i - positions[i])
-    local_j = np.einsum("mba,mb->ma", rotations[j], query.points_j - positions[j])
-    n = query.normals
-    grad_t = np.stack([-n, n], axis=1)
-    grad_R = np.stack([-n[:, :, None] * local_i[:, None, :], n[:, :, None] * local_j[:, None, :]], axis=1)
-    return grad_t, grad_R
+    t_i, R_i = placement_gradients(-query.normals, query.points_i, positions[i], rotations[i])
+    t_j, R_j = placement_gradients(query.normals, query.points_j, positions[j], rotations[j])
+    return np.stack([t_i, t_j], axis=1), np.stack([R_i, R_j], axis=1)
+
+
+def placement_gradients(normals: np.ndarray, points: np.ndarray, positions: np.ndarray, rotations: np.ndarray):
+    """Gradients of ``normals . x`` at the points ``x = R a + t`` of k rigid placements (``a`` fixed).
+
+    ``d/dt = n`` and ``d/dR[a, b] = n[a] (R^T (x - t))[b]``: (k, 3) and (k, 3, 3) arrays, the
+    first-order change of a distance whose witness point ``x`` moves with the placement.
+    """
+    local = np.einsum("kba,kb->ka", rotations, points - positions)  # R^T (x - t)
+    return normals, normals[:, :, None] * local[:, None, :]
+
+
+def from_fk_layout(p: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Placements in the ``casadi_fk`` layout, ``p`` (3, n) and ``R`` (3, 3n) side by side, as
+    positions (n, 3) and rotations (n, 3, 3)."""
+    n = p.shape[1]
+    return p.T, R.reshape(3, n, 3).transpose(1, 0, 2)
+
+
+def placement_callback(name: str, n_shapes: int, row_shapes: np.ndarray, query, gradients):
+    """``casadi.Callback`` ``(shape_p[3 x n], shape_R[3 x 3n]) -> d[m]`` on a numeric distance query.
+
+    Parameters
+    ----------
+    name : str
+    n_shapes : int
+        ``n``: placements in the ``casadi_fk`` layout (:func:`from_fk_layout`).
+    row_shapes : (m, s) int ndarray
+        Row k of ``d`` depends on the placements of the shapes ``row_shapes[k]`` only (the sparsity
+        of its exact Jacobians: 3 + 9 entries per shape).
+    query : callable
+        ``query(positions (n, 3), rotations (n, 3, 3))`` -> a result with ``distance`` (m,);
+        memoized, so values and Jacobians at one point share one query.
+    gradients : callable
+        ``gradients(result, positions, rotations)`` -> (m, s, 3) and (m, s, 3, 3) arrays (any shape
+        with that C order): the derivatives of row k w.r.t. the positions and rotations of its shapes.
+    """
+    from firmopt.callbacks import SparseJacobianCallback
+    from firmopt.objects.memo import LastCall
+
+    memo = LastCall(lambda p, R: query(*from_fk_layout(p, R)))
+
+    def values(p, R):
+        return memo(p, R).distance
+
+    def jacobians(p, R):
+        grad_t, grad_R = gradients(memo(p, R), *from_fk_layout(p, R))
+        return grad_t.ravel(), grad_R.ravel()
+
+    # vec(shape_p): entry (a, s) at 3 s + a; vec(shape_R): entry (a, 3 s + b) at 9 s + 3 b + a
+    row_shapes = np.asarray(row_shapes, dtype=int)
+    m, per_row = row_shapes.shape
+    rows = np.repeat(np.arange(m), per_row)
+    s = row_shapes.ravel()
+    a, b = np.arange(3), np.arange(3)
+    cols_p = (3 * s[:, None] + a[None, :]).ravel()  # (m, s, a): the order of grad_t
+    cols_R = (9 * s[:, None, None] + 3 * b[None, None, :] + a[None, :, None]).ravel()  # (m, s, a, b)
+    patterns = [(np.repeat(rows, 3), cols_p), (np.repeat(rows, 9), cols_R)]
+    return SparseJacobianCallback(name, [(3, n_shapes), (3, 3 * n_shapes)], m, patterns, values, jacobians)
 
 
 class SelfDistance:
@@ -301,25 +357,9 @@ class SelfDistance:
         Kept alive by this object: keep the ``SelfDistance`` around while the function is in use.
         """
         if self._callback is None or self._callback.name() != name:
-            from firmopt.callbacks import SparseJacobianCallback
-            from firmopt.objects.memo import LastCall
-
-            n, m = self.n_shapes, self.n_pairs
-            query = LastCall(lambda p, R: self(positions=p.T, rotations=R.reshape(3, n, 3).transpose(1, 0, 2)))
-
-            def values(p, R):
-                return query(p, R).distance
-
-            def jacobians(p, R):
-                grad_t, grad_R = pair_gradients(query(p, R), self.pairs, p.T, R.reshape(3, n, 3).transpose(1, 0, 2))
-                return grad_t.ravel(), grad_R.ravel()
-
-            # vec(shape_p): entry (a, s) at 3 s + a; vec(shape_R): entry (a, 3 s + b) at 9 s + 3 b + a
-            rows = np.repeat(np.arange(m), 2)
-            s = self.pairs.ravel()
-            a, b = np.arange(3), np.arange(3)
-            cols_p = (3 * s[:, None] + a[None, :]).ravel()  # (m, 2, a): the order of grad_t
-            cols_R = (9 * s[:, None, None] + 3 * b[None, None, :] + a[None, :, None]).ravel()  # (m, 2, a, b)
-            patterns = [(np.repeat(rows, 3), cols_p), (np.repeat(rows, 9), cols_R)]
-            self._callback = SparseJacobianCallback(name, [(3, n), (3, 3 * n)], m, patterns, values, jacobians)
+            self._callback = placement_callback(
+                name, self.n_shapes, self.pairs,
+                lambda t, R: self(positions=t, rotations=R),
+                lambda query, t, R: pair_gradients(query, self.pairs, t, R),
+            )
         return self._callback

@@ -322,8 +322,9 @@ class Hand:
 
     @functools.cached_property
     def _attachments(self):
-        """Derived constants for numeric FK: (joint ids, rotations, offsets in the joint frame) of
-        the fingertip frames / sphere centres and of the collision shapes."""
+        """Derived constants for numeric FK, ``casadi_fk`` and the MJCF export: (joint ids,
+        rotations, offsets in the joint frame) of the fingertip frames / sphere centres and of the
+        collision shapes."""
         frames = self.model.frames
 
         def on_joint(frame: str, M: pin.SE3):
@@ -440,8 +441,8 @@ def _placements_in_root(hand: Hand, data: pin.Data, q_full: np.ndarray):
     """Fingertip centres (n, 3), fingertip rotations (n, 3, 3), shape rotations and positions in the
     root frame, from one ``pinocchio.forwardKinematics`` pass."""
     pin.forwardKinematics(hand.model, data, q_full)
-    R = np.array([M.rotation for M in data.oMi])
-    p = np.array([M.translation for M in data.oMi])
+    placements = np.array([M.homogeneous for M in data.oMi])  # one binding call per joint
+    R, p = placements[:, :3, :3], placements[:, :3, 3]
     (tj, tR, tp), (sj, sR, sp) = hand._attachments
     tips = np.einsum("nij,nj->ni", R[tj], tp) + p[tj]
     shape_p = np.einsum("nij,nj->ni", R[sj], sp) + p[sj]
@@ -496,8 +497,7 @@ def fingertip_jacobians(hand: Hand, data: pin.Data, q_act, palm_pose=None) -> np
         Rows 0-2: velocity of the contact-sphere centre (m/s per rad/s); rows 3-5: angular
         velocity of the fingertip frame; both in world axes. Couplings are included.
     """
-    q = hand._as_q_act(q_act)
-    q_full = hand.q_full(q)
+    q_full = hand.q_full(q_act)
     model = hand.model
     pin.computeJointJacobians(model, data, q_full)
     pin.updateFramePlacements(model, data)

@@ -62,8 +62,7 @@ def mj_names(hand: "Hand", prefix: str = "", base: str = "free") -> MjNames:
     if base not in BASES:
         raise ValueError(f"base must be one of {BASES}, got {base!r}")
     bodies = _body_names(hand)
-    model = hand.model
-    tip_bodies = [bodies[model.frames[model.getFrameId(t.frame)].parentJoint] for t in hand.fingertips]
+    tip_bodies = [bodies[j] for j in hand._attachments[0][0]]
     base_joints = {"free": ("base_free",), "slide": ("base_x", "base_y", "base_z"), "fixed": ()}[base]
     p = prefix
     return MjNames(
@@ -138,8 +137,6 @@ def to_mjspec(
         limits; coupled (mimic) joints follow their master through joint equalities; body pairs
         with no shape pair in ``hand.self_collision_pairs`` are excluded from contact.
     """
-    from .hand import as_se3
-
     names = mj_names(hand, prefix, base)
     model = hand.model
     kp, kv = (np.broadcast_to(np.asarray(v, dtype=float), (hand.n_act,)) for v in (kp, kv))
@@ -150,8 +147,7 @@ def to_mjspec(
     spec.compiler.degree = False
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
 
-    palm = pin.SE3.Identity() if palm_pose is None else as_se3(palm_pose, "palm_pose")
-    root_pose = palm * hand.palm_frame.inverse()
+    root_pose = hand.root_pose(palm_pose)
     parent = spec.worldbody
     if base == "slide":
         parent = spec.worldbody.add_body(name=f"{prefix}mount", pos=root_pose.translation)
@@ -181,9 +177,8 @@ def to_mjspec(
         )
         bodies.append(body)
 
+    (tip_joints, tip_R, tip_p), (shape_joints, shape_R, shape_p) = hand._attachments  # in joint frames
     for k, shape in enumerate(hand.collision_shapes):
-        f = model.frames[model.getFrameId(shape.frame)]
-        M = f.placement * shape.placement
         size = np.zeros(3)
         if shape.kind == "box":
             size[:] = np.asarray(shape.size) / 2
@@ -191,15 +186,13 @@ def to_mjspec(
             size[0] = shape.size[0]
         else:
             size[:2] = shape.size[0], shape.size[1] / 2
-        bodies[f.parentJoint].add_geom(
-            name=names.geoms[k], type=_GEOM[shape.kind], size=size, pos=M.translation,
-            quat=_quat(M.rotation), friction=list(friction),
+        bodies[shape_joints[k]].add_geom(
+            name=names.geoms[k], type=_GEOM[shape.kind], size=size, pos=shape_p[k],
+            quat=_quat(shape_R[k]), friction=list(friction),
             rgba=[0.85, 0.55, 0.2, 1.0] if shape.is_fingertip else [0.35, 0.4, 0.5, 1.0],
         )
-    for k, tip in enumerate(hand.fingertips):
-        f = model.frames[model.getFrameId(tip.frame)]
-        M = f.placement * pin.SE3(np.eye(3), tip.offset)
-        bodies[f.parentJoint].add_site(name=names.fingertip_sites[k], pos=M.translation, quat=_quat(M.rotation),
+    for k in range(hand.n_tips):
+        bodies[tip_joints[k]].add_site(name=names.fingertip_sites[k], pos=tip_p[k], quat=_quat(tip_R[k]),
                                        size=[0.002, 0, 0])
 
     for j, joint in enumerate(hand.joint_names):  # couplings: q_j = offset + ratio * q_master
@@ -225,7 +218,7 @@ def to_mjspec(
             act.forcerange = [-effort[iq], effort[iq]]
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
 
-    joints_of_shape = [model.frames[model.getFrameId(s.frame)].parentJoint for s in hand.collision_shapes]
+    joints_of_shape = shape_joints.tolist()
     checked = {frozenset((joints_of_shape[i], joints_of_shape[j])) for i, j in hand.self_collision_pairs}
     with_geoms = sorted(set(joints_of_shape))
     for a in range(len(with_geoms)):

@@ -37,7 +37,6 @@ import numpy as np
 import trimesh
 
 from .base import Object
-from .memo import LastCall
 
 __all__ = ["HandObjectDistance", "DistanceQuery"]
 
@@ -62,8 +61,9 @@ class DistanceQuery:
 
     def jacobians(self, positions: np.ndarray, rotations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-shape gradients: w.r.t. the position (k, 3) and the rotation entries (k, 3, 3)."""
-        local = np.einsum("kba,kb->ka", rotations, self.shape_points - positions)  # R^T (w - t)
-        return self.normals.copy(), self.normals[:, :, None] * local[:, None, :]
+        from firmopt.robots.collision import placement_gradients
+
+        return placement_gradients(self.normals.copy(), self.shape_points, positions, rotations)
 
 
 def _bounding_sphere(geometry) -> tuple[np.ndarray, float]:
@@ -208,22 +208,11 @@ class HandObjectDistance:
         does not own Python callbacks): keep the ``HandObjectDistance`` around.
         """
         if self._callback is None or self._callback.name() != name:
-            from firmopt.callbacks import SparseJacobianCallback
+            from firmopt.robots.collision import placement_callback
 
-            k = self.n_shapes
-            query = LastCall(lambda p, R: self(positions=p, rotations=R))
-
-            def values(p, R):
-                return query(p, R).distance
-
-            def jacobians(p, R):
-                grad_t, grad_R = query(p, R).jacobians(p.T, R.reshape(3, k, 3).transpose(1, 0, 2))
-                return grad_t.ravel(), grad_R.ravel()  # (i, a) and (i, a, b) orders
-
-            # vec(shape_p): entry (a, i) at 3 i + a; vec(shape_R): entry (a, 3 i + b) at 9 i + 3 b + a
-            i, a, b = np.arange(k), np.arange(3), np.arange(3)
-            cols_p = (3 * i[:, None] + a[None, :]).ravel()
-            cols_R = (9 * i[:, None, None] + 3 * b[None, None, :] + a[None, :, None]).ravel()
-            patterns = [(np.repeat(i, 3), cols_p), (np.repeat(i, 9), cols_R)]
-            self._callback = SparseJacobianCallback(name, [(3, k), (3, 3 * k)], k, patterns, values, jacobians)
+            self._callback = placement_callback(
+                name, self.n_shapes, np.arange(self.n_shapes)[:, None],
+                lambda t, R: self(positions=t, rotations=R),
+                lambda query, t, R: query.jacobians(t, R),
+            )
         return self._callback

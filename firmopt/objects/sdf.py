@@ -38,7 +38,7 @@ import casadi as ca
 import numpy as np
 import scipy.ndimage
 
-from .base import as_points
+from .base import as_points, check_positive
 from .cache import geometry_key, load_arrays, save_arrays
 from .memo import LastCall
 
@@ -290,8 +290,6 @@ def bspline_sdf(
         Distance, m, by which the grid box exceeds the mesh bounds; beyond it the value is the
         first-order extrapolation from the box boundary.
     """
-    from .base import check_positive
-
     spacing, margin = check_positive("spacing", spacing), check_positive("margin", margin)
     lo, h, coef = _grid_coefficients(field, spacing, margin, progress)
     shape = coef.shape

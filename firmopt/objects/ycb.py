@@ -57,7 +57,10 @@ def _folder(name: str, root: Path) -> Path:
 
 def ycb_surface_file(name: str, root=None) -> Path:
     """The surface file :func:`ycb` uses for ``name`` (clean remesh > scan > official layouts)."""
-    folder = _folder(name, _root(root))
+    return _surface_file(_folder(name, _root(root)))
+
+
+def _surface_file(folder: Path) -> Path:
     candidates = [f"{folder.name}_clean.obj", f"{folder.name}.obj", *_OFFICIAL]
     for candidate in candidates:
         if (folder / candidate).is_file():
@@ -90,8 +93,8 @@ def ycb(
         Default: the folder's ``collisions/*.obj`` pieces when present, else CoACD.
     """
     root = _root(root)
-    surface_file = ycb_surface_file(name, root)
     folder = _folder(name, root)
+    surface_file = _surface_file(folder)
     if collision is None:
         pieces = sorted(
             (folder / "collisions").glob("*.obj"), key=lambda p: [int(t) for t in re.findall(r"\d+", p.stem)]
