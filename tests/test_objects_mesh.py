@@ -363,6 +363,22 @@ def test_ycb_official_layout_and_env_root(tmp_path, monkeypatch):
         fo_obj.ycb("rubiks_cube", root=tmp_path / "nowhere")
 
 
+def test_ycb_records_reload_from_their_own_root_with_their_collision(tmp_path, monkeypatch):
+    """A record of a YCB object loaded with root=... reloads without FIRMOPT_YCB_DIR (worker processes
+    rebuild objects from records) and keeps its collision choice."""
+    root = tmp_path / "ycb"
+    (root / "077_rubiks_cube" / "google_16k").mkdir(parents=True)
+    trimesh.creation.box(extents=(0.057, 0.057, 0.057)).export(root / "077_rubiks_cube" / "google_16k" / "textured.obj")
+    monkeypatch.delenv("FIRMOPT_YCB_DIR", raising=False)
+    cube = fo_obj.ycb("rubiks_cube", root=root, collision="hull", mass=0.1)
+    again = fo_obj.from_dict(cube.to_dict())
+    assert again.id == cube.id and again.collision == "hull" and again.mass == 0.1
+    assert again.to_dict() == cube.to_dict()
+    moved = dict(cube.to_dict(), source=str(tmp_path / "elsewhere" / "077_rubiks_cube" / "textured.obj"))
+    with pytest.raises(ValueError, match="FIRMOPT_YCB_DIR"):  # a record from another machine needs the variable
+        fo_obj.from_dict(moved)
+
+
 def test_needle_triangles_keep_the_field_finite():
     """A tetrahedron whose front face is split at a vertex 1e-10 outside edge 0-1: the gap is
     closed by a needle triangle (0, 1, 4) with collinear-to-1e-10 corners; the field stays exact."""

@@ -218,16 +218,21 @@ class Mesh(Object):
     @classmethod
     def from_dict(cls, record: dict) -> "Mesh":
         """Reload a ``to_dict()`` record from its source (``ycb:`` ids through ``ycb()``)."""
+        collision = record.get("collision", "coacd")
+        collision = collision if isinstance(collision, str) else tuple(collision)
         if str(record.get("id", "")).startswith("ycb:"):
             from .ycb import ycb
 
-            return ycb(record["id"][4:], mass=record.get("mass"), repair=_opt_repair(record.get("repair")))
-        collision = record.get("collision", "coacd")
+            # the YCB root the record was loaded from (else FIRMOPT_YCB_DIR, e.g. on another machine)
+            folder = next((p for p in Path(record["source"]).parents if p.name == record["id"][4:]), None)
+            root = folder.parent if folder is not None and folder.parent.is_dir() else None
+            return ycb(record["id"][4:], root=root, mass=record.get("mass"), repair=_opt_repair(record.get("repair")),
+                       collision=collision)
         return cls.load(
             record["source"],
             mass=record.get("mass"),
             repair=_opt_repair(record.get("repair")),
-            collision=collision if isinstance(collision, str) else tuple(collision),
+            collision=collision,
             name=record.get("name"),
             id=record.get("id"),
             note=record.get("note", ""),
