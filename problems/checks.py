@@ -11,11 +11,11 @@ the true contacts a certificate needs (DESIGN.md section 4b).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ["FeasibilityReport", "check_grasp", "SURFACE_TOL", "LIMIT_TOL"]
+__all__ = ["FeasibilityReport", "check_grasp", "object_clearances", "object_distance", "SURFACE_TOL", "LIMIT_TOL"]
 
 #: How far (m) a fingertip sphere may float above the surface and still count as in contact.
 SURFACE_TOL = 2e-4
@@ -85,6 +85,28 @@ def _lowest_point(hand, placements) -> float:
     return float(low)
 
 
+def object_clearances(hand, shapes: Sequence[int], d_min: float) -> np.ndarray:
+    """Required distance (m) of each of the hand's collision ``shapes`` (indices) from the object:
+    0 for a shape on a fingertip's link (it may touch, not penetrate), ``d_min`` for the others."""
+    model = hand.model
+
+    def joint(frame: str) -> int:
+        return model.frames[model.getFrameId(frame)].parentJoint
+
+    tip_joints = {joint(t.frame) for t in hand.fingertips}
+    return np.array([0.0 if joint(hand.collision_shapes[k].frame) in tip_joints else d_min for k in shapes])
+
+
+def object_distance(hand, obj):
+    """The exact (no cutoff) Coal distance of the hand's non-fingertip shapes to ``obj`` that
+    :func:`check_grasp` measures with, or None when the hand has no such shape. Build it once to
+    check many configurations of one hand and object."""
+    from firmopt.objects import HandObjectDistance
+
+    others = [s.geometry for s in hand.collision_shapes if not s.is_fingertip]
+    return HandObjectDistance(others, obj, cutoff=None) if others else None
+
+
 def check_grasp(
     hand,
     obj,
@@ -95,6 +117,7 @@ def check_grasp(
     self_margin: float = 0.0,
     table_height: float | None = None,
     edge_margin: float = 0.0,
+    distance: Any = None,
 ) -> FeasibilityReport:
     """Check a hand configuration against the synthesis constraints with independent code.
 
@@ -103,9 +126,9 @@ def check_grasp(
     object, shapes on a fingertip link not penetrating; self-collision pairs at least
     ``self_margin`` apart; everything above the table; contacts at least ``edge_margin`` from edges
     (the point ``edge_margin`` under the contact is ``edge_margin`` deep). Distances get a slack of
-    ``DIST_TOL``.
+    ``DIST_TOL``. ``distance`` is :func:`object_distance` of the hand and the object (built here
+    when not given).
     """
-    from firmopt.objects import HandObjectDistance
     from firmopt.robots import forward_kinematics, pair_distances
 
     failed = []
@@ -125,7 +148,7 @@ def check_grasp(
     if np.any(gaps < -d_pen - DIST_TOL):
         failed.append(f"fingertip penetration ({-1000 * gaps.min():.2f} mm > {1000 * d_pen:.2f} mm)")
     if edge_margin > 0:
-        depth = -obj.signed_distance(points + edge_margin * outward * -1.0)
+        depth = -obj.signed_distance(points - edge_margin * outward)
         shallow = depth < edge_margin - DIST_TOL
         if np.any(shallow):
             names = [hand.fingertips[k].name for k in np.flatnonzero(shallow)]
@@ -135,15 +158,10 @@ def check_grasp(
     others = [k for k, s in enumerate(hand.collision_shapes) if not s.is_fingertip]
     shape_d = np.zeros(0)
     if others:
-        dist = HandObjectDistance([hand.collision_shapes[k].geometry for k in others], obj, cutoff=None)
-        shape_d = dist(positions=P.shape_positions[others], rotations=P.shape_rotations[others]).distance
+        distance = object_distance(hand, obj) if distance is None else distance
+        shape_d = distance(positions=P.shape_positions[others], rotations=P.shape_rotations[others]).distance
         shape_d = np.maximum(shape_d, -1.0)  # Coal reports -DBL_MAX when EPA fails on a deep overlap
-        tip_joints = {hand.model.frames[hand.model.getFrameId(t.frame)].parentJoint for t in hand.fingertips}
-        on_tip = np.array([
-            hand.model.frames[hand.model.getFrameId(hand.collision_shapes[k].frame)].parentJoint in tip_joints
-            for k in others
-        ])
-        need = np.where(on_tip, 0.0, d_min) - DIST_TOL
+        need = object_clearances(hand, others, d_min) - DIST_TOL
         if np.any(shape_d < need):
             worst = int(np.argmin(shape_d - need))
             failed.append(f"hand-object collision ({hand.collision_shapes[others[worst]].name}: {1000 * shape_d[worst]:.2f} mm)")

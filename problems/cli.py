@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     from firmopt.certificate import Certificate
     from firmopt.friction import parse_prior
 
-    from .pool import synthesize_pool
+    from .pool import runs_path, synthesize_pool
 
     obj = resolve_object(args.object, args.ycb_root)
     prior = parse_prior(args.prior)
@@ -76,6 +76,6 @@ def run(args: argparse.Namespace) -> int:
             picture = render_grasp(g, obj, out.with_name(f"{out.stem}_{g.id.rsplit('/', 1)[-1]}.png"))
             print(f"picture: {picture.path} ({picture.backend}{'; ' + picture.note if picture.note else ''})")
     accepted = sum(r["status"] == "converged" for r in result.runs)
-    print(f"\n{accepted}/{len(result.runs)} seeds accepted; pool: {out} (log: {out.with_name(out.stem + '.runs.jsonl')})",
+    print(f"\n{accepted}/{len(result.runs)} seeds accepted; pool: {out} (log: {runs_path(out)})",
           file=sys.stderr)
     return 0 if accepted else 1

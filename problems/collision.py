@@ -87,7 +87,6 @@ class WitnessSlots:
         from firmopt.objects import HandObjectDistance
         from firmopt.robots import SelfDistance
 
-        self.hand, self.obj = hand, obj
         self.others = [k for k, s in enumerate(hand.collision_shapes) if not s.is_fingertip]
         self.pairs = np.asarray(hand.self_collision_pairs, dtype=int).reshape(-1, 2)
         self.clearances = np.asarray(clearances, dtype=float)

@@ -208,7 +208,7 @@ def synthesize_pool(
     if out_path is not None and out_path.exists():
         from firmopt.grasp import load_grasps
 
-        wanted = {f"{problem.hand.name}/{problem.obj.id}/{problem.objective}/seed-{s}" for s in seed_list}
+        wanted = {problem.grasp_id(s) for s in seed_list}
         # a seed interrupted between its grasp and its run line is solved again: keep one copy
         grasps = list({g.id: g for g in load_grasps(out_path) if g.id in wanted}.values())
     else:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SamplerConfig", "HAND_SAMPLERS", "InitialGuess", "sample_initial", "sampler_for"]
+__all__ = ["SamplerConfig", "HAND_SAMPLERS", "InitialGuess", "principal_axes", "sample_initial", "sampler_for"]
 
 
 @dataclass(frozen=True)
@@ -77,11 +77,16 @@ class InitialGuess:
     q: np.ndarray
 
 
-def _approach_direction(vertices: np.ndarray, rng: np.random.Generator, jitter: float) -> np.ndarray:
-    """A face normal of the object's oriented bounding box (principal axes of its vertices), each
+def principal_axes(vertices: np.ndarray) -> np.ndarray:
+    """The principal axes (rows of a 3 x 3 array) of a vertex set: the face normals of its oriented
+    bounding box, up to sign."""
+    vertices = np.asarray(vertices, dtype=float)
+    return np.linalg.svd(vertices - vertices.mean(axis=0), full_matrices=False)[2]
+
+
+def _approach_direction(axes: np.ndarray, rng: np.random.Generator, jitter: float) -> np.ndarray:
+    """A face normal of the object's oriented bounding box (``axes``: :func:`principal_axes`), each
     of the six with equal probability, tilted by Gaussian noise of scale ``jitter``."""
-    centred = vertices - vertices.mean(axis=0)
-    _, _, axes = np.linalg.svd(centred, full_matrices=False)
     u = axes[rng.integers(3)] * rng.choice((-1.0, 1.0))
     u = u + jitter * rng.normal(size=3)
     return u / np.linalg.norm(u)
@@ -98,7 +103,8 @@ def _random_rotation_facing(u: np.ndarray, roll: float) -> np.ndarray:
     return np.column_stack([x, np.cross(z, x), z])
 
 
-def sample_initial(hand, obj, rng: np.random.Generator, config: SamplerConfig | None = None) -> InitialGuess:
+def sample_initial(hand, obj, rng: np.random.Generator, config: SamplerConfig | None = None,
+                   axes: np.ndarray | None = None) -> InitialGuess:
     """Sample a palm pose facing ``obj`` and a preshape of ``hand``.
 
     Parameters
@@ -108,12 +114,15 @@ def sample_initial(hand, obj, rng: np.random.Generator, config: SamplerConfig | 
     rng : numpy.random.Generator
     config : SamplerConfig, optional
         Default: :func:`sampler_for` the hand.
+    axes : (3, 3) ndarray, optional
+        :func:`principal_axes` of ``obj.mesh.vertices``, computed here when not given (an SVD of
+        every vertex: pass it when sampling one object many times).
     """
     from firmopt.robots import forward_kinematics
 
     cfg = sampler_for(hand.name) if config is None else config
     vertices = np.asarray(obj.mesh.vertices, dtype=float)
-    u = _approach_direction(vertices, rng, cfg.approach_jitter)
+    u = _approach_direction(principal_axes(vertices) if axes is None else axes, rng, cfg.approach_jitter)
     R = _random_rotation_facing(u, rng.uniform(-np.pi, np.pi))
     s = rng.uniform(*cfg.preshape)
     q = hand.q_open + s * (hand.q_closed - hand.q_open)

@@ -63,9 +63,9 @@ from firmopt.grasp import Grasp
 from firmopt.solvers.ipopt_ import NLPResult, ipopt_solver, solve_nlp
 from firmopt.wrench import ContactSet, check_mu
 
-from .checks import FeasibilityReport, check_grasp
+from .checks import FeasibilityReport, check_grasp, object_clearances, object_distance
 from .collision import WitnessSlots
-from .samplers import SamplerConfig, sample_initial, sampler_for
+from .samplers import SamplerConfig, principal_axes, sample_initial, sampler_for
 from .standins import finger_gap_rows, palm_plane_rows, tip_plane_rows
 
 __all__ = ["GraspSynthesis", "SynthesisResult", "AttemptRecord", "OBJECTIVES", "STATUSES"]
@@ -327,6 +327,7 @@ class GraspSynthesis:
         self.edge_margin = float(edge_margin)
         self.table_height = None if table_height is None else float(table_height)
         self.sampler = sampler_for(self.hand.name) if sampler is None else sampler
+        self._approach_axes = principal_axes(self.obj.mesh.vertices)  # the sampler's, once per problem
         self.ipopt_options = {**SYNTHESIS_IPOPT_OPTIONS, **(ipopt_options or {})}
         self.sdf_backend = sdf_backend
         self.accept_l_star = float(accept_l_star)
@@ -419,8 +420,10 @@ class GraspSynthesis:
         #: Coal-linearized collision rows (parameters refreshed between rounds, see ``_run_attempt``)
         others = [k for k, s in enumerate(hand.collision_shapes) if not s.is_fingertip]
         self._witness = WitnessSlots(hand, self.obj, shape_p, shape_R, palm_p, palm_R, OBJECT_SLOTS, PAIR_SLOTS,
-                                     self._clearances(others), self.self_margin,
+                                     object_clearances(hand, others, self.d_min), self.self_margin,
                                      cutoff=0.02 + max(self.d_min, self.self_margin))
+        #: the independent check's exact Coal distance (built once, see ``_check``)
+        self._check_distance = object_distance(hand, self.obj)
 
     @property
     def variables(self) -> dict[str, ca.SX]:
@@ -491,16 +494,7 @@ class GraspSynthesis:
         T, q = self._unpack(x)
         return check_grasp(self.hand, self.obj, np.clip(q, self.hand.lower, self.hand.upper), T, d_min=self.d_min,
                            d_pen=self.d_pen, self_margin=self.self_margin, table_height=self.table_height,
-                           edge_margin=self.edge_margin)
-
-    def _clearances(self, others: list[int]) -> np.ndarray:
-        """Required clearance of each non-fingertip shape: 0 on a fingertip's link, else d_min."""
-        hand = self.hand
-        tip_joints = {hand.model.frames[hand.model.getFrameId(t.frame)].parentJoint for t in hand.fingertips}
-        return np.array([
-            0.0 if hand.model.frames[hand.model.getFrameId(hand.collision_shapes[k].frame)].parentJoint in tip_joints
-            else self.d_min for k in others
-        ])
+                           edge_margin=self.edge_margin, distance=self._check_distance)
 
     def _standin_terms(self):
         """The smooth collision stand-ins of :mod:`problems.standins` with their clearances."""
@@ -696,8 +690,12 @@ class GraspSynthesis:
                 "l_target": self.l_target,
             },
             meta={"stand_in": bool(getattr(self.obj, "stand_in", False))},
-            id=f"{self.hand.name}/{self.obj.id}/{self.objective}/seed-{seed}",
+            id=self.grasp_id(seed),
         )
+
+    def grasp_id(self, seed: int) -> str:
+        """Id of the grasp seed ``seed`` gives: ``<hand>/<object id>/<objective>/seed-<seed>``."""
+        return f"{self.hand.name}/{self.obj.id}/{self.objective}/seed-{seed}"
 
     def build(self) -> float:
         """Compile every program :meth:`solve` uses (once per problem and verbosity; :meth:`solve`
@@ -752,7 +750,7 @@ class GraspSynthesis:
                 return SynthesisResult("budget_exhausted", None, None, None, attempt, iterations, elapsed, tuple(log),
                                        seed, f"time limit of {time_limit:g} s reached", build_time, certify_time)
             rng = np.random.default_rng([seed, attempt])
-            guess = sample_initial(self.hand, self.obj, rng, self.sampler)
+            guess = sample_initial(self.hand, self.obj, rng, self.sampler, self._approach_axes)
             x0, axes = self._initial_x(guess)
             p = np.concatenate([[self.mu_objective], axes.ravel(order="F")])
             nlp, report, rounds = self._run_attempt(x0, p, "min_weight")

@@ -119,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
             from ..objects import from_id
 
             objects = from_id(args.object)
-        grip = 5.0 if args.grip is None else args.grip
+        grip = LiftProtocol.grip if args.grip is None else args.grip  # the protocols' default
         out = args.out if args.out is not None else args.records.with_name(args.records.name.split(".")[0] + "_validate")
         trials_path = out / "trials.jsonl"
         if args.restart and trials_path.exists():

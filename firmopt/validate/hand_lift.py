@@ -24,11 +24,11 @@ import numpy as np
 from ..grasp import Grasp
 from .monitor import Observer, contact_stats, fingers_in_contact
 from .pads import check_trial_mu, lift_verdict, raise_and_pull
-from .physics import DEFAULT_PHYSICS, Physics, geom_friction
+from .physics import DEFAULT_PHYSICS, Physics
 from .protocol import GRAVITY, LiftProtocol, min_jerk
 from .records import TrialRecord
 from .scene import (Rig, SimObject, add_monitor_sensors, add_mount, add_object, finger_gaps, finger_map, monitor_addresses,
-                    new_spec, sim_object)
+                    new_spec, set_contact_params, sim_object)
 
 __all__ = ["hand_lift", "build_hand_rig", "HAND_PREFIX"]
 
@@ -65,11 +65,9 @@ def build_hand_rig(hand, palm_pose: np.ndarray, obj: SimObject, mu: float, physi
     from ..robots.mjcf import mj_names
 
     gains = {k: v for k, v in (("kp", kp), ("kv", kv)) if v is not None}
-    hand_spec = hand.to_mjspec(base="fixed", friction=tuple(geom_friction(physics, mu)), **gains)
+    hand_spec = hand.to_mjspec(base="fixed", **gains)
     for geom in hand_spec.geoms:
-        geom.condim = physics.condim
-        geom.solref = list(physics.solref)
-        geom.solimp = list(physics.solimp)
+        set_contact_params(geom, physics, mu)
     names = mj_names(hand, HAND_PREFIX, "fixed")
     spec = new_spec(physics, gravity)
     add_object(spec, obj, physics, mu)

@@ -29,7 +29,7 @@ from .protocol import GRAVITY, SHAKE_DIRECTIONS, LiftProtocol, Protocol, ShakePr
 from .records import PhaseResult, TrialRecord
 from .scene import Rig, ScenePlacementError, SimObject, build_pad_rig, sim_object
 
-__all__ = ["lift", "shake", "check_trial_mu", "pad_forces", "raise_and_pull", "lift_verdict"]
+__all__ = ["lift", "shake", "check_trial_mu", "contacts_of", "pad_forces", "raise_and_pull", "lift_verdict"]
 
 
 def check_trial_mu(mu: Any) -> float:
@@ -43,7 +43,8 @@ def check_trial_mu(mu: Any) -> float:
     return v
 
 
-def _contacts_of(grasp: Grasp | ContactSet) -> tuple[ContactSet, str, np.ndarray | None]:
+def contacts_of(grasp: Grasp | ContactSet) -> tuple[ContactSet, str, np.ndarray | None]:
+    """The contacts, id and palm pose (None for bare contacts) of a grasp record or a ContactSet."""
     if isinstance(grasp, Grasp):
         return grasp.contacts, grasp.id, grasp.palm_pose
     if isinstance(grasp, ContactSet):
@@ -64,7 +65,7 @@ class _Setup:
         self.t0 = time.perf_counter()
         self.mu = check_trial_mu(mu)
         self.obj = sim_object(obj)
-        self.contacts, grasp_id, palm_pose = _contacts_of(grasp)
+        self.contacts, grasp_id, palm_pose = contacts_of(grasp)
         self.base = TrialRecord(protocol_name, grasp_id, self.obj.id, self.mu, "invalid",
                                 settings={"physics": physics.to_dict(), "protocol": protocol.to_dict()})
         self.invalid: TrialRecord | None = None

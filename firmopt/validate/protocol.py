@@ -134,7 +134,6 @@ class Protocol:
         return asdict(self)
 
 
-
 @dataclass(frozen=True)
 class LiftProtocol(Protocol):
     """Gravity-on lift with a graded lateral pull (see the module docstring).

@@ -26,7 +26,7 @@ from ..records import atomic_write_bytes
 from ..robots.render import BACKENDS, RenderResult
 from ..wrench import ContactSet
 from .hand_lift import hand_lift
-from .pads import lift, shake
+from .pads import contacts_of, lift, shake
 from .protocol import LiftProtocol, ShakeProtocol
 from .records import TrialRecord
 from .scene import OBJECT_RGBA, Shape, add_shape_geom, sim_object
@@ -241,12 +241,7 @@ def grasp_scene(grasp: Grasp | ContactSet, obj: Any, hand: Any = None) -> tuple[
     note : str
         Why a hand the record names was not drawn ('' otherwise).
     """
-    if isinstance(grasp, Grasp):
-        contacts = grasp.contacts
-    elif isinstance(grasp, ContactSet):
-        contacts = grasp
-    else:
-        raise ValueError(f"grasp must be a firmopt.Grasp or a ContactSet, got {type(grasp).__name__}")
+    contacts = contacts_of(grasp)[0]
     hand, note = _drawn_hand(grasp, hand)
     spec = hand.to_mjspec(base="fixed", palm_pose=grasp.palm_pose) if hand is not None else mujoco.MjSpec()
     spec.modelname = "firmopt_grasp"

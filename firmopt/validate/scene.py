@@ -26,7 +26,7 @@ from .protocol import GRAVITY
 
 __all__ = ["Shape", "SimObject", "sim_object", "Rig", "build_pad_rig", "mount_pose", "ScenePlacementError", "new_spec",
            "add_shape_geom", "add_object", "add_mount", "add_monitor_sensors", "monitor_addresses", "finger_gaps",
-           "finger_map", "OBJECT_RGBA"]
+           "finger_map", "set_contact_params", "OBJECT_RGBA"]
 
 _GEOM = {
     "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
@@ -205,7 +205,8 @@ def _quat(R: np.ndarray) -> list[float]:
     return q.tolist()
 
 
-def _contact_params(geom, physics: Physics, mu: float) -> None:
+def set_contact_params(geom: mujoco.MjsGeom, physics: Physics, mu: float) -> None:
+    """Friction (Coulomb ``mu``), contact dimension and soft-contact parameters of a colliding geom."""
     geom.friction = geom_friction(physics, mu)
     geom.condim = physics.condim
     geom.solref = list(physics.solref)
@@ -249,7 +250,7 @@ def add_object(spec: mujoco.MjSpec, obj: SimObject, physics: Physics, mu: float)
     body.explicitinertial = True
     for k, shape in enumerate(obj.shapes):
         geom = add_shape_geom(spec, body, f"object_{k}", shape, contype=1, conaffinity=0, rgba=OBJECT_RGBA)
-        _contact_params(geom, physics, mu)
+        set_contact_params(geom, physics, mu)
     weld = spec.add_equality(name="hold", type=mujoco.mjtEq.mjEQ_WELD, objtype=mujoco.mjtObj.mjOBJ_BODY,
                              name1="object")
     # anchor, relative position, relative quaternion (identity: the object stays at the origin), torque scale
@@ -303,7 +304,7 @@ def build_pad_rig(contacts: ContactSet, obj: SimObject, mu: float, physics: Phys
                       solref_limit=list(physics.solref), solimp_limit=list(physics.solimp))
         geom = pad.add_geom(name=f"pad_{i}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0.0, 0.0], contype=0,
                             conaffinity=1, rgba=[0.2, 0.45, 0.85, 1.0])
-        _contact_params(geom, physics, mu)
+        set_contact_params(geom, physics, mu)
         motor = spec.add_actuator(name=f"pad_{i}", target=f"pad_{i}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
         motor.set_to_motor()
     add_monitor_sensors(spec, [f"pad_{i}" for i in range(contacts.n)])
