@@ -7,9 +7,9 @@
 >>> result = prob.solve(seed=0)
 >>> cert = fo.certify(result.grasp, fo.friction.ADVERSE, beta=0.9, qp_solver="proxsuite")
 
-The core (friction priors, wrench spaces, metrics, certificates, grasp records) is imported
-eagerly; the heavier layers (``robots``, ``objects``, ``problems``, ``validate``, ``datasets``,
-``solvers``, ``studies``) load on first access.
+The core (friction priors, wrench spaces, metrics, certificates, grasp records, and the QP/LP
+back ends of ``solvers`` that the metrics run on) is imported eagerly; the heavier layers
+(``robots``, ``objects``, ``problems``, ``validate``, ``datasets``, ``studies``) load on first access.
 """
 
 from __future__ import annotations

@@ -16,6 +16,7 @@ from typing import Any
 
 from . import metrics
 from .friction import Prior, check_beta, parse_prior
+from .records import from_json_float
 from .solvers import DEFAULT_QP_SOLVER, check_solver
 from .solvers.inscribed import DEFAULT_TOL, METHODS, default_lp_solver
 from .wrench import check_mu
@@ -96,7 +97,7 @@ class Certificate:
         names = {f for f in cls.__dataclass_fields__}
         kw = {k: v for k, v in d.items() if k in names}
         for k in ("eps_nom", "eps_beta", "q_beta", "l_star", "l_star_beta", "mu_star", "beta_c", "v_beta"):
-            kw[k] = float(kw[k]) if kw.get(k) is not None else math.nan
+            kw[k] = from_json_float(kw.get(k))
         kw["notes"] = tuple(kw.get("notes", ()))
         return cls(**kw)
 
@@ -198,8 +199,8 @@ def certify(
     bc = metrics.beta_c_from_mu_star(prior, ms)
     qb = math.nan
     if q_beta_method is not None:
-        qb = metrics.q_beta(B, prior, beta, method=q_beta_method, qp_solver=qp, lp_solver=lp, tol=tol,
-                            radius_method=method)
+        qb = metrics.q_beta(B, prior, beta, method=q_beta_method, mu_star_value=ms, qp_solver=qp, lp_solver=lp,
+                            tol=tol, radius_method=method)
 
     notes = []
     for name, r in (("eps_nom", r_nom), ("eps_beta", r_beta)):

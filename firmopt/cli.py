@@ -65,8 +65,6 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"firmopt {name}: interrupted (records written so far are kept; rerun to resume)", file=sys.stderr)
         return 130
-    except SystemExit:
-        raise
     except Exception as exc:  # one clear line for the user, never a solver traceback
         if debug:
             raise

@@ -86,12 +86,6 @@ def check_friction(value: Any, name: str, what: str = "number") -> float:
     return v
 
 
-def _rng(rng: Any) -> np.random.Generator:
-    if isinstance(rng, np.random.Generator):
-        return rng
-    return np.random.default_rng(rng)
-
-
 def _scalar_or_array(x: np.ndarray) -> float | np.ndarray:
     return float(x) if np.ndim(x) == 0 else x
 
@@ -152,7 +146,7 @@ class Prior:
         """
         if int(n) != n or n < 0:
             raise ValueError(f"n must be a non-negative integer, got {n!r}")
-        return np.asarray(self._ppf(_rng(rng).random(int(n))), dtype=float)
+        return np.asarray(self._ppf(np.random.default_rng(rng).random(int(n))), dtype=float)
 
     def var(self, beta: float) -> float:
         """Lower Value-at-Risk: the (1 - beta)-quantile ``F^-1(1 - beta)``."""
@@ -570,7 +564,7 @@ class FromScipy(Prior):
     """Wrap any frozen continuous ``scipy.stats`` distribution whose support is ``mu >= 0``.
 
     The CVaR has no closed form in general; it is computed as ``1/(1-beta) int_0^{1-beta} ppf``
-    with adaptive quadrature (absolute tolerance 1e-12), i.e. numerically exact.
+    with adaptive quadrature (tolerances 1e-13 absolute, 1e-12 relative), i.e. numerically exact.
 
     Examples
     --------

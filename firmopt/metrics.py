@@ -35,7 +35,7 @@ from .friction import Prior, check_beta
 from .solvers import DEFAULT_QP_SOLVER
 from .solvers.inscribed import DEFAULT_TOL, RadiusResult, default_lp_solver, signed_radius
 from .solvers.programs import min_weight
-from .wrench import ContactSet, WrenchBasis, check_mu
+from .wrench import ContactSet, WrenchBasis
 
 __all__ = [
     "basis_of",
@@ -83,7 +83,7 @@ def eps_result(
     """Signed Ferrari-Canny margin at friction ``mu`` with its provenance (method, back ends,
     certified interval, classification); see :func:`firmopt.solvers.inscribed.signed_radius`."""
     B = basis_of(contacts, n_edges, normalization, torque_scale)
-    return signed_radius(B.W(check_mu(mu)), method=method, qp_solver=qp_solver, lp_solver=lp_solver, tol=tol)
+    return signed_radius(B.W(mu), method=method, qp_solver=qp_solver, lp_solver=lp_solver, tol=tol)
 
 
 def eps(contacts: Any, mu: float, n_edges: int = 8, **kwargs) -> float:
@@ -106,7 +106,7 @@ def force_closed(contacts: Any, mu: float, n_edges: int = 8, qp_solver: str = DE
                  lp_solver: str | None = None, **basis_kw) -> bool:
     """Force closure at ``mu`` by the min-weight LP: ``l_star(mu) > 0`` and ``rank W(mu) = 6``
     (``l_star > 0`` alone only says the origin is in the *relative* interior)."""
-    W = basis_of(contacts, n_edges, **basis_kw).W(check_mu(mu))
+    W = basis_of(contacts, n_edges, **basis_kw).W(mu)
     if np.linalg.svd(W, compute_uv=False)[-1] <= DEFAULT_TOL:
         return False
     return min_weight(W, _lp(qp_solver, lp_solver)).value > DEFAULT_TOL
@@ -124,6 +124,7 @@ def q_beta(
     n_edges: int = 8,
     n_samples: int = 200_000,
     rng: Any = None,
+    mu_star_value: float | None = None,
     **kwargs,
 ) -> float:
     """CVaR margin ``Q_beta = CVaR_beta(eps(mu))``.
@@ -134,6 +135,7 @@ def q_beta(
     :meth:`Prior.tail_mean`). ``method="mc"`` is the paper's estimator: sort ``eps`` over
     ``n_samples`` friction draws and average the worst ``ceil((1-beta) n)``. Options of each
     ``eps`` evaluation (``radius_method``, ``qp_solver``, ``lp_solver``, ``tol``) pass through.
+    ``mu_star_value``, the grasp's critical friction when already known, spares ``"exact"`` its LPs.
     """
     b = check_beta(beta)
     basis_kw = {k: kwargs.pop(k) for k in ("normalization", "torque_scale") if k in kwargs}
@@ -141,7 +143,10 @@ def q_beta(
         kwargs["method"] = kwargs.pop("radius_method")
     B = basis_of(contacts, n_edges, **basis_kw)
     if method == "exact":
-        ms = mu_star(B, lp_solver=kwargs.get("lp_solver"), qp_solver=kwargs.get("qp_solver", DEFAULT_QP_SOLVER))
+        if mu_star_value is None:
+            ms = mu_star(B, lp_solver=kwargs.get("lp_solver"), qp_solver=kwargs.get("qp_solver", DEFAULT_QP_SOLVER))
+        else:
+            ms = float(mu_star_value)
         kinks = [ms] if math.isfinite(ms) else []
         return prior.tail_mean(lambda m: eps_result(B, m, **kwargs).value, b, kinks)
     if method == "mc":
@@ -164,7 +169,7 @@ def l_star(contacts: Any, mu: float, n_edges: int = 8, qp_solver: str = DEFAULT_
     Multiply by ``m = n_c n_s`` for FRoGGeR's normalized value in [0, 1] (when positive).
     """
     B = basis_of(contacts, n_edges, **basis_kw)
-    return min_weight(B.W(check_mu(mu)), _lp(qp_solver, lp_solver)).value
+    return min_weight(B.W(mu), _lp(qp_solver, lp_solver)).value
 
 
 def l_star_beta(contacts: Any, prior: Prior, beta: float = 0.9, n_edges: int = 8, **kwargs) -> float:
@@ -195,11 +200,12 @@ def mu_star(
         return math.inf
 
     def f(m: float) -> float:
-        r = min_weight(B.W(m), lp, refine=False)  # only the sign matters here
+        W = B.W(m)
+        r = min_weight(W, lp, refine=False)  # only the sign matters here
         if r.status == "infeasible":
             return -1.0  # outside the affine hull: certainly not closed
         if r.status == "failed":  # no LP engine answered: the signed radius decides the sign
-            return signed_radius(B.W(m), qp_solver=qp_solver, lp_solver=lp).value
+            return signed_radius(W, qp_solver=qp_solver, lp_solver=lp).value
         return r.value
 
     if bracket is None:

@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from .friction import check_friction
+
 __all__ = ["ContactSet", "WrenchBasis", "Convention", "tangent_frames", "NORMALIZATIONS"]
 
 NORMALIZATIONS = ("unit_normal", "unit_edge")
@@ -230,6 +232,4 @@ class WrenchBasis:
 
 def check_mu(mu: Any, name: str = "mu") -> float:
     """Return the friction coefficient ``mu`` as a float after checking it is finite and ``>= 0``."""
-    from .friction import check_friction
-
     return check_friction(mu, name, "friction coefficient")
