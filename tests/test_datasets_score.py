@@ -41,8 +41,11 @@ def test_scores_agree_with_certify(small_pool):
     for g, r in zip(grasps, sc.records):
         for name, prior in DEFAULT_PRIORS.items():
             c = certify(g, prior, beta=0.9, q_beta_method=None)
-            assert r.eps_nom == c.eps_nom
-            assert r.eps_beta[name] == c.eps_beta and r.v_beta[name] == c.v_beta
+            # the same computation; the QP back ends' SIMD paths depend on the buffer's alignment,
+            # which moves the last bit of a distance from one array to its copy
+            assert r.eps_nom == pytest.approx(c.eps_nom, rel=1e-12, abs=1e-15)
+            assert r.eps_beta[name] == pytest.approx(c.eps_beta, rel=1e-12, abs=1e-15)
+            assert r.v_beta[name] == c.v_beta
             assert r.certified[name] == c.certified
         assert r.id == g.id and r.object == g.object and r.flags == tuple(g.meta["flags"])
 
