@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 from qpsolvers import Problem, Solution
 
-from ._common import is_lp, primal_residual
+from ._common import is_lp, primal_residual, unsupported
 from .polish import polish_solution
 
 __all__ = [
@@ -63,8 +63,8 @@ class SolverNotFound(ValueError):
 
 
 # (name, supports LPs, exact: active-set/simplex answers that sit on their active set, so
-# polishing is only needed when their residual says otherwise). Each module imports its native package at the top, so an ImportError
-# means "not installed" and the back end is simply not registered.
+# polishing is only needed when their residual says otherwise). Each module imports its native
+# package at the top, so an ImportError means "not installed" and the back end is not registered.
 _BACKENDS = (
     ("proxsuite", True, False),
     ("daqp", True, True),
@@ -126,15 +126,15 @@ def solve_problem(
     try:
         sol = solve_function[name](problem, initvals, verbose, **kwargs)
     except Exception as exc:  # a back end's own error becomes a status the caller can branch on
-        sol = Solution(problem)
-        sol.found = False
-        sol.extras = {"reason": f"{type(exc).__name__}: {exc}"}
+        sol = unsupported(problem, f"{type(exc).__name__}: {exc}")
     sol.extras = dict(sol.extras or {}, solver=name, polished=False)
+    residual = primal_residual(problem, sol.x)  # inf when there is no finite answer
     if polish and sol.x is not None and np.all(np.isfinite(sol.x)):
         # exact LP engines answer at a vertex; QPs (non-unique minimizers) and residuals get polished
-        if name not in exact_solvers or not is_lp(problem) or primal_residual(problem, sol.x) > 1e-12:
+        if name not in exact_solvers or not is_lp(problem) or residual > 1e-12:
             polish_solution(problem, sol)
-    if sol.found and (sol.x is None or primal_residual(problem, sol.x) > FEASIBILITY_TOL):
+            residual = sol.extras["residual"]  # of the (possibly polished) final answer
+    if sol.found and residual > FEASIBILITY_TOL:
         sol.found = False  # a back end that claims success at an infeasible point
         sol.extras["reason"] = "primal residual above the feasibility tolerance"
     return sol

@@ -3,15 +3,23 @@
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as spa
 from qpsolvers import Problem, Solution
 
-__all__ = ["is_lp", "primal_residual", "unsupported"]
+__all__ = ["dense", "is_lp", "primal_residual", "unsupported"]
+
+
+def dense(M) -> np.ndarray | None:
+    """``M`` (dense or scipy sparse) as a float ndarray; None stays None."""
+    if M is None:
+        return None
+    return np.asarray(M.todense() if spa.issparse(M) else M, dtype=float)
 
 
 def is_lp(problem: Problem) -> bool:
     """True when the problem has no quadratic term (an LP posed in QP form, ``P = 0``)."""
     P = problem.P
-    return not (np.any(P.data) if hasattr(P, "data") and not isinstance(P, np.ndarray) else np.any(P))
+    return not np.any(P.data if spa.issparse(P) else P)
 
 
 def primal_residual(problem: Problem, x: np.ndarray | None) -> float:
@@ -31,7 +39,7 @@ def primal_residual(problem: Problem, x: np.ndarray | None) -> float:
 
 
 def unsupported(problem: Problem, reason: str) -> Solution:
-    """A not-found :class:`qpsolvers.Solution` explaining why the back end cannot solve it."""
+    """A not-found :class:`qpsolvers.Solution` whose ``extras["reason"]`` says why there is no answer."""
     sol = Solution(problem)
     sol.found = False
     sol.extras = {"reason": reason}

@@ -6,13 +6,11 @@ For primitive wrenches ``W`` (6 x m) the signed Ferrari-Canny radius is
 - ``0`` when the origin is on the boundary (this includes every flat hull, ``rank(W) < 6``),
 - ``- dist(0, conv(W))`` when the origin is outside.
 
-Two methods compute it:
-
-Both start with the simplex-distance QP on the chosen back end (``min ||W a||`` on the simplex):
-when its separating hyperplane certifies a distance above ``tol`` the origin is outside and no hull
-is built (most grasps of an adverse-prior pool). Flat inputs are detected by SVD (the polytope's
-width along the last singular vector is at most ``sigma_6``, so ``sigma_6 <= tol`` means
-``|eps| <= tol`` on the inside) and never reach qhull. Then:
+Two methods compute it. Both start with the simplex-distance QP on the chosen back end
+(``min ||W a||`` on the simplex): when its separating hyperplane certifies a distance above ``tol``
+the origin is outside and no hull is built (most grasps of an adverse-prior pool). Flat inputs are
+detected by SVD (the polytope's width along the last singular vector is at most ``sigma_6``, so
+``sigma_6 <= tol`` means ``|eps| <= tol`` on the inside) and never reach qhull. Then:
 
 ``method="qhull"`` (default)
     Facets from qhull (scipy ``ConvexHull``, no joggle; wide merges allowed on a second try, see
@@ -219,20 +217,16 @@ def _cross_polytope_simplices():
 def _bnb_inradius(W: np.ndarray, lp_solver: str, tol: float, max_lps: int) -> tuple[float, float, int]:
     """Branch and bound for ``min_{|d|=1} rho(d)``; returns (lower, upper, LPs used)."""
     dirs: list[np.ndarray] = []
-    hits: list[np.ndarray] = []
-    planes: list[tuple[np.ndarray, float]] = []
     rho: list[float] = []
     best_upper = np.inf
 
     def shoot(d: np.ndarray) -> int:
         nonlocal best_upper
         r = ray_shoot(W, d, lp_solver)
-        t = r.t if np.isfinite(r.t) else 0.0
+        t = max(r.t, 0.0) if np.isfinite(r.t) else 0.0
         dirs.append(d)
-        rho.append(max(t, 0.0))
-        hits.append(max(t, 0.0) * d)
-        planes.append((r.normal, r.offset))
-        best_upper = min(best_upper, r.offset, max(t, 0.0))
+        rho.append(t)
+        best_upper = min(best_upper, r.offset, t)
         return len(dirs) - 1
 
     for i in range(6):
@@ -257,7 +251,7 @@ def _bnb_inradius(W: np.ndarray, lp_solver: str, tol: float, max_lps: int) -> tu
         c /= np.linalg.norm(c)
         fallback = t_min * max(0.0, float(np.min(V @ c)))
         try:
-            a = np.linalg.solve(np.array([hits[v] for v in verts]), np.ones(6))
+            a = np.linalg.solve(np.array([rho[v] * dirs[v] for v in verts]), np.ones(6))
         except np.linalg.LinAlgError:
             return fallback
         if not np.all(np.isfinite(a)) or np.any(V @ a <= 0.0):

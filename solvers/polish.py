@@ -20,15 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 from qpsolvers import Problem, Solution
 
-from ._common import primal_residual
+from ._common import dense, primal_residual
 
 __all__ = ["polish_solution"]
-
-
-def _dense(M):
-    if M is None:
-        return None
-    return np.asarray(M.todense() if hasattr(M, "todense") else M, dtype=float)
 
 
 def _objective(P: np.ndarray, q: np.ndarray, x: np.ndarray) -> float:
@@ -42,13 +36,13 @@ def polish_solution(problem: Problem, sol: Solution, tols: tuple[float, ...] = (
     that is no worse in objective than the back end's answer wins.
     """
     x0 = np.asarray(sol.x, dtype=float)
-    dense = _DenseProblem.of(problem)
-    res0, f0 = primal_residual(problem, x0), _objective(dense.P, dense.q, x0)
+    dp = _DenseProblem.of(problem)
+    res0, f0 = primal_residual(problem, x0), _objective(dp.P, dp.q, x0)
     scale = 1.0 + abs(f0)
     best = None
     for tol in tols:
-        x_new = _kkt_snap(dense, x0, tol)
-        res1, f1 = primal_residual(problem, x_new), _objective(dense.P, dense.q, x_new)
+        x_new = _kkt_snap(dp, x0, tol)
+        res1, f1 = primal_residual(problem, x_new), _objective(dp.P, dp.q, x_new)
         if res1 <= max(res0, 1e-12) and f1 <= f0 + 1e-12 * scale + res0 * scale:
             if best is None or (res1, f1) < (best[1], best[2]):
                 best = (x_new, res1, f1)
@@ -77,8 +71,8 @@ class _DenseProblem:
     def of(cls, problem: Problem) -> "_DenseProblem":
         n = np.asarray(problem.q).size
         return cls(
-            _dense(problem.P), np.asarray(problem.q, dtype=float), _dense(problem.A),
-            None if problem.b is None else np.asarray(problem.b, dtype=float), _dense(problem.G),
+            dense(problem.P), np.asarray(problem.q, dtype=float), dense(problem.A),
+            None if problem.b is None else np.asarray(problem.b, dtype=float), dense(problem.G),
             None if problem.h is None else np.asarray(problem.h, dtype=float),
             np.full(n, -np.inf) if problem.lb is None else np.asarray(problem.lb, dtype=float),
             np.full(n, np.inf) if problem.ub is None else np.asarray(problem.ub, dtype=float),

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from qpsolvers import Problem
 
-from . import solve_problem
+from . import DEFAULT_QP_SOLVER, check_solver, solve_problem
 
 #: |l_star| below which a non-simplex back end's answer is re-solved by HiGHS.
 NEAR_ZERO = 1e-6
@@ -101,7 +101,7 @@ def _simplex_projection(a: np.ndarray) -> np.ndarray:
     return np.maximum(a - css[rho] / (rho + 1), 0.0)
 
 
-def simplex_distance(W: np.ndarray, solver: str = "proxsuite") -> DistanceResult:
+def simplex_distance(W: np.ndarray, solver: str = DEFAULT_QP_SOLVER) -> DistanceResult:
     """Distance from the origin to the convex hull of the columns of ``W`` (certified).
 
     Parameters
@@ -155,6 +155,7 @@ def min_weight(W: np.ndarray, solver: str = "highs", fallback: bool = True, refi
     interior of the hull); negative when the origin is outside the hull; ``-inf`` when it is outside
     the affine hull (e.g. a single contact).
     """
+    solver = check_solver(solver)  # canonical name: an alias of HiGHS is HiGHS below
     m = W.shape[1]
     q, A, b = _weights_and_scalar(W, np.zeros(6))
     G = np.hstack([-np.eye(m), np.ones((m, 1))])  # l - a_k <= 0

@@ -14,12 +14,14 @@ import quadprog  # noqa: F401
 from qpsolvers import Problem, Solution
 from qpsolvers.solvers.quadprog_ import quadprog_solve_problem as _quadprog
 
+from ._common import dense
+
 __all__ = ["quadprog_solve_problem"]
 
 
 def quadprog_solve_problem(problem: Problem, initvals: np.ndarray | None = None, verbose: bool = False, **kwargs) -> Solution:
     """Solve a (regularized) QP/LP with quadprog."""
-    P = np.asarray(problem.P.todense() if hasattr(problem.P, "todense") else problem.P, dtype=float)
+    P = dense(problem.P)
     delta = float(kwargs.pop("regularization", 1e-9 * max(1.0, float(np.max(np.abs(np.diag(P)), initial=0.0)))))
     reg = Problem(P + delta * np.eye(P.shape[0]), problem.q, problem.G, problem.h, problem.A, problem.b, problem.lb, problem.ub)
     sol = _quadprog(reg, initvals, verbose, **kwargs)

@@ -234,6 +234,15 @@ def test_min_weight(name, solver, fallback):
         assert r.status in ("infeasible", "failed")
 
 
+def test_min_weight_takes_back_end_aliases():
+    """An alias of HiGHS is HiGHS: one simplex solve, not a second one as its own fallback."""
+    c = CASES["cylinder_tiny_friction"]
+    r = min_weight(c.W, "HiGHS")
+    assert r.solver == "highs" and r.value == pytest.approx(c.l_star, abs=1e-7)
+    with pytest.raises(SolverNotFound, match="installed"):
+        min_weight(c.W, "gurobi")
+
+
 def test_min_weight_saturates_when_normals_balance():
     """DESIGN.md section 4: l_star = 1/m whenever sum_i [n_i; p_i x n_i] = 0."""
     c = CASES["tripod_interior"]
