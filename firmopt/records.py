@@ -23,6 +23,7 @@ __all__ = [
     "atomic_write_text",
     "atomic_write_bytes",
     "append_jsonl",
+    "repair_torn_tail",
     "read_jsonl",
     "to_jsonable",
     "markdown_table",
@@ -95,6 +96,22 @@ def append_jsonl(path: str | os.PathLike, records: Mapping | Iterable[Mapping]) 
         fh.write(payload.encode("utf-8"))
         fh.flush()
         os.fsync(fh.fileno())
+
+
+def repair_torn_tail(path: str | os.PathLike) -> bool:
+    """Cut a torn last line (a write interrupted by a kill) off one of our JSONL files, as
+    :func:`append_jsonl` does before appending; returns whether anything was cut.
+
+    Call it before *reading* a file a run will append to: a last record cut just before its
+    newline parses, so :func:`read_jsonl` would count it while the next append drops it.
+    """
+    path = Path(path)
+    if not path.exists():
+        return False
+    with open(path, "rb+") as fh:
+        size = fh.seek(0, os.SEEK_END)
+        _drop_torn_tail(fh)
+        return fh.tell() < size
 
 
 def _drop_torn_tail(fh) -> None:

@@ -21,7 +21,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import re
 import time
 from contextlib import contextmanager
@@ -33,7 +32,7 @@ import numpy as np
 
 from firmopt.friction import check_beta, parse_prior
 from firmopt.grasp import Grasp
-from firmopt.records import _drop_torn_tail, append_jsonl, read_jsonl
+from firmopt.records import append_jsonl, read_jsonl, repair_torn_tail
 
 from .executor import EXECUTORS, Executor, make_executor
 
@@ -384,22 +383,6 @@ def resolve_objects(cfg: StudyConfig) -> dict[str, Any]:
 def force_closed(cert: Mapping) -> bool:
     """``eps_nom > tol`` of a stored certificate."""
     return float(cert["eps_nom"]) > float(cert["tol"])
-
-
-# ---------------------------------------------------------------------------------- records
-def repair_torn_tail(path: Path) -> bool:
-    """Cut a torn last line (a write interrupted by a kill) off a JSONL file before appending to it.
-
-    Appending after a line without its newline would glue two records into one invalid line in
-    the middle of the file; returns whether anything was cut.
-    """
-    path = Path(path)
-    if not path.exists():
-        return False
-    with open(path, "rb+") as fh:
-        size = fh.seek(0, os.SEEK_END)
-        _drop_torn_tail(fh)  # what append_jsonl does before every append
-        return fh.tell() < size
 
 
 # ---------------------------------------------------------------------------------- 1. pools
