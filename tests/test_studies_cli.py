@@ -133,3 +133,31 @@ def test_every_study_on_one_small_shared_pool(tmp_path):
     with open(out / "predictive" / "tables" / "sim_exec.csv") as fh:
         total = list(csv.DictReader(fh))[-1]
     assert total["object"] == "total" and int(total["attempted"]) == 2
+
+
+@pytest.mark.slow
+def test_two_hands_report_each_hand_and_their_union(tmp_path):
+    """With several hands every table has a row per hand and a "combined" row over their union."""
+    out = tmp_path / "two"
+    assert main(["study", "synthesis", "--hand", "realhand_l6,allegro", "--quick", "--objects", "cube", "--n", "2",
+                 "--out", str(out), "--quiet"]) == 0
+
+    def rows(name):
+        with open(out / "synthesis" / "tables" / f"{name}.csv") as fh:
+            return list(csv.DictReader(fh))
+
+    synthesis, differences = rows("synthesis"), rows("differences")
+    arms = {r["arm"] for r in synthesis}
+    assert len(arms) >= 2
+    for arm in arms:
+        by_hand = {r["hand"]: r for r in synthesis if r["arm"] == arm}
+        assert set(by_hand) == {"realhand_l6", "allegro", "combined"}
+        for col in ("seeds", "accepted"):
+            assert int(by_hand["combined"][col]) == int(by_hand["realhand_l6"][col]) + int(by_hand["allegro"][col])
+        sens = [by_hand[h]["friction_sensitive"].split("/") for h in ("realhand_l6", "allegro")]
+        assert by_hand["combined"]["friction_sensitive"] == f"{sum(int(a) for a, _ in sens)}/{sum(int(b) for _, b in sens)}"
+    for arm in {r["arm"] for r in differences}:
+        paired = {r["hand"]: int(r["paired_seeds"]) for r in differences if r["arm"] == arm}
+        assert paired["combined"] == paired["realhand_l6"] + paired["allegro"]
+    head = json.loads((out / "synthesis" / "headline.json").read_text())["headline"]
+    assert any("friction-sensitive" in h["quantity"] for h in head)
