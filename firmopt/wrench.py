@@ -17,6 +17,7 @@ Conventions (DESIGN.md section 3; paper ``def:ctcforce``, ``eq:primwrench``):
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -24,7 +25,15 @@ import numpy as np
 
 from .friction import check_friction
 
-__all__ = ["ContactSet", "WrenchBasis", "Convention", "tangent_frames", "NORMALIZATIONS"]
+__all__ = [
+    "ContactSet",
+    "WrenchBasis",
+    "Convention",
+    "tangent_frames",
+    "reference_axes",
+    "tangent_from_reference",
+    "NORMALIZATIONS",
+]
 
 NORMALIZATIONS = ("unit_normal", "unit_edge")
 
@@ -50,17 +59,61 @@ def _as_points(value: Any, name: str) -> np.ndarray:
     return arr
 
 
-def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Right-handed orthonormal tangents ``(t_x, t_y)`` for unit normals of shape (n, 3).
+def reference_axes(normals: np.ndarray) -> np.ndarray:
+    """The tangent rule's reference axis per normal: the world axis least aligned with it.
 
-    ``t_x`` is built from the world axis least aligned with ``n`` (a well-conditioned choice that
-    is deterministic and continuous away from ties), ``t_y = n x t_x``.
+    Parameters
+    ----------
+    normals : (n, 3) array
+        Unit normals (their sign does not matter).
+
+    Returns
+    -------
+    (n, 3) ndarray
+        One-hot rows: ``e_k`` with ``k = argmin_k |n_k|`` (the first such axis on a tie), a
+        well-conditioned choice that is deterministic and constant away from ties.
     """
     n = np.asarray(normals, dtype=float)
     axis = np.zeros_like(n)
     axis[np.arange(n.shape[0]), np.argmin(np.abs(n), axis=1)] = 1.0
-    tx = axis - np.sum(axis * n, axis=1, keepdims=True) * n
-    tx /= np.linalg.norm(tx, axis=1, keepdims=True)
+    return axis
+
+
+def _row_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.sum(a * b, axis=-1, keepdims=True)
+
+
+def _row_sumsq(t: np.ndarray) -> np.ndarray:
+    return _row_dot(t, t)
+
+
+def tangent_from_reference(axis: Any, normal: Any, eps: float = 0.0) -> Any:
+    """The first tangent ``t_x``: the reference ``axis`` projected onto the plane of the unit
+    ``normal`` and normalized, ``t = a - (a . n) n``, ``t_x = t / sqrt(|t|^2 + eps)``.
+
+    One formula for numbers and symbols: ``axis`` and ``normal`` are numpy arrays of shape (n, 3)
+    (one contact a row), or CasADi 3-vectors (SX/MX/DM), where ``eps > 0`` keeps the expression and
+    its gradient finite when the axis is parallel to the normal (a synthesis program fixes the
+    axis per solve, :func:`reference_axes` at its initial normals, so ``t_x`` varies smoothly
+    with the normal). ``t_y = n x t_x`` completes the right-handed frame.
+    """
+    ca = sys.modules.get("casadi")  # a CasADi value exists only once casadi is imported (the core does not)
+    if ca is not None and isinstance(normal, (ca.SX, ca.MX, ca.DM)):
+        dot, sqrt, sumsq = ca.dot, ca.sqrt, ca.sumsqr
+    else:
+        dot, sqrt, sumsq = _row_dot, np.sqrt, _row_sumsq
+    t = axis - dot(axis, normal) * normal
+    return t / sqrt(sumsq(t) + eps)
+
+
+def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Right-handed orthonormal tangents ``(t_x, t_y)`` for unit normals of shape (n, 3).
+
+    ``t_x`` is :func:`tangent_from_reference` of the :func:`reference_axes` of the normals,
+    ``t_y = n x t_x``.
+    """
+    n = np.asarray(normals, dtype=float)
+    tx = tangent_from_reference(reference_axes(n), n)
     ty = np.cross(n, tx)
     return tx, ty
 
