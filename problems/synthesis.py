@@ -60,7 +60,7 @@ import numpy as np
 from firmopt.certificate import Certificate, certify
 from firmopt.friction import NOMINAL, Prior, check_beta, parse_prior
 from firmopt.grasp import Grasp
-from firmopt.solvers.ipopt_ import NLPResult, ipopt_solver, solve_nlp
+from .ipopt import NLPResult, ipopt_solver, solve_nlp
 from firmopt.wrench import ContactSet, check_mu
 
 from .checks import FeasibilityReport, check_grasp, object_clearances, object_distance
@@ -91,7 +91,7 @@ PAIR_SLOTS = 6
 #: Ipopt settings of synthesis. L-BFGS Hessians: fewer iterations than the exact Hessian here and far
 #: cheaper ones. Tolerances loose for metres and unit wrenches (the independent check decides:
 #: surface within 0.2 mm, collisions within 0.2 mm): measured on Allegro/cylinder, 12 seeds, median
-#: 40 -> 29 iterations against the defaults of :mod:`firmopt.solvers.ipopt_`.
+#: 40 -> 29 iterations against the defaults of :mod:`problems.ipopt`.
 SYNTHESIS_IPOPT_OPTIONS = {
     "hessian_approximation": "limited-memory",
     "tol": 1e-4,
@@ -268,7 +268,7 @@ class GraspSynthesis:
     sampler : SamplerConfig, optional
         Initial-condition settings (default: the hand's, :data:`problems.samplers.HAND_SAMPLERS`).
     ipopt_options : dict, optional
-        Overrides of :data:`SYNTHESIS_IPOPT_OPTIONS` and :data:`firmopt.solvers.ipopt_.DEFAULT_IPOPT_OPTIONS`.
+        Overrides of :data:`SYNTHESIS_IPOPT_OPTIONS` and :data:`problems.ipopt.DEFAULT_IPOPT_OPTIONS`.
     sdf_backend : str, optional
         Mesh SDF back end (``obj.casadi_sdf(backend)``).
     accept_l_star : float

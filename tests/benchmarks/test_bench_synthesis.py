@@ -14,7 +14,7 @@ import pytest
 import firmopt as fo
 from firmopt.problems import GraspSynthesis
 from firmopt.problems.samplers import sample_initial
-from firmopt.solvers.ipopt_ import solve_nlp
+from firmopt.problems.ipopt import solve_nlp
 
 
 @pytest.fixture(scope="module", params=["allegro", "shadow"])

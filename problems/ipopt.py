@@ -1,8 +1,26 @@
-"""Ipopt through CasADi: the NLP back end of grasp synthesis.
+"""Ipopt through CasADi: the NLP runner of grasp synthesis.
 
 :func:`ipopt_solver` compiles a CasADi ``nlpsol`` once (an NLP dict ``{x, p, f, g}`` of SX/MX
-expressions); :func:`solve_nlp` runs it from an initial guess and maps Ipopt's return status to a
-small vocabulary the caller can branch on. Ipopt prints nothing unless ``verbose=True``.
+expressions); :func:`solve_nlp` runs it from an initial guess and maps Ipopt's return status to
+the NLP status vocabulary (:data:`NLP_STATUSES`), which the caller branches on. Ipopt prints
+nothing unless ``verbose=True``.
+
+NLP statuses (the ``status`` of an :class:`NLPResult`, one word per way a run ends):
+
+``"converged"``
+    Ipopt's optimality test passed (to its tolerance or its acceptable level), or it found a
+    feasible point of a problem without an objective.
+``"infeasible"``
+    Ipopt detected local infeasibility, or its restoration phase failed.
+``"max_iter"``, ``"time_limit"``
+    Its iteration or time budget ran out.
+``"stalled"``, ``"diverged"``
+    The search direction became too small, or the iterates diverged.
+``"stopped"``
+    A callback asked Ipopt to stop.
+``"error"``
+    Anything else: an evaluation error (a NaN, a failing callback), an unknown Ipopt status, or a
+    "converged" answer that is not finite.
 """
 
 from __future__ import annotations
@@ -13,7 +31,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-__all__ = ["NLPResult", "ipopt_solver", "solve_nlp", "DEFAULT_IPOPT_OPTIONS", "STATUS"]
+__all__ = ["NLPResult", "ipopt_solver", "solve_nlp", "DEFAULT_IPOPT_OPTIONS", "STATUS", "NLP_STATUSES"]
 
 #: Ipopt options used unless overridden (tolerances suit metres/radians and unit wrenches).
 DEFAULT_IPOPT_OPTIONS = {
@@ -27,7 +45,10 @@ DEFAULT_IPOPT_OPTIONS = {
     "bound_relax_factor": 1e-9,
 }
 
-#: Ipopt return status -> firmopt status.
+#: The NLP status vocabulary (see the module docstring).
+NLP_STATUSES = ("converged", "infeasible", "max_iter", "time_limit", "stalled", "diverged", "stopped", "error")
+
+#: Ipopt return status -> NLP status (every other return status is ``"error"``).
 STATUS = {
     "Solve_Succeeded": "converged",
     "Solved_To_Acceptable_Level": "converged",
@@ -56,8 +77,7 @@ class NLPResult:
     g : ndarray
         Constraint values.
     status : str
-        ``"converged"``, ``"infeasible"``, ``"max_iter"``, ``"time_limit"``, ``"stalled"``,
-        ``"diverged"``, ``"stopped"`` or ``"error"``.
+        One of :data:`NLP_STATUSES`.
     return_status : str
         Ipopt's own status string.
     iterations : int
