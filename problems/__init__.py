@@ -8,8 +8,10 @@
 
 from .checks import FeasibilityReport, check_grasp
 from .pool import PoolResult, synthesize_pool
+from .program import palm_pose_guess
 from .samplers import HAND_SAMPLERS, InitialGuess, SamplerConfig, sample_initial, sampler_for
-from .synthesis import OBJECTIVES, STATUSES, AttemptRecord, GraspSynthesis, SynthesisResult
+from .result import STATUSES, AttemptRecord, DebugReport, SynthesisResult
+from .synthesis import OBJECTIVES, GraspSynthesis
 
 __all__ = [
     "GraspSynthesis",
@@ -17,6 +19,8 @@ __all__ = [
     "synthesize_pool",
     "PoolResult",
     "AttemptRecord",
+    "DebugReport",
+    "palm_pose_guess",
     "OBJECTIVES",
     "STATUSES",
     "FeasibilityReport",

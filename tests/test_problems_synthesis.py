@@ -132,7 +132,7 @@ def test_risk_objective_is_built_at_v_beta(allegro, cylinder):
     # the NLP's wrench matrix is W(v_beta): its tangential part scales with the parameter
     v = risk.variables
     x = ca.vertcat(v["palm_position"], v["palm_quaternion"], v["q"], ca.vec(v["tip_positions"]))
-    f = ca.Function("W", [x, risk.mu, risk._axes], [risk.W])
+    f = ca.Function("W", [x, risk.mu, risk.reference_axes], [risk.W])
     tips = fo.robots.forward_kinematics(allegro, allegro.data(), allegro.q_open).tips + [0, 0, 0.15]
     x0 = np.concatenate([[0, 0, 0.15], [1, 0, 0, 0], allegro.q_open, tips.ravel()])
     axes = np.tile(np.array([[1.0], [0.0], [0.0]]), (1, allegro.n_tips))
@@ -197,12 +197,14 @@ def test_collision_rounds_repair_colliding_first_solves(allegro):
 def test_risk_l1_enlarges_the_l1_ball_of_the_min_weight_grasp(allegro, cylinder):
     """risk_l1 starts from the risk_min_weight solution of the same attempt and keeps the polished
     grasp only when it passes the checks: its L1 ball at v_beta (ray-shooting LPs) is at least as large."""
+    from firmopt.problems.nlp import l1_directions, l1_scale
     from firmopt.solvers.programs import ray_shoot
 
     def l1_radius(prob, grasp):
         W = fo.metrics.basis_of(grasp, prob.n_edges).W(prob.v_beta)
-        D = prob._l1_directions()
-        return min(ray_shoot(W, D[:, k] / np.linalg.norm(D[:, k]), "daqp").t / np.linalg.norm(D[:, k]) for k in range(12))
+        D = l1_directions(l1_scale(prob.obj))
+        return min(ray_shoot(W, D[:, k] / np.linalg.norm(D[:, k]), "daqp").t / np.linalg.norm(D[:, k])
+                   for k in range(12))
 
     base = GraspSynthesis(allegro, cylinder, prior=PRIOR, objective="risk_min_weight")
     l1 = GraspSynthesis(allegro, cylinder, prior=PRIOR, objective="risk_l1")
@@ -252,7 +254,7 @@ def test_user_constraint_is_honoured(allegro, cylinder):
 
 def test_user_cost_changes_the_solution(allegro, cylinder, solved):
     prob = GraspSynthesis(allegro, cylinder, prior=PRIOR)
-    prob.minimize(10.0 * ca.sumsqr(prob.q - allegro.q_closed))
+    prob.add_cost(10.0 * ca.sumsqr(prob.q - allegro.q_closed))
     r = prob.solve(seed=0, max_attempts=10)
     assert r.status == "converged"
     d_new = np.linalg.norm(r.grasp.q - allegro.q_closed)

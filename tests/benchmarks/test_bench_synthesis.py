@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 
 import firmopt as fo
+from firmopt.geometry import quat_to_rot_numeric, rot_to_quat
 from firmopt.problems import GraspSynthesis
+from firmopt.problems.attempts import check_iterate, starting_point
 from firmopt.problems.samplers import sample_initial
-from firmopt.problems.ipopt import solve_nlp
 
 
 @pytest.fixture(scope="module", params=["allegro", "shadow"])
@@ -35,33 +36,31 @@ def _starts(problem, n=8):
     out = []
     for seed in range(n):
         guess = sample_initial(problem.hand, problem.obj, np.random.default_rng([seed, 0]), problem.sampler)
-        x0, axes = problem._initial_x(guess)
+        x0, axes = starting_point(problem, guess)
         out.append((x0, np.concatenate([[problem.mu_objective], axes.ravel(order="F")])))
     return out
 
 
 def test_first_solve(benchmark, problem):
     """One Ipopt solve of the program without slots (the stand-in rows only)."""
-    solver, lbx, ubx, lbg, ubg = problem._compile("min_weight")
+    program = problem.compiled("min_weight")
     starts = itertools.cycle(_starts(problem))
 
     def run():
         x0, p = next(starts)
-        return solve_nlp(solver, x0, p, lbx, ubx, lbg, ubg)
+        return program.solve(x0, p)
 
     assert benchmark(run).status != "error"
 
 
 def test_independent_check_and_slot_assignment(benchmark, problem):
     """What a collision round costs besides Ipopt: the Coal check and linearizing the slots."""
-    from firmopt.problems.synthesis import quat_rotation
-
     solved = problem.solve(seed=0)
-    x = np.concatenate([solved.grasp.palm_pose[:3, 3], [1.0, 0.0, 0.0, 0.0], solved.grasp.q])
-    x[3:7] = fo.problems.synthesis._rot_to_quat(solved.grasp.palm_pose[:3, :3])
+    T = solved.grasp.palm_pose
+    x = np.concatenate([T[:3, 3], rot_to_quat(T[:3, :3]), solved.grasp.q])
 
     def run():
-        report = problem._check(x)
-        return problem._witness.assign(report.placements, quat_rotation(x[3:7]), activation=0.02)
+        report = check_iterate(problem, x)
+        return problem.witness.assign(report.placements, quat_to_rot_numeric(x[3:7]), activation=0.02)
 
-    assert benchmark(run).values.shape == (problem._witness.n_params,)
+    assert benchmark(run).values.shape == (problem.witness.n_params,)
