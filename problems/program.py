@@ -60,13 +60,12 @@ def as_sx(expr: Any, what: str) -> ca.SX:
     """``expr`` as SX (numbers become constants); a ``ValueError`` naming ``what`` for MX or other types."""
     if isinstance(expr, ca.SX):
         return expr
-    if isinstance(expr, (ca.MX, ca.Function)):
-        raise ValueError(f"{what} must be an SX expression of the problem's symbols, got {type(expr).__name__}")
-    try:
-        return ca.SX(ca.DM(np.asarray(expr, dtype=float)))
-    except (TypeError, ValueError, NotImplementedError):
-        raise ValueError(f"{what} must be an SX expression of the problem's symbols, got {type(expr).__name__}") \
-            from None
+    if not isinstance(expr, (ca.MX, ca.Function)):
+        try:
+            return ca.SX(ca.DM(np.asarray(expr, dtype=float)))
+        except (TypeError, ValueError, NotImplementedError):
+            pass
+    raise ValueError(f"{what} must be an SX expression of the problem's symbols, got {type(expr).__name__}")
 
 
 def free_symbols(expr: ca.SX, *inputs: ca.SX) -> str:
@@ -105,7 +104,7 @@ class SynthesisProgram:
         The object's SDF and its gradient at the lifted centres. When the SDF is a call node (a
         mesh's B-spline) they are decision variables too, tied by equality rows (:attr:`lifted_rows`):
         CasADi's SX Jacobian then differentiates each call node in 3 directions instead of once
-        per column colour of every row that uses a normal.
+        per column colour of every row that uses a normal (``tests/benchmarks/test_bench_synthesis.py``).
     slack, l, alpha : casadi.SX
         The lifted min-weight LP (FRoGGeR) in slack form: ``alpha = l + slack``, ``slack >= 0``
         (bounds) and ``l = (1 - 1'slack) / m``, so ``1'alpha = 1``. The form with ``alpha`` and
@@ -357,11 +356,12 @@ class SynthesisProgram:
 
     # ------------------------------------------------------------------ initial guess
     def initial_values(self, overrides: Any = None) -> dict[str, np.ndarray]:
-        """The initial values set by :meth:`set_initial`, replaced by ``overrides`` (an
-        :class:`~problems.samplers.InitialGuess` or a mapping of variable names to values)."""
+        """The initial values set by :meth:`set_initial`, replaced by ``overrides``: an
+        :class:`~problems.samplers.InitialGuess` (or anything with a 4x4 ``palm_pose`` and ``q``,
+        such as a :class:`~firmopt.grasp.Grasp`) or a mapping of variable names to values."""
         values = dict(self._initial)
         if overrides is not None:
-            if hasattr(overrides, "palm_pose") and hasattr(overrides, "q"):  # an InitialGuess
+            if hasattr(overrides, "palm_pose") and hasattr(overrides, "q"):  # an InitialGuess, a Grasp
                 overrides = {**palm_pose_guess(overrides.palm_pose), "q": overrides.q}
             if not isinstance(overrides, Mapping):
                 raise ValueError("initial_guess must be an InitialGuess or a mapping of "

@@ -260,7 +260,7 @@ class GraspSynthesis(SynthesisProgram):
             Print Ipopt's log.
         initial_guess : InitialGuess or mapping, optional
             Where the first attempt starts, on top of :meth:`set_initial`: a palm pose and joint
-            angles (:class:`~problems.samplers.InitialGuess`, e.g. of a grasp record), or a mapping of
+            angles (an :class:`~problems.samplers.InitialGuess`, or a grasp record), or a mapping of
             ``palm_position``, ``palm_quaternion``, ``q`` to values. The sampler fills the rest.
         parameters : mapping or pairs, optional
             Values of user parameters for this solve (name or symbol -> value), on top of

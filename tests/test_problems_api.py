@@ -138,6 +138,7 @@ def test_guess_at_an_accepted_solution_converges_at_once(solved, allegro):
     guessed = prob.solve(seed=123, initial_guess=InitialGuess(g.palm_pose, g.q))
     assert guessed.status == "converged" and guessed.attempts == 1
     assert guessed.log[0].iterations <= 20 and guessed.iterations < sampled.iterations
+    np.testing.assert_array_equal(prob.solve(seed=123, initial_guess=g).grasp.q, guessed.grasp.q)  # a record
     # set_initial gives the same start, hence the same answer
     again = GraspSynthesis(allegro, "cylinder", prior=PRIOR)
     again.set_initial(palm_pose_guess(g.palm_pose))
