@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .collision import WitnessSlots
 from .ipopt import NLPResult, ipopt_solver, solve_nlp
 from .program import Rows, SynthesisProgram
 from .standins import finger_gap_rows, palm_plane_rows, tip_plane_rows
@@ -163,9 +164,9 @@ def _phase_terms(program: SynthesisProgram, phase: str, l_target: float):
             np.concatenate([np.ones(12 * m), [1.0]]))
 
 
-def compile_phase(program: SynthesisProgram, phase: str, *, slots: bool, witness, d_pen: float, l_target: float,
-                  table_height: float | None, self_margin: float, d_min: float, ipopt_options: dict,
-                  verbose: bool = False) -> CompiledNLP:
+def compile_phase(program: SynthesisProgram, phase: str, *, slots: bool, witness: WitnessSlots, d_pen: float,
+                  l_target: float, table_height: float | None, self_margin: float, d_min: float,
+                  ipopt_options: dict, verbose: bool = False) -> CompiledNLP:
     """Assemble and compile the NLP of ``phase`` (see the module docstring).
 
     Parameters
