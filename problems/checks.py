@@ -5,7 +5,7 @@ Pinocchio forward kinematics (not the CasADi FK), the object's exact signed dist
 projection (not the CasADi SDF), Coal distances between every hand shape and the object and
 between the self-collision pairs (not the NLP's callbacks). The contacts of the grasp record are
 the projections of the fingertip sphere centres onto the object with the inward surface normals,
-the true contacts a certificate needs (DESIGN.md section 4b).
+the true contacts a certificate needs (not the NLP's lifted contact variables).
 """
 
 from __future__ import annotations
@@ -71,30 +71,21 @@ class FeasibilityReport:
 
 
 def _lowest_point(hand, placements) -> float:
+    """Lowest world z of the hand's collision shapes at ``placements``."""
     low = np.inf
     for k, s in enumerate(hand.collision_shapes):
-        c, R = placements.shape_positions[k], placements.shape_rotations[k]
-        if s.kind == "sphere":
-            z = c[2] - s.size[0]
-        elif s.kind in ("capsule", "cylinder"):
-            r, length = s.size
-            z = min(c[2] + sgn * 0.5 * length * R[2, 2] for sgn in (-1.0, 1.0)) - r
-        else:
-            z = c[2] - float(np.sum(0.5 * np.asarray(s.size) * np.abs(R[2, :])))
-        low = min(low, z)
+        low = min(low, s.shape.lowest_z(placements.shape_positions[k], placements.shape_rotations[k]))
     return float(low)
 
 
 def object_clearances(hand, shapes: Sequence[int], d_min: float) -> np.ndarray:
     """Required distance (m) of each of the hand's collision ``shapes`` (indices) from the object:
     0 for a shape on a fingertip's link (it may touch, not penetrate), ``d_min`` for the others."""
-    model = hand.model
+    from firmopt.robots.frames import parent_joint
 
-    def joint(frame: str) -> int:
-        return model.frames[model.getFrameId(frame)].parentJoint
-
-    tip_joints = {joint(t.frame) for t in hand.fingertips}
-    return np.array([0.0 if joint(hand.collision_shapes[k].frame) in tip_joints else d_min for k in shapes])
+    tip_joints = {parent_joint(hand.model, t.frame) for t in hand.fingertips}
+    return np.array([0.0 if parent_joint(hand.model, hand.collision_shapes[k].frame) in tip_joints else d_min
+                     for k in shapes])
 
 
 def object_distance(hand, obj):

@@ -8,20 +8,23 @@ the unit normal ``n`` between the witness points. Around that configuration the 
     shapes i, j    n . (p_j(x) - p_i(x)) - s_i(x, n) - s_j(x, n)           (n fixed in the palm frame)
 
 with ``p`` a shape's origin and ``s(x, n)`` its support half-width along ``n`` (the shape as a
-rounded box, :mod:`problems.support`). At the point of linearization the gap equals Coal's distance (for convex pairs the witness
-direction is a separating axis achieving it); away from it, it never exceeds the distance of
-two shapes (any axis gives a lower bound) and of a shape and a convex object piece (it stays
-behind the tangent plane), so a row that holds cannot hide a collision it was built for: unlike
-a witness *point* kept outside, a box cannot tip another corner in (measured on Allegro: rounds
-with witness points needed 3-5 re-solves for a distal box, these 1-2). The smoothing of the
-support widths is compensated in the offset at the point of linearization.
+rounded box, :mod:`firmopt.geometry.support`). At the point of linearization the gap equals
+Coal's distance (for convex pairs the witness direction is a separating axis achieving it); away
+from it, it never exceeds the distance of two shapes (any axis gives a lower bound) and of a
+shape and a convex object piece (it stays behind the tangent plane), so a row that holds cannot
+hide a collision it was built for: unlike a witness *point* kept outside, a box cannot tip
+another corner in (on Allegro, rounds with witness points needed more re-solves for a distal
+box than these). The smoothing of the support widths is compensated in the offset at the point
+of linearization.
 
 The rows are *slots*: a few SX rows whose shapes (one-hot selections) and witness data are NLP
 parameters, so one compiled program serves every round and every attempt and no callback runs
-inside Ipopt. Measured on Allegro: an exact phase with a Coal callback cost 6-9 ms per Ipopt
-iteration; one row per self-collision pair (185) 4.4 ms (Ipopt's cost grows with the rows, free
-rows included); 6 + 6 slots 1.8 ms, against 1.4 ms without collision rows. An unused slot reads
-1 m with a zero gradient.
+inside Ipopt. That was the cheapest of the designs tried per Ipopt iteration: an exact phase with
+a Coal callback (:mod:`firmopt.experimental`), or one row per self-collision pair (Ipopt's cost
+grows with the rows, free rows included), cost several times more than a few slots, which cost
+little more than no collision rows (``tests/benchmarks/test_bench_synthesis.py`` times a round
+with slots, ``test_bench_collision.py`` the callbacks). An unused slot reads 1 m with a zero
+gradient.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .support import rounded_box, support_width, support_width_numeric
+from firmopt.geometry.support import support_width, support_width_numeric
 
 __all__ = ["ACTIVATION", "SlotAssignment", "WitnessSlots"]
 
@@ -91,7 +94,7 @@ class WitnessSlots:
         self.pairs = np.asarray(hand.self_collision_pairs, dtype=int).reshape(-1, 2)
         self.clearances = np.asarray(clearances, dtype=float)
         self.self_margin = float(self_margin)
-        boxes = [rounded_box(s.kind, s.size) for s in hand.collision_shapes]
+        boxes = [s.shape.rounded_box() for s in hand.collision_shapes]
         self.half = np.array([h for h, _ in boxes])
         self.rounding = np.array([r for _, r in boxes])
         n = self.n_shapes = len(hand.collision_shapes)

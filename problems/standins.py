@@ -1,8 +1,8 @@
 """Smooth stand-ins for the collisions synthesis meets most: SX rows, no Coal query inside Ipopt.
 
-Measured on the four built-in hands (cylinder, box, mustard bottle; 12 first solves each), the
-Coal check of a solution without collision rows fails on three kinds of contact almost every time;
-each gets a cheap separating-plane row (gaps from :mod:`problems.support`), so a row that holds
+On the four built-in hands (cylinder, box, mustard bottle), the Coal check of a first solution
+without collision rows failed on three kinds of contact almost every time; each gets a cheap
+separating-plane row (gaps from the shapes' support functions, :mod:`firmopt.geometry.support`), so a row that holds
 rules its collision out (exactly for convex objects; the Coal check and the witness rounds of
 :mod:`problems.collision` catch the rest):
 
@@ -24,24 +24,24 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from .support import rounded_box, support_points, support_width
+from firmopt.geometry.support import support_points
+from firmopt.robots.frames import parent_joint
 
 __all__ = ["GAP_TAU", "adjacent_fingers", "finger_gap_rows", "finger_shapes", "palm_plane_rows", "tip_plane_rows"]
 
 #: Temperature (m) of the soft minima/maxima in the finger-gap and palm rows (each row errs on the
-#: safe side by at most ``GAP_TAU log(k)`` for k terms). Measured on Allegro/cylinder, 12 seeds:
-#: 0.3 / 1 / 3 mm took a median of 54 / 40 / 40 Ipopt iterations.
+#: safe side by at most ``GAP_TAU log(k)`` for k terms): on Allegro/cylinder a smaller one took
+#: more Ipopt iterations, a larger one no fewer (``python -m firmopt.studies.bench_synthesis``).
 GAP_TAU = 1e-3
 
 
 def _joint(hand, frame: str) -> int:
-    return hand.model.frames[hand.model.getFrameId(frame)].parentJoint
+    return parent_joint(hand.model, frame)
 
 
 def _shape_gap(hand, k: int, P, R, axis, sign: float):
     """``axis . p_k + sign * s_k(axis)``: the far (+1) or near (-1) end of shape k along ``axis``."""
-    h, r = rounded_box(hand.collision_shapes[k].kind, hand.collision_shapes[k].size)
-    return ca.dot(axis, P[:, k]) + sign * support_width(R[:, 3 * k:3 * k + 3], axis, h, r)
+    return ca.dot(axis, P[:, k]) + sign * hand.collision_shapes[k].shape.support_width(R[:, 3 * k:3 * k + 3], axis)
 
 
 def tip_plane_rows(hand, shape_p, shape_R, contact_points, outward) -> ca.SX:

@@ -1,8 +1,18 @@
-"""Hand descriptions (Pinocchio + Coal + CasADi + MuJoCo) and their loader.
+"""Hand models (Pinocchio + Coal + CasADi + MuJoCo), laid out like Pinocchio.
 
 >>> import firmopt.robots as robots
 >>> hand = robots.load("allegro")            # or "leap", "realhand_l6", "shadow"
->>> placements = robots.forward_kinematics(hand, hand.data(), hand.q_open)
+>>> P = robots.forward_kinematics(hand, hand.data(), hand.q_open)
+>>> fk = robots.casadi_fk(hand)              # casadi.Function (T_palm, q_act) -> tips, tip_R, shape_p, shape_R
+
+- model data: :class:`Hand` (with its :class:`AttachmentTable`), :class:`Fingertip`,
+  :class:`CollisionShape` (:mod:`.model`); the joints/frames kernel (:mod:`.frames`);
+- kinematics as free functions over a hand and a scratch ``hand.data()`` (:mod:`.kinematics`);
+- builders: :func:`from_urdf`, :func:`from_mjcf`, the ``hand.toml`` reader behind :func:`load`,
+  all through the validating assembler (:mod:`.assemble`);
+- exporters that only read the model: :func:`casadi_fk` (:mod:`.symbolic`), :func:`to_mjspec`
+  and :func:`mj_names` (:mod:`.mjcf`);
+- self-collision: :func:`pair_distances`, :class:`SelfDistance` (:mod:`.collision`).
 
 The project's own descriptions live in ``robots/<name>/`` (URDF kinematics + ``hand.toml`` with
 fingertips, palm frame, preshapes and primitive collision shapes); the Allegro URDF comes from the
@@ -15,35 +25,47 @@ from importlib import resources
 from pathlib import Path
 
 from .collision import PairQuery, SelfDistance, pair_distances
-from .hand import (
-    CollisionShape,
-    Fingertip,
-    Hand,
-    HandPlacements,
-    fingertip_jacobians,
-    forward_kinematics,
-    forward_kinematics_full,
-)
-from .proxies import ProxySpheres, proxy_spheres
+from .kinematics import HandPlacements, fingertip_jacobians, forward_kinematics, forward_kinematics_full
+from .mjcf_builder import from_mjcf
+from .model import Attachments, AttachmentTable, CollisionShape, Fingertip, Hand
+from .symbolic import casadi_fk
+from .urdf import from_urdf
 
 __all__ = [
+    "AttachmentTable",
+    "Attachments",
     "CollisionShape",
     "Fingertip",
     "Hand",
     "HandPlacements",
     "PairQuery",
-    "ProxySpheres",
     "SelfDistance",
     "available_hands",
+    "casadi_fk",
     "fingertip_jacobians",
     "forward_kinematics",
     "forward_kinematics_full",
+    "from_mjcf",
+    "from_urdf",
     "load",
+    "mj_names",
     "pair_distances",
-    "proxy_spheres",
+    "to_mjspec",
 ]
 
 _HANDS = ("allegro", "leap", "realhand_l6", "shadow")
+
+#: Loaded on first access: importing mujoco fixes its GL backend, which ``firmopt.validate`` chooses
+#: first (``MUJOCO_GL``), so importing this package does not import mujoco.
+_FROM_MJCF = ("mj_names", "to_mjspec")
+
+
+def __getattr__(name: str):
+    if name in _FROM_MJCF:
+        from . import mjcf
+
+        return getattr(mjcf, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def available_hands() -> tuple[str, ...]:

@@ -1,5 +1,10 @@
-"""Coal collision primitives of a hand, the self-collision pairs to check and their distances
-(numeric, and as a CasADi callback with exact Jacobians: :class:`SelfDistance`)."""
+"""Self-collision of a hand: the shape pairs to check and their Coal signed distances.
+
+:func:`pair_distances` is the plain query; :class:`SelfDistance` is the reusable one (Coal
+functors that warm-start GJK, witness points and normals, an optional bounding-sphere cutoff)
+that synthesis linearizes between solves. The shapes' geometry is :mod:`firmopt.geometry`'s;
+the Coal request is :func:`firmopt.geometry.distance_request`.
+"""
 
 from __future__ import annotations
 
@@ -9,52 +14,16 @@ from typing import TYPE_CHECKING, Sequence
 import coal
 import numpy as np
 
+from firmopt.geometry import coal_transform, distance_request, placement_gradients
+
+from .frames import parent_joint
+
 if TYPE_CHECKING:  # pragma: no cover
-    import casadi
+    from .kinematics import HandPlacements
+    from .model import CollisionShape, Hand
 
-    from .hand import CollisionShape, Hand, HandPlacements
-
-PRIMITIVE_SIZES = {"sphere": 1, "capsule": 2, "cylinder": 2, "box": 3}
-"""Number of ``size`` entries per primitive kind (see :func:`make_geometry`)."""
-
-
-def make_geometry(kind: str, size: Sequence[float]) -> coal.CollisionGeometry:
-    """Coal geometry of a primitive.
-
-    Parameters
-    ----------
-    kind : {"sphere", "capsule", "cylinder", "box"}
-    size : sequence of float, metres
-        sphere ``(radius,)``; capsule and cylinder ``(radius, length)`` with ``length`` the length of
-        the cylindrical part along the shape's local z axis (a capsule adds two hemispherical caps);
-        box ``(lx, ly, lz)`` full side lengths. All entries must be positive.
-    """
-    if kind not in PRIMITIVE_SIZES:
-        raise ValueError(f"kind must be one of {sorted(PRIMITIVE_SIZES)}, got {kind!r}")
-    size = tuple(float(s) for s in size)
-    if len(size) != PRIMITIVE_SIZES[kind] or not all(s > 0 for s in size):
-        raise ValueError(
-            f"size of a {kind} must be {PRIMITIVE_SIZES[kind]} positive numbers (metres), got {size}"
-        )
-    if kind == "sphere":
-        return coal.Sphere(size[0])
-    if kind == "capsule":
-        return coal.Capsule(size[0], size[1])
-    if kind == "cylinder":
-        return coal.Cylinder(size[0], size[1])
-    return coal.Box(*size)
-
-
-def bounding_radius(kind: str, size: Sequence[float]) -> float:
-    """Radius of the smallest sphere about the shape's origin that contains a primitive (m)."""
-    size = [float(s) for s in size]
-    if kind == "sphere":
-        return size[0]
-    if kind == "capsule":
-        return size[0] + size[1] / 2
-    if kind == "cylinder":
-        return float(np.hypot(size[0], size[1] / 2))
-    return float(np.linalg.norm(size) / 2)
+__all__ = ["PairQuery", "SelfDistance", "check_pairs", "geometric_parents", "pair_distances", "pair_gradients",
+           "self_collision_pairs"]
 
 
 def geometric_parents(model, bodies: set[int]) -> dict[int, int]:
@@ -82,11 +51,11 @@ def self_collision_pairs(
     (a body and its nearest geometric ancestor, see :func:`geometric_parents`), and pairs of
     bodies listed in ``exclude_links`` (link or frame names, either order).
     """
-    joints = [model.frames[model.getFrameId(s.frame)].parentJoint for s in shapes]
+    joints = [parent_joint(model, s.frame) for s in shapes]
     parents = geometric_parents(model, set(joints))
     excluded = set()
     for a, b in exclude_links:
-        ja, jb = (model.frames[model.getFrameId(n)].parentJoint for n in (a, b))
+        ja, jb = (parent_joint(model, n) for n in (a, b))
         excluded |= {(ja, jb), (jb, ja)}
     pairs = []
     for i in range(len(shapes)):
@@ -106,24 +75,6 @@ def check_pairs(pairs: Sequence[tuple[int, int]], n_shapes: int) -> np.ndarray:
     return array
 
 
-def shape_transform(placements: "HandPlacements", index: int) -> coal.Transform3s:
-    """Coal transform of shape ``index`` (world frame) from a :class:`HandPlacements`."""
-    return coal.Transform3s(placements.shape_rotations[index], placements.shape_positions[index])
-
-
-def distance_request() -> coal.DistanceRequest:
-    """Signed-distance request: GJK tolerance 1e-9 (witness points feed Jacobians), EPA 1e-6.
-
-    Measured on 6,800 random Allegro shape/cylinder overlaps: with an EPA tolerance of 1e-9, 34
-    penetrations came back as -DBL_MAX (EPA did not converge); with 1e-6 (1 um of depth), none.
-    """
-    request = coal.DistanceRequest()
-    request.enable_signed_distance = True
-    request.gjk_tolerance = 1e-9
-    request.epa_tolerance = 1e-6
-    return request
-
-
 def pair_distances(
     hand: "Hand", placements: "HandPlacements", pairs: Sequence[tuple[int, int]] | None = None
 ) -> np.ndarray:
@@ -139,7 +90,8 @@ def pair_distances(
     """
     pairs = hand.self_collision_pairs if pairs is None else pairs
     request, out = distance_request(), np.empty(len(pairs))
-    transforms = [shape_transform(placements, i) for i in range(len(hand.collision_shapes))]
+    transforms = [coal_transform(placements.shape_positions[i], placements.shape_rotations[i])
+                  for i in range(len(hand.collision_shapes))]
     for k, (i, j) in enumerate(pairs):
         result = coal.DistanceResult()
         out[k] = coal.distance(
@@ -199,67 +151,8 @@ def pair_gradients(query: PairQuery, pairs: np.ndarray, positions: np.ndarray, r
     return np.stack([t_i, t_j], axis=1), np.stack([R_i, R_j], axis=1)
 
 
-def placement_gradients(normals: np.ndarray, points: np.ndarray, positions: np.ndarray, rotations: np.ndarray):
-    """Gradients of ``normals . x`` at the points ``x = R a + t`` of k rigid placements (``a`` fixed).
-
-    ``d/dt = n`` and ``d/dR[a, b] = n[a] (R^T (x - t))[b]``: (k, 3) and (k, 3, 3) arrays, the
-    first-order change of a distance whose witness point ``x`` moves with the placement.
-    """
-    local = np.einsum("kba,kb->ka", rotations, points - positions)  # R^T (x - t)
-    return normals, normals[:, :, None] * local[:, None, :]
-
-
-def from_fk_layout(p: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Placements in the ``casadi_fk`` layout, ``p`` (3, n) and ``R`` (3, 3n) side by side, as
-    positions (n, 3) and rotations (n, 3, 3)."""
-    n = p.shape[1]
-    return p.T, R.reshape(3, n, 3).transpose(1, 0, 2)
-
-
-def placement_callback(name: str, n_shapes: int, row_shapes: np.ndarray, query, gradients):
-    """``casadi.Callback`` ``(shape_p[3 x n], shape_R[3 x 3n]) -> d[m]`` on a numeric distance query.
-
-    Parameters
-    ----------
-    name : str
-    n_shapes : int
-        ``n``: placements in the ``casadi_fk`` layout (:func:`from_fk_layout`).
-    row_shapes : (m, s) int ndarray
-        Row k of ``d`` depends on the placements of the shapes ``row_shapes[k]`` only (the sparsity
-        of its exact Jacobians: 3 + 9 entries per shape).
-    query : callable
-        ``query(positions (n, 3), rotations (n, 3, 3))`` -> a result with ``distance`` (m,);
-        memoized, so values and Jacobians at one point share one query.
-    gradients : callable
-        ``gradients(result, positions, rotations)`` -> (m, s, 3) and (m, s, 3, 3) arrays (any shape
-        with that C order): the derivatives of row k w.r.t. the positions and rotations of its shapes.
-    """
-    from firmopt.callbacks import SparseJacobianCallback
-    from firmopt.objects.memo import LastCall
-
-    memo = LastCall(lambda p, R: query(*from_fk_layout(p, R)))
-
-    def values(p, R):
-        return memo(p, R).distance
-
-    def jacobians(p, R):
-        grad_t, grad_R = gradients(memo(p, R), *from_fk_layout(p, R))
-        return grad_t.ravel(), grad_R.ravel()
-
-    # vec(shape_p): entry (a, s) at 3 s + a; vec(shape_R): entry (a, 3 s + b) at 9 s + 3 b + a
-    row_shapes = np.asarray(row_shapes, dtype=int)
-    m, per_row = row_shapes.shape
-    rows = np.repeat(np.arange(m), per_row)
-    s = row_shapes.ravel()
-    a, b = np.arange(3), np.arange(3)
-    cols_p = (3 * s[:, None] + a[None, :]).ravel()  # (m, s, a): the order of grad_t
-    cols_R = (9 * s[:, None, None] + 3 * b[None, None, :] + a[None, :, None]).ravel()  # (m, s, a, b)
-    patterns = [(np.repeat(rows, 3), cols_p), (np.repeat(rows, 9), cols_R)]
-    return SparseJacobianCallback(name, [(3, n_shapes), (3, 3 * n_shapes)], m, patterns, values, jacobians)
-
-
 class SelfDistance:
-    """Signed distances (Coal GJK/EPA) of a hand's self-collision pairs, numeric and for CasADi.
+    """Signed distances (Coal GJK/EPA) of a hand's self-collision pairs, with witness points.
 
     Parameters
     ----------
@@ -271,19 +164,18 @@ class SelfDistance:
         its bounding spheres (a lower bound of the exact one, smooth, with its exact gradient)
         without a Coal query; None = exact everywhere. Inside an NLP keep it above the clearance
         asked for (``d >= margin``): only inactive constraints see the bound, and the value stays
-        above ``cutoff`` on both sides of the switch. At random Allegro configurations a 2 cm
-        cutoff skips ~80 % of the pairs.
+        above ``cutoff`` on both sides of the switch. At random configurations a cutoff of a few
+        centimetres skips most pairs (``tests/benchmarks/test_bench_collision.py`` times it).
 
     Examples
     --------
     >>> self_distance = SelfDistance(hand)
     >>> q = self_distance(forward_kinematics(hand, hand.data(), hand.q_open))   # PairQuery
-    >>> f = self_distance.casadi_function()        # (shape_p[3 x n], shape_R[3 x 3n]) -> d[m]
-    >>> tips, tip_R, shape_p, shape_R = hand.casadi_fk()(T_palm, q_act)
-    >>> g = f(shape_p, shape_R)                     # keep self_distance alive while g is in use
+    >>> q = self_distance(positions=t, rotations=R)                             # (n, 3), (n, 3, 3)
 
     The distance is only C0 where the closest features jump (e.g. two faces becoming parallel):
-    use it in inequality constraints (``d >= margin``).
+    use it in inequality constraints (``d >= margin``). A CasADi callback on it is experimental:
+    :func:`firmopt.experimental.self_distance_function`.
     """
 
     def __init__(self, hand: "Hand", pairs: Sequence[tuple[int, int]] | None = None, cutoff: float | None = None):
@@ -294,13 +186,12 @@ class SelfDistance:
         self.hand, self.pairs, self.cutoff = hand, array, None if cutoff is None else float(cutoff)
         self.n_shapes = n
         geometries = [s.geometry for s in hand.collision_shapes]
-        self._radii = np.array([bounding_radius(s.kind, s.size) for s in hand.collision_shapes])
+        self._radii = np.array([s.shape.bounding_radius for s in hand.collision_shapes])
         # Coal functors (they warm-start GJK from the previous call), scratch placements and results
         self._work = [(i, j, coal.ComputeDistance(geometries[i], geometries[j]), coal.DistanceResult())
                       for i, j in array.tolist()]
         self._transforms = [coal.Transform3s() for _ in range(n)]
         self._request = distance_request()
-        self._callback = None
 
     @property
     def n_pairs(self) -> int:
@@ -348,18 +239,3 @@ class SelfDistance:
         if not (np.isfinite(t).all() and np.isfinite(R).all()):
             raise ValueError("positions/rotations must be finite")
         return t, R
-
-    def casadi_function(self, name: str = "self_distance") -> "casadi.Function":
-        """``casadi.Callback`` ``(shape_p[3 x n], shape_R[3 x 3n]) -> d[m]`` (the ``casadi_fk`` layout).
-
-        Exact sparse Jacobians (row k depends on the 3 + 9 entries of each of its two shapes),
-        zero second derivatives, NaN distances for non-finite inputs (see :mod:`firmopt.callbacks`).
-        Kept alive by this object: keep the ``SelfDistance`` around while the function is in use.
-        """
-        if self._callback is None or self._callback.name() != name:
-            self._callback = placement_callback(
-                name, self.n_shapes, self.pairs,
-                lambda t, R: self(positions=t, rotations=R),
-                lambda query, t, R: pair_gradients(query, self.pairs, t, R),
-            )
-        return self._callback

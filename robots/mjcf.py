@@ -1,4 +1,4 @@
-"""MuJoCo export of a Hand (``mujoco.MjSpec``): same primitives, couplings as equalities, servos.
+"""Exporter: MuJoCo model of a Hand (``mujoco.MjSpec``): same primitives, couplings as equalities, servos.
 
 Naming (``mj_names`` returns them for a prefix): one body per Pinocchio joint, named after its
 child link (the root link for the root body); joints keep the hand's joint names; geoms are the
@@ -18,18 +18,16 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from .casadi_fk import _joint_axis
+from firmopt.validation import check_choice
+
+from .frames import body_names, joint_axis
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .hand import Hand
+    from .model import Hand
+
+__all__ = ["BASES", "MjNames", "mj_names", "to_mjspec"]
 
 BASES = ("free", "slide", "fixed")
-_GEOM = {
-    "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
-    "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE,
-    "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
-    "box": mujoco.mjtGeom.mjGEOM_BOX,
-}
 MIN_MASS = 1e-4  # kg; MuJoCo rejects massless moving bodies
 MIN_INERTIA = 1e-9  # kg m^2
 
@@ -49,20 +47,11 @@ class MjNames:
     fingertip_bodies: tuple[str, ...]
 
 
-def _body_names(hand: "Hand") -> list[str]:
-    model, names = hand.model, []
-    for j in range(model.njoints):
-        link = next((f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint == j), None)
-        names.append(link or model.names[j])
-    return names
-
-
 def mj_names(hand: "Hand", prefix: str = "", base: str = "free") -> MjNames:
     """The element names of ``to_mjspec(hand, base=base, prefix=prefix)``."""
-    if base not in BASES:
-        raise ValueError(f"base must be one of {BASES}, got {base!r}")
-    bodies = _body_names(hand)
-    tip_bodies = [bodies[j] for j in hand._attachments[0][0]]
+    check_choice(base, "base", BASES)
+    bodies = body_names(hand.model)
+    tip_bodies = [bodies[j] for j in hand.attachments.tips.joints]
     base_joints = {"free": ("base_free",), "slide": ("base_x", "base_y", "base_z"), "fixed": ()}[base]
     p = prefix
     return MjNames(
@@ -164,7 +153,7 @@ def to_mjspec(
         M = model.jointPlacements[j]
         body = bodies[model.parents[j]].add_body(name=names.bodies[j], pos=M.translation, quat=_quat(M.rotation))
         _set_inertia(body, model.inertias[j])
-        kind, axis = _joint_axis(model.joints[j])
+        kind, axis = joint_axis(model.joints[j])
         iq = model.joints[j].idx_q
         body.add_joint(
             name=names.joints[iq],
@@ -177,23 +166,16 @@ def to_mjspec(
         )
         bodies.append(body)
 
-    (tip_joints, tip_R, tip_p), (shape_joints, shape_R, shape_p) = hand._attachments  # in joint frames
+    tips, shapes = hand.attachments.tips, hand.attachments.shapes  # in joint frames
     for k, shape in enumerate(hand.collision_shapes):
-        size = np.zeros(3)
-        if shape.kind == "box":
-            size[:] = np.asarray(shape.size) / 2
-        elif shape.kind == "sphere":
-            size[0] = shape.size[0]
-        else:
-            size[:2] = shape.size[0], shape.size[1] / 2
-        bodies[shape_joints[k]].add_geom(
-            name=names.geoms[k], type=_GEOM[shape.kind], size=size, pos=shape_p[k],
-            quat=_quat(shape_R[k]), friction=list(friction),
+        bodies[shapes.joints[k]].add_geom(
+            name=names.geoms[k], type=shape.shape.mj_type, size=shape.shape.mj_size, pos=shapes.translations[k],
+            quat=_quat(shapes.rotations[k]), friction=list(friction),
             rgba=[0.85, 0.55, 0.2, 1.0] if shape.is_fingertip else [0.35, 0.4, 0.5, 1.0],
         )
     for k in range(hand.n_tips):
-        bodies[tip_joints[k]].add_site(name=names.fingertip_sites[k], pos=tip_p[k], quat=_quat(tip_R[k]),
-                                       size=[0.002, 0, 0])
+        bodies[tips.joints[k]].add_site(name=names.fingertip_sites[k], pos=tips.translations[k],
+                                        quat=_quat(tips.rotations[k]), size=[0.002, 0, 0])
 
     for j, joint in enumerate(hand.joint_names):  # couplings: q_j = offset + ratio * q_master
         (k,) = np.flatnonzero(hand.coupling[j])
@@ -218,7 +200,7 @@ def to_mjspec(
             act.forcerange = [-effort[iq], effort[iq]]
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
 
-    joints_of_shape = shape_joints.tolist()
+    joints_of_shape = shapes.joints.tolist()
     checked = {frozenset((joints_of_shape[i], joints_of_shape[j])) for i, j in hand.self_collision_pairs}
     with_geoms = sorted(set(joints_of_shape))
     for a in range(len(with_geoms)):

@@ -13,8 +13,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .kinematics import forward_kinematics
+
 if TYPE_CHECKING:  # pragma: no cover
-    from .hand import Hand
+    from .model import Hand
 
 BACKENDS = ("auto", "mujoco", "matplotlib")
 RENDER_TIMEOUT = 120  # s, for the MuJoCo child process
@@ -30,8 +32,6 @@ class RenderResult:
 
 
 def _view(hand: "Hand", q_act, palm_pose):
-    from .hand import forward_kinematics
-
     P = forward_kinematics(hand, hand.data(), q_act, palm_pose)
     points = np.vstack([P.shape_positions, P.tips])
     centre = 0.5 * (points.min(0) + points.max(0))
@@ -50,9 +50,9 @@ def _mujoco(hand, q_act, palm_pose, path, width, height) -> str:
         import mujoco
     except (ImportError, RuntimeError) as exc:  # e.g. an invalid MUJOCO_GL in this process
         return f"cannot import mujoco: {exc}"
-    from .mjcf import mj_names
+    from .mjcf import mj_names, to_mjspec  # imports mujoco: only once that is known to work
 
-    spec = hand.to_mjspec(base="fixed", palm_pose=palm_pose)
+    spec = to_mjspec(hand, base="fixed", palm_pose=palm_pose)
     for pos, direction in (([0, 0, 1.5], [0, 0, -1]), ([1, -1, 1], [-1, 1, -1])):
         spec.worldbody.add_light(pos=pos, dir=direction, type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     spec.visual.global_.offwidth = max(width, 640)
@@ -99,18 +99,6 @@ def _render_scene(scene: str, params: str) -> None:
         matplotlib.image.imsave(view["out"], renderer.render())
 
 
-def _primitive_mesh(shape):
-    import trimesh
-
-    if shape.kind == "box":
-        return trimesh.creation.box(extents=shape.size)
-    if shape.kind == "sphere":
-        return trimesh.creation.icosphere(subdivisions=2, radius=shape.size[0])
-    if shape.kind == "capsule":
-        return trimesh.creation.capsule(height=shape.size[1], radius=shape.size[0], count=[12, 12])
-    return trimesh.creation.cylinder(radius=shape.size[0], height=shape.size[1], sections=16)
-
-
 def _matplotlib(hand, q_act, palm_pose, path, width, height):
     import matplotlib
 
@@ -122,7 +110,7 @@ def _matplotlib(hand, q_act, palm_pose, path, width, height):
     fig = plt.figure(figsize=(width / 100, height / 100), dpi=100)
     ax = fig.add_subplot(projection="3d")
     for k, shape in enumerate(hand.collision_shapes):
-        mesh = _primitive_mesh(shape)
+        mesh = shape.shape.to_trimesh("coarse")
         vertices = mesh.vertices @ P.shape_rotations[k].T + P.shape_positions[k]
         color = (0.85, 0.55, 0.2) if shape.is_fingertip else (0.35, 0.4, 0.5)
         ax.add_collection3d(Poly3DCollection(vertices[mesh.faces], facecolors=color, shade=True))

@@ -1,42 +1,38 @@
-"""Read what Pinocchio's URDF model does not keep: mimic couplings and primitive collision shapes."""
+"""Builder: a :class:`~firmopt.robots.Hand` from a URDF file (:func:`from_urdf`).
+
+Pinocchio builds the kinematic model; this module reads what that model does not keep, the
+``<mimic>`` couplings and the primitive ``<collision>`` elements (parsed into
+:mod:`firmopt.geometry` shapes), and hands everything to the assembler
+(:func:`firmopt.robots.assemble.build_hand`).
+"""
 
 from __future__ import annotations
 
+import warnings
 import xml.etree.ElementTree as ET
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Sequence
 
-import numpy as np
 import pinocchio as pin
 
-@dataclass(frozen=True)
-class Mimic:
-    """URDF ``<mimic>``: ``q[joint] = multiplier * q[master] + offset`` (rad or m)."""
+from firmopt.geometry import Primitive, primitive
 
-    joint: str
-    master: str
-    multiplier: float
-    offset: float
+from .assemble import Mimic, build_hand, pinocchio_model, se3_from_xyz_rpy
+from .model import CollisionShape, Fingertip, Hand
+
+__all__ = ["UrdfCollision", "from_urdf", "read_collision_primitives", "read_mimics"]
 
 
 @dataclass(frozen=True)
-class UrdfPrimitive:
-    """A primitive ``<collision>`` element of a URDF link.
-
-    ``size`` follows :func:`firmopt.robots.collision.make_geometry`: box (lx, ly, lz) full side
-    lengths, sphere (r,), cylinder (r, length); ``placement`` is the shape frame in the link frame.
-    """
+class UrdfCollision:
+    """A primitive ``<collision>`` element of a URDF link: its shape (URDF sizes are full lengths,
+    as :mod:`firmopt.geometry`'s) and the shape frame in the link frame."""
 
     link: str
-    kind: str
-    size: tuple[float, ...]
+    shape: Primitive
     placement: pin.SE3
-
-
-def se3_from_xyz_rpy(xyz=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0)) -> pin.SE3:
-    """URDF-convention placement: rotation ``Rz(yaw) Ry(pitch) Rx(roll)`` then translation ``xyz``."""
-    rotation = pin.rpy.rpyToMatrix(*(float(a) for a in rpy))
-    return pin.SE3(rotation, np.asarray(xyz, dtype=float))
 
 
 def _floats(text: str | None, default: tuple[float, ...]) -> tuple[float, ...]:
@@ -67,12 +63,12 @@ def read_mimics(path: str | Path) -> tuple[Mimic, ...]:
     return tuple(mimics)
 
 
-def read_collision_primitives(path: str | Path) -> tuple[tuple[UrdfPrimitive, ...], tuple[str, ...]]:
+def read_collision_primitives(path: str | Path) -> tuple[tuple[UrdfCollision, ...], tuple[str, ...]]:
     """Primitive collision shapes of a URDF (box, sphere, cylinder).
 
     Returns
     -------
-    primitives : tuple of UrdfPrimitive
+    primitives : tuple of UrdfCollision
         In file order.
     skipped_links : tuple of str
         Links whose ``<collision>`` is a mesh (or another non-primitive), which are not read.
@@ -97,5 +93,73 @@ def read_collision_primitives(path: str | Path) -> tuple[tuple[UrdfPrimitive, ..
             else:
                 skipped.append(name)
                 continue
-            primitives.append(UrdfPrimitive(name, shape.tag, size, placement))
+            primitives.append(UrdfCollision(name, primitive(shape.tag, size), placement))
     return tuple(primitives), tuple(dict.fromkeys(skipped))
+
+
+def from_urdf(
+    path: str | Path,
+    fingertips: Sequence[Fingertip | dict],
+    palm_frame,
+    *,
+    name: str | None = None,
+    actuated: Sequence[str] | None = None,
+    q_open=None,
+    q_closed=None,
+    collision_shapes: Sequence[CollisionShape | dict] | None = None,
+    exclude_pairs: Sequence[tuple[str, str]] = (),
+) -> Hand:
+    """A Hand from a URDF file (user hands and the built-in ones).
+
+    Parameters
+    ----------
+    path : str or Path
+        URDF; revolute/prismatic joints, ``<mimic>`` tags become couplings. Meshes are not read.
+    fingertips : sequence of Fingertip or dict(name, frame, offset, radius)
+    palm_frame : pinocchio.SE3, 4x4 array or str
+        Canonical palm frame in the root frame, or the name of a frame whose placement at
+        q = 0 is taken as the canonical palm frame.
+    name : str, optional
+        Default: the URDF robot name.
+    actuated : sequence of str, optional
+        Order of ``q_act``; default the non-mimic joints in Pinocchio order.
+    q_open, q_closed : array or {joint: value}, optional
+        Preshapes; default the mid-range and 70 % of the range towards the upper limits.
+    collision_shapes : sequence of CollisionShape or dict(name, frame, kind, size, xyz, rpy)
+        Default: the URDF's primitive ``<collision>`` elements (box, sphere, cylinder; mesh
+        collisions are skipped with a warning). A URDF sphere coinciding with a fingertip sphere
+        is identified with it; other fingertip spheres are added. ``kind`` and ``size`` as in
+        :func:`firmopt.geometry.primitive`.
+    exclude_pairs : sequence of (str, str)
+        Extra link pairs never checked for self-collision.
+    """
+    path = Path(path)
+    model = pinocchio_model(path, pin.buildModelFromUrdf, "urdf")
+    if collision_shapes is None:
+        primitives, skipped = read_collision_primitives(path)
+        if skipped:
+            warnings.warn(
+                f"{path.name}: mesh collision geometry of links {', '.join(skipped)} is not used; "
+                "pass collision_shapes= with primitives for them",
+                stacklevel=2,
+            )
+        per_link = Counter(p.link for p in primitives)
+        seen = Counter()
+        collision_shapes = []
+        for p in primitives:  # named after the link, numbered when a link has several
+            seen[p.link] += 1
+            label = p.link if per_link[p.link] == 1 else f"{p.link}_{seen[p.link] - 1}"
+            collision_shapes.append(CollisionShape(label, p.link, p.placement, p.shape))
+    return build_hand(
+        model,
+        name=name or model.name,
+        mimics=read_mimics(path),
+        fingertips=fingertips,
+        palm_frame=palm_frame,
+        actuated=actuated,
+        q_open=q_open,
+        q_closed=q_closed,
+        collision_shapes=collision_shapes,
+        exclude_pairs=exclude_pairs,
+        source=str(path),
+    )

@@ -1,8 +1,10 @@
-"""Hand-object signed distances through Coal: values, signs, Jacobians, CasADi callback, Ipopt."""
+"""Hand-object signed distances through Coal: values, signs, Jacobians, cutoff, input checks.
+
+(The same distances as a CasADi callback are experimental: tests/test_experimental.py.)
+"""
 
 from __future__ import annotations
 
-import casadi as ca
 import coal
 import numpy as np
 import pytest
@@ -138,46 +140,6 @@ def test_jacobians_match_finite_differences(obj):
     np.testing.assert_allclose(pred_w, fd_w, atol=2e-4 * 0.05)  # lever arms are a few cm
 
 
-def test_casadi_callback_values_jacobians_and_layout():
-    obj = Cylinder(0.03, 0.1)
-    shapes = [coal.Sphere(0.01), coal.Capsule(0.008, 0.03), coal.Box(0.01, 0.02, 0.03)]
-    dist = HandObjectDistance(shapes, obj)
-    rng = np.random.default_rng(6)
-    positions = rng.normal(size=(3, 3)) * 0.03 + [[0.06, 0, 0], [0, 0.06, 0], [0, 0, 0.09]]
-    rotations = random_rotations(3, 7)
-    shape_p = positions.T  # the hand FK layout: (3, k) and (3, 3k)
-    shape_R = np.hstack(list(rotations))
-    f = dist.casadi_function()
-    P, R = ca.MX.sym("P", 3, 3), ca.MX.sym("R", 3, 9)
-    d = f(P, R)
-    J = ca.Function("J", [P, R], [d, ca.jacobian(d, P), ca.jacobian(d, R), ca.hessian(ca.sum1(d), P)[0]])
-    value, jp, jr, hess = (np.asarray(ca.densify(v)) for v in J(shape_p, shape_R))
-    q = dist(positions=positions, rotations=rotations)
-    np.testing.assert_allclose(value.ravel(), q.distance)
-    grad_t, grad_R = q.jacobians(positions, rotations)
-    for i in range(3):
-        np.testing.assert_allclose(jp[i].reshape(3, 3, order="F")[:, i], grad_t[i])  # vec of (3, k)
-        np.testing.assert_allclose(jr[i].reshape(3, 9, order="F")[:, 3 * i : 3 * i + 3], grad_R[i])
-    mask = np.kron(np.eye(3), np.ones((1, 3))) > 0  # block-diagonal structure
-    assert np.all(jp[~mask] == 0)
-    assert np.all(hess == 0)
-    assert J.sparsity_out(1).nnz() == 9 and J.sparsity_out(2).nnz() == 27
-
-
-def test_inside_ipopt_pushes_a_sphere_to_the_clearance():
-    """min |t - t0|^2 s.t. d(shape, box) >= 5 mm from a start inside the box: lands on the offset face."""
-    obj = Box((0.06, 0.06, 0.06))
-    dist = HandObjectDistance([coal.Sphere(0.01)], obj)
-    f = dist.casadi_function()
-    t = ca.MX.sym("t", 3)
-    target = np.array([0.02, 0.005, -0.004])
-    nlp = {"x": t, "f": ca.sumsqr(t - target), "g": f(t, ca.DM.eye(3))}
-    solver = ca.nlpsol("s", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})
-    sol = solver(x0=[0.08, 0.0, 0.0], lbg=0.005, ubg=np.inf)
-    assert solver.stats()["success"]
-    np.testing.assert_allclose(np.asarray(sol["x"]).ravel(), [0.03 + 0.015, 0.005, -0.004], atol=1e-6)
-
-
 def test_accepts_hand_collision_shapes_and_checks_input():
     class Shape:  # what hand.collision_shapes holds: an object with .geometry
         geometry = coal.Sphere(0.01)
@@ -200,7 +162,7 @@ def test_accepts_hand_collision_shapes_and_checks_input():
 def test_allegro_collision_shapes_against_a_ycb_stand_in():
     robots = pytest.importorskip("firmopt.robots")
     hand = robots.load("allegro")
-    fk = hand.casadi_fk()
+    fk = robots.casadi_fk(hand)
     T = np.eye(4)
     T[:3, 3] = [0.0, -0.1, 0.0]
     _, _, shape_p, shape_R = (np.asarray(v) for v in fk(T, (hand.lower + hand.upper) / 2))

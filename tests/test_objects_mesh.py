@@ -220,19 +220,6 @@ def band_points(obj, n, seed, low=0.0, high=0.02):
     return samples + obj.normal(samples) * rng.uniform(low, high, (n, 1))
 
 
-def test_coal_callback_is_the_exact_field(ring_object):
-    f = ring_object.casadi_sdf("coal")
-    p = ca.MX.sym("p", 3)
-    jac = ca.Function("j", [p], [ca.jacobian(f(p), p), ca.hessian(f(p), p)[0]])
-    pts = band_points(ring_object, 30, 5, -0.005, 0.02)
-    q = ring_object.field.query(pts)
-    for i, x in enumerate(pts):
-        assert float(f(x)) == pytest.approx(q.distance[i], abs=1e-15)
-        j, h = (np.asarray(v) for v in jac(x))
-        np.testing.assert_allclose(j.ravel(), q.normal[i], atol=1e-15)
-        np.testing.assert_allclose(h, q.hessian()[i], atol=1e-12)
-
-
 def test_bspline_backend_accuracy_and_jacobian(ring_object):
     f = ring_object.casadi_sdf("bspline", spacing=0.003, margin=0.03)
     pts = band_points(ring_object, 400, 6)

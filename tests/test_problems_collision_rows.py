@@ -1,9 +1,9 @@
-"""Collision rows of synthesis: support functions, smooth stand-ins, Coal-linearized slots.
+"""Collision rows of synthesis: smooth stand-ins, Coal-linearized slots.
 
-Every claim is checked against Coal's own distances (``coal.distance`` on the shapes) or brute
-force over the primitives' points: support widths against the extreme vertices, stand-in rows
-that hold against Coal distances that must then be >= 0, slots against the Coal distance at the
-point of linearization and the separating-axis bound near it.
+Every claim is checked against Coal's own distances (``coal.distance`` on the shapes): stand-in
+rows that hold against Coal distances that must then be >= 0, slots against the Coal distance at
+the point of linearization and the separating-axis bound near it. (The support functions the rows
+are built from: tests/test_geometry.py.)
 """
 
 from __future__ import annotations
@@ -12,20 +12,11 @@ import casadi as ca
 import coal
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import firmopt as fo
 from firmopt.problems.collision import WitnessSlots
 from firmopt.problems.standins import adjacent_fingers, finger_gap_rows, finger_shapes, palm_plane_rows, tip_plane_rows
-from firmopt.problems.support import (
-    SUPPORT_EPS,
-    rounded_box,
-    support_points,
-    support_width,
-    support_width_numeric,
-)
 from firmopt.robots import forward_kinematics
 
 REQUEST = coal.DistanceRequest()
@@ -35,59 +26,6 @@ REQUEST.enable_signed_distance = True
 @pytest.fixture(scope="module")
 def allegro():
     return fo.robots.load("allegro")
-
-
-def _brute_support(kind, size, R, axis):
-    """Largest ``axis . (R x)`` over points x of the primitive (dense samples of its surface)."""
-    if kind == "box":
-        corners = np.array(np.meshgrid(*[[-s / 2, s / 2] for s in size])).reshape(3, -1).T
-        return float(np.max(corners @ R.T @ axis))
-    r = size[0]
-    ends = [np.zeros(3)] if kind == "sphere" else [np.array([0, 0, -size[1] / 2]), np.array([0, 0, size[1] / 2])]
-    return max(float(e @ R.T @ axis) for e in ends) + r
-
-
-@settings(max_examples=60, deadline=None)
-@given(kind=st.sampled_from(["box", "sphere", "capsule"]), seed=st.integers(0, 2**31 - 1))
-def test_support_width_is_the_extreme_point_of_the_primitive(kind, seed):
-    rng = np.random.default_rng(seed)
-    size = {"box": rng.uniform(0.005, 0.05, 3), "sphere": rng.uniform(0.005, 0.03, 1),
-            "capsule": rng.uniform(0.005, 0.04, 2)}[kind]
-    R = Rotation.random(random_state=rng).as_matrix()
-    axis = rng.normal(size=3)
-    axis /= np.linalg.norm(axis)
-    h, r = rounded_box(kind, size)
-    exact = support_width_numeric(R, axis, h, r, smooth=False)
-    assert exact == pytest.approx(_brute_support(kind, size, R, axis), abs=1e-12)
-    smooth = support_width_numeric(R, axis, h, r)
-    assert exact <= smooth <= exact + SUPPORT_EPS * h.sum() + 1e-15  # never below: the gaps stay bounds
-    sx = ca.Function("s", [], [support_width(ca.DM(R), ca.DM(axis), h, r)])()["o0"]
-    assert float(sx) == pytest.approx(smooth, rel=1e-12)
-
-
-def test_cylinder_is_its_circumscribed_box_and_unknown_kinds_are_refused():
-    h, r = rounded_box("cylinder", (0.01, 0.04))
-    np.testing.assert_allclose(h, [0.01, 0.01, 0.02])
-    assert r == 0
-    with pytest.raises(ValueError, match="kind"):
-        rounded_box("mesh", (1.0,))
-
-
-def test_support_points_keep_the_support_function_of_a_sphere_within_the_spacing():
-    sphere = fo.objects.get("sphere")
-    vertices = np.asarray(sphere.mesh.vertices)
-    points = support_points(vertices, 256)
-    assert len(points) <= 256 and {tuple(p) for p in points} <= {tuple(v) for v in vertices}
-    rng = np.random.default_rng(0)
-    axes = rng.normal(size=(500, 3))
-    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
-    full, few = (vertices @ axes.T).max(axis=0), (points @ axes.T).max(axis=0)
-    assert np.all(few <= full + 1e-15)
-    assert np.max(full - few) < 1e-3  # 35 mm sphere, ~13 degrees between directions: < 1 mm
-    with pytest.raises(ValueError, match="vertices"):
-        support_points(np.zeros((0, 3)))
-    with pytest.raises(ValueError, match="n_directions"):
-        support_points(vertices, 0)
 
 
 def _coal_distance(geometry_a, Ra, pa, geometry_b, Rb, pb):
@@ -113,7 +51,7 @@ def test_a_finger_gap_that_holds_keeps_the_fingers_apart(allegro):
     """Random palm-frame configurations: wherever a finger-gap row is >= 0, Coal finds every pair of
     shapes of those two fingers >= 0 apart; and the rows do go negative where fingers collide."""
     q = ca.SX.sym("q", allegro.n_act)
-    _, _, P, R = allegro.casadi_fk()(ca.DM.eye(4), q)
+    _, _, P, R = fo.robots.casadi_fk(allegro)(ca.DM.eye(4), q)
     rows = ca.Function("gap", [q], [finger_gap_rows(allegro, P, R)])
     fingers, pairs = finger_shapes(allegro), adjacent_fingers(allegro)
     rng = np.random.default_rng(1)
@@ -137,7 +75,7 @@ def test_a_tip_plane_row_that_holds_keeps_the_distal_link_off_a_convex_object(al
     the row is >= 0 the Coal distance of that shape to the box is >= 0."""
     box = fo.objects.get("box")
     T, q = ca.SX.sym("T", 4, 4), ca.SX.sym("q", allegro.n_act)
-    tips, _, P, R = allegro.casadi_fk()(T, q)
+    tips, _, P, R = fo.robots.casadi_fk(allegro)(T, q)
     sdf = box.casadi_sdf()
     c = ca.SX.sym("c", 3)
     project = ca.Function("project", [c], [c - sdf(c) * ca.gradient(sdf(c), c), ca.gradient(sdf(c), c)])
@@ -172,7 +110,7 @@ def test_a_tip_plane_row_that_holds_keeps_the_distal_link_off_a_convex_object(al
 def test_a_palm_plane_row_that_holds_keeps_the_palm_off_the_object(allegro):
     cylinder = fo.objects.get("cylinder")
     T, q = ca.SX.sym("T", 4, 4), ca.SX.sym("q", allegro.n_act)
-    _, _, P, R = allegro.casadi_fk()(T, q)
+    _, _, P, R = fo.robots.casadi_fk(allegro)(T, q)
     rows = ca.Function("palm", [T, q], [palm_plane_rows(allegro, cylinder, P, R, T[:3, 2])])
     palm = [k for k, s in enumerate(allegro.collision_shapes) if s.name == "palm_link"]
     geometry = cylinder.collision_geometries[0]
@@ -197,8 +135,8 @@ def test_a_palm_plane_row_that_holds_keeps_the_palm_off_the_object(allegro):
 def slots_setup(allegro):
     cylinder = fo.objects.get("cylinder")
     T, q = ca.SX.sym("T", 4, 4), ca.SX.sym("q", allegro.n_act)
-    _, _, P, R = allegro.casadi_fk()(T, q)
-    _, _, P0, R0 = allegro.casadi_fk()(ca.DM.eye(4), q)
+    _, _, P, R = fo.robots.casadi_fk(allegro)(T, q)
+    _, _, P0, R0 = fo.robots.casadi_fk(allegro)(ca.DM.eye(4), q)
     others = [k for k, s in enumerate(allegro.collision_shapes) if not s.is_fingertip]
     clearance = np.full(len(others), 0.002)
     slots = WitnessSlots(allegro, cylinder, P, R, P0, R0, 4, 4, clearance, 0.001, cutoff=0.03)

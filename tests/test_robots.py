@@ -146,7 +146,7 @@ def test_closed_form_two_link_finger_with_mimic(tmp_path):
     <origin xyz="0.03 0 0"/></joint>
 </robot>"""
     )
-    hand = Hand.from_urdf(
+    hand = robots.from_urdf(
         urdf, fingertips=[{"name": "thumb", "frame": "tip", "offset": [0.01, 0, 0], "radius": 0.005},
                           {"name": "index", "frame": "base", "radius": 0.005}],
         palm_frame=np.eye(4),
@@ -194,19 +194,19 @@ def test_bad_palm_pose(allegro):
 def test_from_urdf_missing_frame_is_named(allegro):
     path = allegro.source
     with pytest.raises(ValueError, match="'link_3.0_tipp' is not in the model"):
-        Hand.from_urdf(path, fingertips=[Fingertip("index", "link_3.0_tipp")], palm_frame="palm_link")
+        robots.from_urdf(path, fingertips=[Fingertip("index", "link_3.0_tipp")], palm_frame="palm_link")
     with pytest.raises(ValueError, match="palm_frame: frame 'palm'"):
-        Hand.from_urdf(path, fingertips=[Fingertip("index", "link_3.0_tip")], palm_frame="palm")
+        robots.from_urdf(path, fingertips=[Fingertip("index", "link_3.0_tip")], palm_frame="palm")
     with pytest.raises(ValueError, match="actuated"):
-        Hand.from_urdf(path, fingertips=[Fingertip("index", "link_3.0_tip")], palm_frame="palm_link",
+        robots.from_urdf(path, fingertips=[Fingertip("index", "link_3.0_tip")], palm_frame="palm_link",
                        actuated=["joint_0.0"])
     with pytest.raises(ValueError, match="not found"):
-        Hand.from_urdf("/nonexistent/hand.urdf", fingertips=[], palm_frame=np.eye(4))
+        robots.from_urdf("/nonexistent/hand.urdf", fingertips=[], palm_frame=np.eye(4))
 
 
 def test_from_urdf_user_hand_defaults(allegro):
     """A user's URDF: default actuated order (Pinocchio), URDF primitives, spheres deduplicated."""
-    hand = Hand.from_urdf(
+    hand = robots.from_urdf(
         allegro.source,
         fingertips=[Fingertip("index", "link_3.0_tip", radius=0.012), Fingertip("thumb", "link_15.0_tip", radius=0.01)],
         palm_frame="palm_link",
@@ -222,12 +222,12 @@ def test_from_urdf_user_hand_defaults(allegro):
 
 def test_bad_preshape_and_fingertip(allegro):
     with pytest.raises(ValueError, match="q_open: joint_1.0 = 5.0 is outside"):
-        Hand.from_urdf(allegro.source, fingertips=[Fingertip("index", "link_3.0_tip")],
+        robots.from_urdf(allegro.source, fingertips=[Fingertip("index", "link_3.0_tip")],
                        palm_frame="palm_link", q_open={"joint_1.0": 5.0})
     with pytest.raises(ValueError, match="radius"):
         Fingertip("index", "link_3.0_tip", radius=-1.0)
     with pytest.raises(ValueError, match="q_closed: unknown"):
-        Hand.from_urdf(allegro.source, fingertips=[Fingertip("index", "link_3.0_tip")],
+        robots.from_urdf(allegro.source, fingertips=[Fingertip("index", "link_3.0_tip")],
                        palm_frame="palm_link", q_closed={"joint_99": 0.0})
 
 
@@ -271,7 +271,7 @@ def test_unsupported_joint_and_mesh_collisions(tmp_path):
     )
     with pytest.warns(UserWarning, match="mesh collision geometry of links base"), \
             pytest.raises(ValueError, match="joint 'wheel' has unsupported type"):
-        Hand.from_urdf(urdf, fingertips=[Fingertip("index", "l1")], palm_frame=np.eye(4))
+        robots.from_urdf(urdf, fingertips=[Fingertip("index", "l1")], palm_frame=np.eye(4))
 
 
 def test_package_ships_the_descriptions():
@@ -292,10 +292,10 @@ def test_hand_pickles_for_worker_processes():
     import pickle
 
     hand = robots.load("realhand_l6")
-    hand.casadi_fk()
+    robots.casadi_fk(hand)
     copy = pickle.loads(pickle.dumps(hand))
     q = hand.random_q(np.random.default_rng(0))
     np.testing.assert_array_equal(forward_kinematics(copy, copy.data(), q).tips,
                                   forward_kinematics(hand, hand.data(), q).tips)
-    np.testing.assert_array_equal(np.asarray(copy.casadi_fk()(np.eye(4), q)[0]),
-                                  np.asarray(hand.casadi_fk()(np.eye(4), q)[0]))
+    np.testing.assert_array_equal(np.asarray(robots.casadi_fk(copy)(np.eye(4), q)[0]),
+                                  np.asarray(robots.casadi_fk(hand)(np.eye(4), q)[0]))

@@ -23,8 +23,8 @@ def _stack(R_side_by_side):
 
 
 def test_signature(hand):
-    f = hand.casadi_fk()
-    assert f is hand.casadi_fk(), "built once per Hand"
+    f = robots.casadi_fk(hand)
+    assert f is robots.casadi_fk(hand), "built once per Hand"
     assert f.name_in() == ["T_palm", "q_act"] and f.name_out() == ["tips", "tip_R", "shape_p", "shape_R"]
     n, m = hand.n_tips, len(hand.collision_shapes)
     assert [f.size_out(i) for i in range(4)] == [(3, n), (3, 3 * n), (3, m), (3, 3 * m)]
@@ -33,7 +33,7 @@ def test_signature(hand):
 
 
 def test_values_match_pinocchio(hand):
-    f, data, rng = hand.casadi_fk(), hand.data(), np.random.default_rng(7)
+    f, data, rng = robots.casadi_fk(hand), hand.data(), np.random.default_rng(7)
     for _ in range(N_CONFIGS):
         q, palm = hand.random_q(rng), pin.SE3.Random().homogeneous
         P = forward_kinematics(hand, data, q, palm)
@@ -46,7 +46,7 @@ def test_values_match_pinocchio(hand):
 
 @pytest.fixture(scope="module")
 def jacobian_functions(hand):
-    f = hand.casadi_fk()
+    f = robots.casadi_fk(hand)
     T, q = ca.SX.sym("T", 4, 4), ca.SX.sym("q", hand.n_act)
     tips, tip_R, shape_p, shape_R = f(T, q)
     return ca.Function(
@@ -106,7 +106,7 @@ def test_palm_pose_jacobian_is_the_root_frame_geometry(hand, jacobian_functions)
 
 def test_symbolic_palm_pose_composes(hand):
     """Calling the Function on SX (as an NLP does) gives smooth expressions with no branches."""
-    f = hand.casadi_fk()
+    f = robots.casadi_fk(hand)
     x = ca.SX.sym("x", 3)
     T = ca.SX.eye(4)
     T[:3, 3] = x

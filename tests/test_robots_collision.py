@@ -6,8 +6,9 @@ import pinocchio as pin
 import pytest
 
 import firmopt.robots as robots
+from firmopt import geometry
 from firmopt.robots import forward_kinematics, pair_distances
-from firmopt.robots.collision import geometric_parents, make_geometry
+from firmopt.robots.collision import geometric_parents
 
 
 @pytest.fixture(scope="module", params=robots.available_hands())
@@ -64,13 +65,17 @@ def test_fingertip_spheres_are_collision_shapes(hand):
 
 
 def test_geometry_matches_kind_and_size(hand):
+    """The Coal geometry of every shape has the description's full-length sizes."""
     for s in hand.collision_shapes:
         g = s.geometry
+        assert s.shape == geometry.primitive(s.kind, s.size)
         if s.kind == "box":
+            assert isinstance(g, coal.Box)
             np.testing.assert_allclose(2 * np.asarray(g.halfSide), s.size)
         elif s.kind == "sphere":
-            assert g.radius == s.size[0]
+            assert isinstance(g, coal.Sphere) and g.radius == s.size[0]
         else:
+            assert isinstance(g, coal.Capsule if s.kind == "capsule" else coal.Cylinder)
             assert (g.radius, 2 * g.halfLength) == pytest.approx(s.size)
 
 
@@ -82,16 +87,16 @@ def test_pair_distances_against_closed_form():
     d = pair_distances(hand, P, [(tips[0], tips[1])])[0]
     expected = np.linalg.norm(P.tips[0] - P.tips[1]) - 2 * 0.012
     assert d == pytest.approx(expected, abs=1e-9)
-    box, sphere = make_geometry("box", (0.02, 0.04, 0.06)), make_geometry("sphere", (0.01,))
+    box, sphere = geometry.Box((0.02, 0.04, 0.06)).coal_geometry(), geometry.Sphere(0.01).coal_geometry()
     T = coal.Transform3s(np.eye(3), np.array([0.0, 0.0, 0.05]))
     assert coal.distance(box, coal.Transform3s(), sphere, T, coal.DistanceRequest(), coal.DistanceResult()) == \
         pytest.approx(0.05 - 0.03 - 0.01)
 
 
 @pytest.mark.parametrize("kind,size", [("cone", (1, 1)), ("box", (0.1, 0.1)), ("sphere", (-0.01,))])
-def test_make_geometry_rejects_bad_input(kind, size):
+def test_description_shapes_reject_bad_input(kind, size):
     with pytest.raises(ValueError, match="kind|size"):
-        make_geometry(kind, size)
+        geometry.primitive(kind, size)
 
 
 def test_shape_placements_follow_their_frames(hand):

@@ -7,7 +7,7 @@ import pytest
 
 import firmopt.robots as robots
 from firmopt.robots import forward_kinematics, pair_distances
-from firmopt.robots.mjcf import mj_names
+from firmopt.robots import mj_names
 
 
 @pytest.fixture(scope="module", params=robots.available_hands())
@@ -22,7 +22,7 @@ def _set_q(model, data, hand, names, q_act):
 
 @pytest.mark.parametrize("base", ["free", "slide", "fixed"])
 def test_compiles_with_pinocchio_limits(hand, base):
-    model = hand.to_mjspec(base=base).compile()
+    model = robots.to_mjspec(hand, base=base).compile()
     names = mj_names(hand, base=base)
     assert model.nu == hand.n_act and model.njnt == hand.model.nq + {"free": 1, "slide": 3, "fixed": 0}[base]
     for k, name in enumerate(names.joints):
@@ -41,7 +41,7 @@ def test_compiles_with_pinocchio_limits(hand, base):
 def test_geoms_and_sites_match_pinocchio(hand):
     rng = np.random.default_rng(2)
     palm = pin.SE3.Random()
-    model = hand.to_mjspec(base="fixed", palm_pose=palm.homogeneous).compile()
+    model = robots.to_mjspec(hand, base="fixed", palm_pose=palm.homogeneous).compile()
     data, names = mujoco.MjData(model), mj_names(hand, base="fixed")
     for _ in range(5):
         q = hand.random_q(rng)
@@ -66,7 +66,7 @@ def test_geoms_and_sites_match_pinocchio(hand):
 
 def test_servos_reach_preshapes_and_couplings_hold(hand):
     """Sane gains: 1 s of position control reaches q_closed within 0.02 rad, couplings hold."""
-    model = hand.to_mjspec(base="fixed").compile()
+    model = robots.to_mjspec(hand, base="fixed").compile()
     data, names = mujoco.MjData(model), mj_names(hand, base="fixed")
     _set_q(model, data, hand, names, hand.q_open)
     data.ctrl[:] = hand.q_closed
@@ -81,7 +81,7 @@ def test_servos_reach_preshapes_and_couplings_hold(hand):
 
 def test_contacts_follow_the_self_collision_pairs(hand):
     """No contact at q_open; where Coal finds a penetrating checked pair, MuJoCo has a contact."""
-    model = hand.to_mjspec(base="fixed").compile()
+    model = robots.to_mjspec(hand, base="fixed").compile()
     data, names = mujoco.MjData(model), mj_names(hand, base="fixed")
     _set_q(model, data, hand, names, hand.q_open)
     mujoco.mj_forward(model, data)
@@ -103,7 +103,7 @@ def test_mounts():
     hand = robots.load("allegro")
     P = forward_kinematics(hand, hand.data(), hand.q_open).tips
     for base in ("slide", "free"):
-        model = hand.to_mjspec(base=base, prefix="h_").compile()
+        model = robots.to_mjspec(hand, base=base, prefix="h_").compile()
         data, names = mujoco.MjData(model), mj_names(hand, prefix="h_", base=base)
         _set_q(model, data, hand, names, hand.q_open)
         adr = model.jnt_qposadr[model.joint(names.base_joints[-1]).id]  # base_z, or the free joint's z
@@ -116,8 +116,8 @@ def test_mounts():
 def test_bad_arguments():
     hand = robots.load("allegro")
     with pytest.raises(ValueError, match="base must be one of"):
-        hand.to_mjspec(base="floating")
+        robots.to_mjspec(hand, base="floating")
     with pytest.raises(ValueError, match="kp"):
-        hand.to_mjspec(kp=-1.0)
+        robots.to_mjspec(hand, kp=-1.0)
     with pytest.raises(ValueError, match="palm_pose"):
-        hand.to_mjspec(palm_pose=np.eye(3))
+        robots.to_mjspec(hand, palm_pose=np.eye(3))

@@ -156,7 +156,7 @@ def test_primitives_map_to_native_geoms_with_the_model_mass_and_inertia():
         assert sim.mass == obj.mass and sim.id == obj.id
         np.testing.assert_allclose(sim.inertia, obj.inertia)
         assert [s.kind for s in sim.shapes] == [kind]
-        np.testing.assert_allclose(sim.shapes[0].size, size)
+        np.testing.assert_allclose(sim.shapes[0].mj_size[:len(size)], size)
 
 
 def test_cylinder_pinch_across_the_axis_lifts():

@@ -1,6 +1,6 @@
 """The rigid-object record every other stage codes against, and its input checks.
 
-Conventions (DESIGN.md §3): SI units; the **object frame** has its origin at the centre of mass;
+Conventions: SI units; the **object frame** has its origin at the centre of mass;
 the signed distance is positive outside, negative inside (metres); ``normal`` is the **outward**
 unit normal, i.e. the gradient of the signed distance (a grasp contact stores the inward normal
 ``-normal``).
@@ -9,23 +9,13 @@ unit normal, i.e. the gradient of the signed distance (a grasp contact stores th
 from __future__ import annotations
 
 import abc
-import math
 from typing import Any
 
 import numpy as np
 
-__all__ = ["Object", "as_points", "check_positive", "resolve_mass"]
+from firmopt.validation import check_positive
 
-
-def check_positive(name: str, value: Any) -> float:
-    """Return ``value`` as a float, or raise ``ValueError`` unless it is finite and > 0."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive finite number (SI units), got {value!r}") from None
-    if not math.isfinite(v) or v <= 0.0:
-        raise ValueError(f"{name} must be a positive finite number (SI units), got {value!r}")
-    return v
+__all__ = ["Object", "as_points", "resolve_mass"]
 
 
 def resolve_mass(volume: float, mass: float | None, density: float) -> tuple[float, float]:
@@ -37,9 +27,9 @@ def resolve_mass(volume: float, mass: float | None, density: float) -> tuple[flo
         Consistent pair (``mass == density * volume``).
     """
     if mass is not None:
-        m = check_positive("mass", mass)
+        m = check_positive(mass, "mass", "kg")
         return m, m / volume
-    rho = check_positive("density", density)
+    rho = check_positive(density, "density", "kg/m^3")
     return rho * volume, rho
 
 
@@ -91,6 +81,9 @@ class Object(abc.ABC):
         Surface in the object frame (for drawing, simulation, Coal).
     collision_meshes : list of trimesh.Trimesh
         Convex pieces in the object frame (MuJoCo takes convex hulls of meshes; Coal GJK/EPA).
+    collision_shapes : tuple of firmopt.geometry.Shape
+        The same pieces as geometry shapes (the primitive itself for a primitive object,
+        ``ConvexMesh`` pieces for a mesh): what MuJoCo scenes are built from.
     collision_geometries : tuple of coal.CollisionGeometry
         The same pieces as Coal geometries (exact Coal primitives for primitive objects).
     """
@@ -134,6 +127,11 @@ class Object(abc.ABC):
     @abc.abstractmethod
     def collision_meshes(self) -> list:
         """Convex trimesh pieces in the object frame."""
+
+    @property
+    @abc.abstractmethod
+    def collision_shapes(self) -> tuple:
+        """The convex pieces as :mod:`firmopt.geometry` shapes in the object frame."""
 
     @property
     @abc.abstractmethod

@@ -1,4 +1,4 @@
-"""Signed distances between hand collision shapes and an object, via Coal, for numerics and CasADi.
+"""Signed distances between hand collision shapes and an object, via Coal.
 
 Each hand shape (a ``coal.CollisionGeometry``: sphere, capsule, box, cylinder...) is placed by a
 rigid transform in the object frame; its signed distance to the object is the minimum over the
@@ -8,8 +8,8 @@ penetration depth when they overlap. A bounding-sphere lower bound per (shape, p
 computed for all pairs at once, skips pieces that cannot be the closest.
 
 Coal's EPA can return a non-minimal penetration depth for deep overlaps with curved primitives
-(measured: a sphere whose centre is 10 mm inside a cylinder's cap reported 35 mm instead of
-18 mm); the sign is always right, shallow overlaps (depth below the shape's own size) are exact.
+(a sphere whose centre is deep inside a cylinder's cap can report about twice the true depth);
+the sign is always right, shallow overlaps (depth below the shape's own size) are exact.
 
 Derivatives
 -----------
@@ -19,12 +19,11 @@ order by ``n . delta(witness)`` (exact for convex pairs wherever the witness/nor
 
     d d / d t = n,        d d / d R[a, b] = n[a] * a_local[b]
 
-for the placement ``x = R a + t``. The distance is only C0 where the closest piece changes or
-the closest features jump (flat faces parallel to each other): keep these as inequality
-constraints (``d >= d_min``), not equalities. Second derivatives are reported as zero (a
-Gauss-Newton-like choice; exact for a sphere against a flat face); Ipopt converges with it, or
-use ``hessian_approximation="limited-memory"``. The CasADi side is
-:class:`firmopt.callbacks.SparseJacobianCallback`.
+for the placement ``x = R a + t`` (:meth:`DistanceQuery.jacobians`). The distance is only C0 where
+the closest piece changes or the closest features jump (flat faces parallel to each other): keep
+constraints built on it as inequalities. Synthesis linearizes it between solves
+(:mod:`firmopt.problems.collision`); a CasADi callback on it is experimental
+(:func:`firmopt.experimental.hand_object_distance_function`).
 """
 
 from __future__ import annotations
@@ -32,9 +31,10 @@ from __future__ import annotations
 import dataclasses
 from typing import Sequence
 
-import casadi as ca
 import numpy as np
 import trimesh
+
+from firmopt.geometry import ConvexMesh, bounding_sphere, distance_request, placement_gradients, positions_rotations
 
 from .base import Object
 
@@ -61,37 +61,7 @@ class DistanceQuery:
 
     def jacobians(self, positions: np.ndarray, rotations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-shape gradients: w.r.t. the position (k, 3) and the rotation entries (k, 3, 3)."""
-        from firmopt.robots.collision import placement_gradients
-
         return placement_gradients(self.normals.copy(), self.shape_points, positions, rotations)
-
-
-def _bounding_sphere(geometry) -> tuple[np.ndarray, float]:
-    geometry.computeLocalAABB()
-    return np.array(geometry.aabb_center, dtype=float), float(geometry.aabb_radius)
-
-
-def _as_placements(placements=None, positions=None, rotations=None) -> tuple[np.ndarray, np.ndarray]:
-    if placements is not None:
-        T = np.asarray(placements, dtype=float)
-        if T.ndim != 3 or T.shape[1:] != (4, 4):
-            raise ValueError(f"placements must have shape (k, 4, 4), got {T.shape}")
-        positions, rotations = T[:, :3, 3], T[:, :3, :3]
-    else:
-        positions = np.asarray(positions, dtype=float)
-        rotations = np.asarray(rotations, dtype=float)
-        if positions.ndim == 2 and positions.shape[0] == 3 and rotations.shape == (3, 3 * positions.shape[1]):
-            # the hand's casadi_fk layout: positions (3, k), rotations (3, 3k)
-            k = positions.shape[1]
-            positions, rotations = positions.T, rotations.reshape(3, k, 3).transpose(1, 0, 2)
-        if positions.ndim != 2 or positions.shape[1] != 3 or rotations.shape != (len(positions), 3, 3):
-            raise ValueError(
-                "positions/rotations must be (k, 3)/(k, 3, 3) or the FK layout (3, k)/(3, 3k), "
-                f"got {positions.shape}/{rotations.shape}"
-            )
-    if not (np.isfinite(positions).all() and np.isfinite(rotations).all()):
-        raise ValueError("shape placements contain NaN or inf values")
-    return positions, rotations
 
 
 class HandObjectDistance:
@@ -114,7 +84,6 @@ class HandObjectDistance:
     --------
     >>> dist = HandObjectDistance([s.geometry for s in hand.collision_shapes], obj)
     >>> q = dist(placements)                    # (k, 4, 4) shape poses in the object frame
-    >>> f = dist.casadi_function()              # (shape_p[3 x k], shape_R[3 x 3k]) -> d[k]
     """
 
     def __init__(self, shapes: Sequence, obj: Object, cutoff: float | None = 0.02):
@@ -132,11 +101,10 @@ class HandObjectDistance:
         self.cutoff = None if cutoff is None else float(cutoff)
         self._hull = None
         if len(self.pieces) > 1 and self.cutoff is not None:
-            from .mesh import convex_geometry
-
-            self._hull = convex_geometry(trimesh.util.concatenate(obj.collision_meshes).convex_hull)
-        shape_spheres = [_bounding_sphere(g) for g in self.shapes]
-        piece_spheres = [_bounding_sphere(g) for g in self.pieces]
+            hull = trimesh.util.concatenate(obj.collision_meshes).convex_hull
+            self._hull = ConvexMesh.from_trimesh(hull).coal_geometry()
+        shape_spheres = [bounding_sphere(g) for g in self.shapes]
+        piece_spheres = [bounding_sphere(g) for g in self.pieces]
         self._shape_centres = np.array([c for c, _ in shape_spheres])
         self._shape_radii = np.array([r for _, r in shape_spheres])
         self._piece_centres = np.array([c for c, _ in piece_spheres])
@@ -146,10 +114,7 @@ class HandObjectDistance:
         self._placements = [coal.Transform3s() for _ in self.shapes]
         self._piece_distance = [[coal.ComputeDistance(p, g) for p in self.pieces] for g in self.shapes]
         self._hull_distance = None if self._hull is None else [coal.ComputeDistance(self._hull, g) for g in self.shapes]
-        from firmopt.robots.collision import distance_request
-
-        self._request = distance_request()  # the tolerances measured robust (EPA 1e-6)
-        self._callback = None
+        self._request = distance_request()
 
     @property
     def n_shapes(self) -> int:
@@ -163,7 +128,7 @@ class HandObjectDistance:
         """
         import coal
 
-        t, R = _as_placements(placements, positions, rotations)
+        t, R = positions_rotations(placements, positions, rotations)
         k = len(t)
         if k != self.n_shapes:
             raise ValueError(f"expected {self.n_shapes} shape placements, got {k}")
@@ -198,21 +163,3 @@ class HandObjectDistance:
         normals = np.array([r.normal for r in results])
         out, piece = np.array(out), np.array(piece)
         return DistanceQuery(out, shape_points, object_points, normals, piece)
-
-    def casadi_function(self, name: str = "hand_object_distance") -> ca.Function:
-        """``casadi.Callback`` ``(shape_p[3 x k], shape_R[3 x 3k]) -> d[k]`` with sparse exact Jacobians.
-
-        The inputs are laid out as the hand's ``casadi_fk()`` outputs them; row i depends on the 3 + 9
-        entries of shape i only (block-diagonal Jacobians), second derivatives are zero and non-finite
-        inputs give NaN distances (see :mod:`firmopt.callbacks`). Kept alive by this object (CasADi
-        does not own Python callbacks): keep the ``HandObjectDistance`` around.
-        """
-        if self._callback is None or self._callback.name() != name:
-            from firmopt.robots.collision import placement_callback
-
-            self._callback = placement_callback(
-                name, self.n_shapes, np.arange(self.n_shapes)[:, None],
-                lambda t, R: self(positions=t, rotations=R),
-                lambda query, t, R: query.jacobians(t, R),
-            )
-        return self._callback

@@ -9,8 +9,11 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from .base import Object, check_positive, resolve_mass
-from .sdf import BACKENDS, DEFAULT_BACKEND, MeshDistanceField, bspline_sdf, callback_sdf
+from firmopt.geometry import ConvexMesh
+from firmopt.validation import check_positive
+
+from .base import Object, resolve_mass
+from .sdf import BACKENDS, DEFAULT_BACKEND, MeshDistanceField, bspline_sdf
 
 __all__ = ["Mesh", "MeshError", "SUPPORTED_FORMATS", "REPAIRS"]
 
@@ -195,8 +198,8 @@ class Mesh(Object):
         if not path.is_file():
             raise FileNotFoundError(f"mesh file not found: {path}")
         if mass is not None:
-            check_positive("mass", mass)
-        check_positive("density", density)
+            check_positive(mass, "mass", "kg")
+        check_positive(density, "density", "kg/m^3")
         try:
             loaded = trimesh.load(path, force="mesh", process=False)
         except Exception as err:  # trimesh raises many types on malformed files
@@ -293,8 +296,12 @@ class Mesh(Object):
         return pieces
 
     @cached_property
+    def collision_shapes(self) -> tuple:
+        return tuple(ConvexMesh.from_trimesh(piece) for piece in self.collision_meshes)
+
+    @cached_property
     def collision_geometries(self) -> tuple:
-        return tuple(convex_geometry(piece) for piece in self.collision_meshes)
+        return tuple(piece.coal_geometry() for piece in self.collision_shapes)
 
     # -- signed distance ----------------------------------------------------------------------
     @cached_property
@@ -308,47 +315,30 @@ class Mesh(Object):
 
     @cached_property
     def _casadi_functions(self) -> dict:
-        return {}  # built back ends; Callback objects must stay alive while CasADi uses them
+        return {}  # built B-splines, by (backend, spacing, margin)
 
     def casadi_sdf(self, backend: str | None = None, spacing: float = 0.003, margin: float = 0.03):
         """``casadi.Function`` ``sdf(p[3]) -> sdf`` for the mesh (see :mod:`firmopt.objects.sdf`).
 
         Parameters
         ----------
-        backend : {None, "bspline", "coal"}
-            None = ``"bspline"``, the back end measured faster and more robust inside Ipopt: a C2
-            tricubic B-spline of the exact SDF on a grid (built once, cached on disk; callable
-            from SX and MX). ``"coal"``: exact ``casadi.Callback`` (C0 across faces, exact
-            derivatives; MX/SX call, keep this object alive while the function is in use).
+        backend : {None, "bspline"}
+            None = ``"bspline"``: a C2 tricubic B-spline of the exact SDF on a grid (built once,
+            cached on disk; callable from SX and MX), the back end synthesis runs on. The exact
+            field as a ``casadi.Callback`` is an experimental alternative:
+            :func:`firmopt.experimental.exact_mesh_sdf` (``tests/benchmarks/test_bench_sdf.py``
+            compares the two inside Ipopt).
         spacing, margin : float
             Grid spacing and margin beyond the mesh bounds (m) of the B-spline back end.
         """
         backend = DEFAULT_BACKEND if backend is None else backend
         if backend not in BACKENDS:
             raise ValueError(f"backend must be None or one of {BACKENDS}, got {backend!r}")
-        key = (backend, spacing, margin) if backend == "bspline" else (backend,)
+        key = (backend, spacing, margin)
         if key not in self._casadi_functions:
-            name = f"sdf_{backend}"
-            if backend == "bspline":
-                function = bspline_sdf(self.field, spacing, margin, name=name)
-            else:
-                function = callback_sdf(self.field, name=name)
-            self._casadi_functions[key] = function
+            self._casadi_functions[key] = bspline_sdf(self.field, spacing, margin, name=f"sdf_{backend}")
         return self._casadi_functions[key]
 
 
 def _opt_repair(value: str | None) -> str | None:
     return None if value in (None, "none") else value
-
-
-def convex_geometry(piece: trimesh.Trimesh):
-    """A ``coal.Convex`` of a convex trimesh piece (same frame)."""
-    import coal
-
-    points = coal.StdVec_Vec3s()
-    for v in np.asarray(piece.vertices, dtype=float):
-        points.append(v)
-    triangles = coal.StdVec_Triangle()
-    for a, b, c in np.asarray(piece.faces, dtype=int):
-        triangles.append(coal.Triangle(int(a), int(b), int(c)))
-    return coal.Convex(points, triangles)

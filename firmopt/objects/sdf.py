@@ -1,4 +1,4 @@
-"""Signed distance to a watertight triangle mesh: exact queries and CasADi back ends.
+"""Signed distance to a watertight triangle mesh: the exact field and its CasADi B-spline.
 
 Exact field (:class:`MeshDistanceField`)
     Coal's OBBRSS BVH finds the closest triangle (Coal's point-mesh distance is unsigned); the point
@@ -7,26 +7,21 @@ Exact field (:class:`MeshDistanceField`)
     consistently oriented mesh. The gradient is the unit vector from the closest point (the
     pseudonormal on the surface).
 
-CasADi back ends (``casadi_sdf(backend=...)``)
-    ``"bspline"`` (default)
-        Tricubic B-spline through the exact SDF sampled on a regular grid (``spacing``, default
-        3 mm) over the bounding box grown by ``margin`` (default 3 cm), built once and cached on
-        disk (a cold build of the mustard bottle: ~250k exact queries, ~20 s). C2 inside the grid
-        box (exact AD gradient *and* Hessian, so Ipopt can use its exact Hessian), linearly
-        extrapolated (C1) outside it. Error near the surface ~1e-5 m median, ~1e-4 m at the 95th
-        percentile, up to ~0.5 mm within two grid cells of sharp rims (the spline rounds them).
-        The gradient is unit length only to that accuracy: normalize it for a contact normal.
-        Pure CasADi, callable from SX and MX graphs (a ``never_inline`` call node).
-    ``"coal"``
-        ``casadi.Callback`` on the exact field: exact distance, exact Jacobian (the outward
-        normal from the witness point) and the exact piecewise Hessian (0 on faces,
-        ``(I - u u' - e e')/d`` near edges, ``(I - u u')/d`` near vertices). Only C0 across
-        triangle boundaries: the normal of a faceted mesh jumps from face to face.
+CasADi back end (``Mesh.casadi_sdf()``, :func:`bspline_sdf`)
+    Tricubic B-spline through the exact SDF sampled on a regular grid (``spacing``, default 3 mm)
+    over the bounding box grown by ``margin`` (default 3 cm), built once and cached on disk (a cold
+    build costs one exact query per grid node). C2 inside the grid box (exact AD gradient *and*
+    Hessian, so Ipopt can use its exact Hessian), linearly extrapolated (C1) outside it. Its error
+    is a small fraction of the spacing near the surface and largest within two grid cells of sharp
+    rims, which the spline rounds (``tests/test_objects_mesh.py`` bounds it). The gradient is unit
+    length only to that accuracy: normalize it for a contact normal. Pure CasADi, callable from SX
+    and MX graphs (a ``never_inline`` call node).
 
-Inside Ipopt (``tests/benchmarks/test_bench_sdf.py``: fingertip-sphere centres constrained to the
-offset surface ``sdf = 1 cm`` of the mustard bottle, 40 starts per task) the B-spline back end
-converged in every case, 3-6x faster than the Callback, and reached the exact optimum more often
-(projection 100% vs 90%; sliding around the object 92% vs 78-88%), hence the default.
+Why a spline and not the exact field: inside Ipopt (``tests/benchmarks/test_bench_sdf.py``:
+fingertip-sphere centres constrained to an offset surface of the mustard bottle) the B-spline
+converged in every case, faster and to the exact optimum more often than the exact field as a
+``casadi.Callback`` (C0 across triangle boundaries, where the normal of a faceted mesh jumps),
+which is kept as an experimental alternative: :func:`firmopt.experimental.exact_mesh_sdf`.
 """
 
 from __future__ import annotations
@@ -38,13 +33,14 @@ import casadi as ca
 import numpy as np
 import scipy.ndimage
 
-from .base import as_points, check_positive
+from firmopt.validation import check_positive
+
+from .base import as_points
 from .cache import geometry_key, load_arrays, save_arrays
-from .memo import LastCall
 
-__all__ = ["MeshDistanceField", "FieldQuery", "bspline_sdf", "callback_sdf", "BACKENDS", "DEFAULT_BACKEND"]
+__all__ = ["MeshDistanceField", "FieldQuery", "bspline_sdf", "BACKENDS", "DEFAULT_BACKEND"]
 
-BACKENDS = ("bspline", "coal")
+BACKENDS = ("bspline",)
 DEFAULT_BACKEND = "bspline"
 
 _FACE, _EDGE, _VERTEX = 0, 1, 2
@@ -290,7 +286,7 @@ def bspline_sdf(
         Distance, m, by which the grid box exceeds the mesh bounds; beyond it the value is the
         first-order extrapolation from the box boundary.
     """
-    spacing, margin = check_positive("spacing", spacing), check_positive("margin", margin)
+    spacing, margin = check_positive(spacing, "spacing", "m"), check_positive(margin, "margin", "m")
     lo, h, coef = _grid_coefficients(field, spacing, margin, progress)
     shape = coef.shape
     knots = [list(lo[i] + h * (np.arange(shape[i] + 4) - 2)) for i in range(3)]
@@ -305,57 +301,7 @@ def bspline_sdf(
     boundary_value, boundary_gradient = value_and_gradient(q)
     extrapolated = boundary_value + ca.dot(boundary_gradient, p - q)
     # short-circuit branch: inside the box neither the value nor its derivatives pay for the
-    # extrapolation's extra derivative level (3-4x cheaper gradient and Hessian); C1 at the face
+    # extrapolation's extra derivative level (a cheaper gradient and Hessian); C1 at the face
     inside = ca.sumsqr(p - q) == 0
     sdf = ca.if_else(inside, value(p), extrapolated, True)
     return ca.Function(name, [p], [sdf], ["p"], ["sdf"], {"never_inline": True})
-
-
-# -- the Callback back ends ----------------------------------------------------------------------
-class _FieldCallback(ca.Callback):
-    """Shares one exact query per point between the levels (Ipopt asks f, J and H at one point).
-
-    Derivative level ``order`` of the exact field: 0 value, 1 Jacobian, 2 Hessian (+ zero block)."""
-
-    def __init__(self, name: str, query: LastCall, order: int):
-        ca.Callback.__init__(self)
-        self.query, self.order = query, order
-        self._derivative = None  # keeps the next level alive while CasADi references it
-        self.construct(name, {})
-
-    def get_n_in(self):
-        return 1 + self.order  # p, then the nominal outputs of the lower levels
-
-    def get_n_out(self):
-        return 1 if self.order < 2 else 2
-
-    def get_sparsity_in(self, i):
-        return [ca.Sparsity.dense(3, 1), ca.Sparsity.dense(1, 1), ca.Sparsity.dense(1, 3)][i]
-
-    def get_sparsity_out(self, i):
-        if self.order == 0:
-            return ca.Sparsity.dense(1, 1)
-        if self.order == 1:
-            return ca.Sparsity.dense(1, 3)
-        return [ca.Sparsity.dense(3, 3), ca.Sparsity.dense(3, 1)][i]
-
-    def eval(self, args):
-        q = self.query(np.asarray(args[0], dtype=float).reshape(1, 3))
-        if self.order == 0:
-            return [ca.DM(q.distance[0])]
-        if self.order == 1:
-            return [ca.DM(q.normal.reshape(1, 3))]
-        return [ca.DM(q.hessian()[0]), ca.DM.zeros(3, 1)]
-
-    def has_jacobian(self):
-        return self.order < 2
-
-    def get_jacobian(self, name, inames, onames, opts):
-        self._derivative = _FieldCallback(name, self.query, self.order + 1)
-        return self._derivative
-
-
-def callback_sdf(field: MeshDistanceField, name: str = "sdf") -> ca.Function:
-    """``casadi.Callback`` ``name(p[3]) -> sdf`` on the exact field (exact Jacobian and Hessian)."""
-    return _FieldCallback(name, LastCall(field.query), 0)
-

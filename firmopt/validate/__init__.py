@@ -28,7 +28,7 @@ from .physics import DEFAULT_PHYSICS, Physics
 from .protocol import STANDARD, STRICT, LiftProtocol, ShakeProtocol, Tolerance
 from .records import PhaseResult, TrialRecord
 from .render import render_grasp, render_trial
-from .scene import Shape, SimObject, sim_object
+from .scene import SimObject, sim_object
 from .sweep import sweep
 
 __all__ = [
@@ -50,6 +50,5 @@ __all__ = [
     "Grip",
     "internal_grip",
     "SimObject",
-    "Shape",
     "sim_object",
 ]

@@ -5,7 +5,7 @@ servos squeeze with whatever torque their gains and the closing margin give (oft
 links other than the fingertips may touch the object, and the grip is not the grasp's balanced
 internal force. Use :func:`firmopt.validate.lift` (contact pads) to test a certificate's friction.
 
-Timeline: the hand is mounted (``hand.to_mjspec(base="fixed")`` attached under the vertical lift
+Timeline: the hand is mounted (``robots.to_mjspec(hand, base="fixed")`` attached under the vertical lift
 mount at the grasp's palm pose) with its joints at the synthesized ``q``; the object is welded in
 place while the servo targets move ``close_margin`` further toward the closed preshape over
 ``close_time`` and settle; then the weld is released and the same raise and graded pull as the pad
@@ -62,10 +62,10 @@ def build_hand_rig(hand, palm_pose: np.ndarray, obj: SimObject, mu: float, physi
     Returns the rig (fingers: one group per fingertip chain, plus the palm) and the hand's MuJoCo
     names (``firmopt.robots.mjcf.MjNames`` with the ``hand/`` prefix).
     """
-    from ..robots.mjcf import mj_names
+    from ..robots.mjcf import mj_names, to_mjspec
 
     gains = {k: v for k, v in (("kp", kp), ("kv", kv)) if v is not None}
-    hand_spec = hand.to_mjspec(base="fixed", **gains)
+    hand_spec = to_mjspec(hand, base="fixed", **gains)
     for geom in hand_spec.geoms:
         set_contact_params(geom, physics, mu)
     names = mj_names(hand, HAND_PREFIX, "fixed")

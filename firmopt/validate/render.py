@@ -23,13 +23,14 @@ import numpy as np
 
 from ..grasp import Grasp
 from ..records import atomic_write_bytes
+from ..robots.mjcf import mj_names, to_mjspec
 from ..robots.render import BACKENDS, RenderResult
 from ..wrench import ContactSet
 from .hand_lift import hand_lift
 from .pads import contacts_of, lift, shake
 from .protocol import LiftProtocol, ShakeProtocol
 from .records import TrialRecord
-from .scene import OBJECT_RGBA, Shape, add_shape_geom, sim_object
+from .scene import OBJECT_RGBA, add_mesh_geom, add_shape_geom, sim_object
 
 __all__ = ["render_grasp", "grasp_scene", "render_trial", "RenderResult", "TrialRender", "Frame", "View"]
 
@@ -200,11 +201,13 @@ def _frame_scene(model: mujoco.MjModel, qpos: np.ndarray, azimuth: float, elevat
 
 
 # -- a grasp ---------------------------------------------------------------------------------------------------
-def _picture_shapes(obj: Any) -> tuple[Shape, ...]:
+def _add_picture_object(spec: mujoco.MjSpec, body: mujoco.MjsBody, obj: Any, **geom) -> None:
     """The object as drawn: a mesh object's own surface (not its convex pieces), primitives as geoms."""
     if getattr(obj, "kind", None) == "mesh" and hasattr(obj, "mesh"):
-        return (Shape("mesh", vertices=np.asarray(obj.mesh.vertices), faces=np.asarray(obj.mesh.faces)),)
-    return sim_object(obj).shapes
+        add_mesh_geom(spec, body, "object_0", obj.mesh.vertices, obj.mesh.faces, **geom)
+        return
+    for k, shape in enumerate(sim_object(obj).shapes):
+        add_shape_geom(spec, body, f"object_{k}", shape, **geom)
 
 
 def _drawn_hand(grasp: Grasp | ContactSet, hand: Any) -> tuple[Any, str]:
@@ -227,7 +230,7 @@ def _drawn_hand(grasp: Grasp | ContactSet, hand: Any) -> tuple[Any, str]:
 def grasp_scene(grasp: Grasp | ContactSet, obj: Any, hand: Any = None) -> tuple[mujoco.MjModel, np.ndarray, str]:
     """A MuJoCo model of a grasp for pictures: the object, the hand at ``q`` and the palm pose, the contacts.
 
-    World frame = the object frame. The hand (``hand.to_mjspec(base="fixed", palm_pose=...)``) is
+    World frame = the object frame. The hand (``robots.to_mjspec(hand, base="fixed", palm_pose=...)``) is
     drawn when the record has a hand, ``q`` and ``palm_pose``; each contact is a red sphere at
     ``p_i`` with a shaft from it along its inward normal ``n_i`` into the object (length half the
     contacts' spread about the centre, 1 to 6 cm). The object is translucent so the shafts and
@@ -243,7 +246,7 @@ def grasp_scene(grasp: Grasp | ContactSet, obj: Any, hand: Any = None) -> tuple[
     """
     contacts = contacts_of(grasp)[0]
     hand, note = _drawn_hand(grasp, hand)
-    spec = hand.to_mjspec(base="fixed", palm_pose=grasp.palm_pose) if hand is not None else mujoco.MjSpec()
+    spec = to_mjspec(hand, base="fixed", palm_pose=grasp.palm_pose) if hand is not None else mujoco.MjSpec()
     spec.modelname = "firmopt_grasp"
     spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
                      rgb1=[0.95, 0.95, 0.97], rgb2=[0.6, 0.65, 0.75], width=64, height=64)
@@ -251,8 +254,7 @@ def grasp_scene(grasp: Grasp | ContactSet, obj: Any, hand: Any = None) -> tuple[
     for pos, direction in (([0, 0, 1.5], [0, 0, -1]), ([1, -1, 1], [-1, 1, -1])):
         world.add_light(pos=pos, dir=direction, type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     body = world.add_body(name="object")
-    for k, shape in enumerate(_picture_shapes(obj)):
-        add_shape_geom(spec, body, f"object_{k}", shape, contype=0, conaffinity=0, rgba=[*OBJECT_RGBA[:3], 0.45])
+    _add_picture_object(spec, body, obj, contype=0, conaffinity=0, rgba=[*OBJECT_RGBA[:3], 0.45])
     spread = float(np.max(np.linalg.norm(contacts.points - contacts.center, axis=1)))
     length = float(np.clip(0.5 * spread, 0.01, 0.06))
     radius = max(0.1 * length, 0.0015)
@@ -267,8 +269,6 @@ def grasp_scene(grasp: Grasp | ContactSet, obj: Any, hand: Any = None) -> tuple[
         raise ValueError(f"MuJoCo could not compile the grasp picture's scene: {exc}") from None
     qpos = np.array(model.qpos0)
     if hand is not None:
-        from ..robots.mjcf import mj_names
-
         for joint, value in zip(mj_names(hand, base="fixed").joints, hand.q_full(grasp.q)):
             qpos[model.jnt_qposadr[model.joint(joint).id]] = value
     return model, qpos, note

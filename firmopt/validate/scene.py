@@ -3,7 +3,8 @@
 World frame = the object's frame at the start of a trial (origin at the centre of mass), gravity
 along world -z, so a grasp record's object-frame contacts are used as they are. The object is a
 free body with the object model's mass and inertia (``inertiafromgeom`` off: geometry only
-collides); primitives use MuJoCo's native geoms (exact contact), meshes their convex pieces. The
+collides); its collision shapes are :mod:`firmopt.geometry` shapes: primitives become MuJoCo's
+native geoms (exact contact), a mesh object's convex pieces mesh geoms. The
 mount is a body on a vertical prismatic joint at the grasp's palm pose, driven by a stiff,
 critically damped position servo; pads (or a hand) hang from it.
 
@@ -20,22 +21,14 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from ..geometry import ConvexMesh, Shape
 from ..wrench import ContactSet
 from .physics import Physics, apply_physics, geom_friction
 from .protocol import GRAVITY
 
-__all__ = ["Shape", "SimObject", "sim_object", "Rig", "build_pad_rig", "mount_pose", "ScenePlacementError", "new_spec",
-           "add_shape_geom", "add_object", "add_mount", "add_monitor_sensors", "monitor_addresses", "finger_gaps",
-           "finger_map", "set_contact_params", "OBJECT_RGBA"]
-
-_GEOM = {
-    "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
-    "box": mujoco.mjtGeom.mjGEOM_BOX,
-    "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
-    "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE,
-    "mesh": mujoco.mjtGeom.mjGEOM_MESH,
-}
-
+__all__ = ["SimObject", "sim_object", "Rig", "build_pad_rig", "mount_pose", "ScenePlacementError", "new_spec",
+           "add_shape_geom", "add_mesh_geom", "add_object", "add_mount", "add_monitor_sensors", "monitor_addresses",
+           "finger_gaps", "finger_map", "set_contact_params", "OBJECT_RGBA"]
 
 OBJECT_RGBA = (0.85, 0.55, 0.3, 1.0)
 
@@ -45,41 +38,9 @@ class ScenePlacementError(ValueError):
 
 
 @dataclass(frozen=True)
-class Shape:
-    """One collision shape of an object in the object frame.
-
-    ``kind`` is ``"sphere"``, ``"box"``, ``"cylinder"``, ``"capsule"`` (z axis; MuJoCo ``size``: radius,
-    half extents, radius and half height, radius and half length) or ``"mesh"`` (a convex piece
-    given by ``vertices`` (k, 3) and ``faces`` (f, 3)).
-    """
-
-    kind: str
-    size: tuple[float, ...] = ()
-    vertices: np.ndarray | None = field(default=None, repr=False)
-    faces: np.ndarray | None = field(default=None, repr=False)
-
-    def __post_init__(self):
-        if self.kind not in _GEOM:
-            raise ValueError(f"Shape.kind must be one of {sorted(_GEOM)}, got {self.kind!r}")
-        if self.kind == "mesh":
-            v = np.asarray(self.vertices, dtype=float)
-            f = np.asarray(self.faces, dtype=np.int64)
-            if v.ndim != 2 or v.shape[1] != 3 or len(v) < 4 or not np.all(np.isfinite(v)):
-                raise ValueError("a mesh Shape needs at least 4 finite vertices of shape (k, 3)")
-            if f.ndim != 2 or f.shape[1] != 3 or len(f) < 4 or f.min() < 0 or f.max() >= len(v):
-                raise ValueError("a mesh Shape needs at least 4 triangles indexing its vertices")
-            object.__setattr__(self, "vertices", v)
-            object.__setattr__(self, "faces", f)
-        else:
-            size = tuple(float(s) for s in self.size)
-            if not size or any(not math.isfinite(s) or s <= 0 for s in size):
-                raise ValueError(f"Shape.size of a {self.kind} must be positive finite numbers, got {self.size!r}")
-            object.__setattr__(self, "size", size)
-
-
-@dataclass(frozen=True)
 class SimObject:
-    """What the simulator needs from an object: id, mass (kg), inertia about the COM (kg m^2, object axes), shapes."""
+    """What the simulator needs from an object: id, mass (kg), inertia about the COM (kg m^2, object axes),
+    collision shapes (:mod:`firmopt.geometry` shapes in the object frame)."""
 
     id: str
     mass: float
@@ -97,7 +58,7 @@ class SimObject:
         if eig[0] <= 0.0 or eig[0] + eig[1] < eig[2] * (1 - 1e-9):
             raise ValueError(f"object inertia must be positive definite and satisfy the triangle inequality, eigenvalues {eig}")
         if not self.shapes or not all(isinstance(s, Shape) for s in self.shapes):
-            raise ValueError("object needs at least one collision Shape")
+            raise ValueError("object needs at least one collision shape (a firmopt.geometry.Shape)")
         object.__setattr__(self, "mass", m)
         object.__setattr__(self, "inertia", inertia)
         object.__setattr__(self, "shapes", tuple(self.shapes))
@@ -109,28 +70,14 @@ class SimObject:
 
 
 def sim_object(obj: Any) -> SimObject:
-    """The simulation view of a ``firmopt.objects`` object (or a :class:`SimObject`, returned as is).
-
-    Primitives map to native MuJoCo geoms, meshes to their convex collision pieces.
-    """
+    """The simulation view of a ``firmopt.objects`` object (or a :class:`SimObject`, returned as is):
+    its collision shapes (a primitive itself, a mesh's convex pieces)."""
     if isinstance(obj, SimObject):
         return obj
-    kind = getattr(obj, "kind", None)
-    if kind is None or not hasattr(obj, "mass") or not hasattr(obj, "inertia"):
+    if not all(hasattr(obj, a) for a in ("id", "mass", "inertia")):
         raise ValueError(f"obj must be a firmopt.objects object or a SimObject, got {type(obj).__name__}")
-    if kind == "sphere":
-        shapes = (Shape("sphere", (obj.radius,)),)
-    elif kind == "box":
-        shapes = (Shape("box", tuple(0.5 * np.asarray(obj.extents, dtype=float))),)
-    elif kind == "cylinder":
-        shapes = (Shape("cylinder", (obj.radius, 0.5 * obj.height)),)
-    elif kind == "capsule":
-        shapes = (Shape("capsule", (obj.radius, 0.5 * obj.length)),)
-    elif kind == "mesh":
-        shapes = tuple(Shape("mesh", vertices=np.asarray(p.vertices), faces=np.asarray(p.faces)) for p in obj.collision_meshes)
-    else:
-        raise ValueError(f"unsupported object kind {kind!r}; expected sphere, box, cylinder, capsule or mesh")
-    return SimObject(id=str(obj.id), mass=obj.mass, inertia=np.asarray(obj.inertia), shapes=shapes)
+    return SimObject(id=str(obj.id), mass=obj.mass, inertia=np.asarray(obj.inertia),
+                     shapes=tuple(getattr(obj, "collision_shapes", ())))
 
 
 @dataclass(frozen=True)
@@ -223,20 +170,28 @@ def new_spec(physics: Physics, gravity: float) -> mujoco.MjSpec:
     return spec
 
 
+def add_mesh_geom(spec: mujoco.MjSpec, body: mujoco.MjsBody, name: str, vertices, faces, **geom) -> mujoco.MjsGeom:
+    """A mesh geom ``name`` of ``body`` with its mesh asset ``<name>_mesh`` (MuJoCo draws the
+    triangles and collides with their convex hull); ``geom`` as in :func:`add_shape_geom`."""
+    g = body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, **geom)
+    mesh = spec.add_mesh(name=f"{name}_mesh")
+    mesh.uservert = np.asarray(vertices, dtype=float).ravel().tolist()
+    mesh.userface = np.asarray(faces, dtype=np.int64).ravel().tolist()
+    mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL  # geometry only; masses are explicit
+    g.meshname = mesh.name
+    return g
+
+
 def add_shape_geom(spec: mujoco.MjSpec, body: mujoco.MjsBody, name: str, shape: Shape, **geom) -> mujoco.MjsGeom:
-    """A geom ``name`` of ``body`` for ``shape`` (a mesh shape adds its mesh asset ``<name>_mesh``).
+    """A geom ``name`` of ``body`` for a :mod:`firmopt.geometry` shape (a convex mesh adds its mesh
+    asset ``<name>_mesh``).
 
     ``geom`` keyword arguments (``contype``, ``rgba`` ...) are passed to ``MjsBody.add_geom``.
     """
-    g = body.add_geom(name=name, type=_GEOM[shape.kind], **geom)
-    if shape.kind == "mesh":
-        mesh = spec.add_mesh(name=f"{name}_mesh")
-        mesh.uservert = shape.vertices.ravel().tolist()
-        mesh.userface = shape.faces.ravel().tolist()
-        mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL  # geometry only; masses are explicit
-        g.meshname = mesh.name
-    else:
-        g.size = list(shape.size) + [0.0] * (3 - len(shape.size))
+    if isinstance(shape, ConvexMesh):
+        return add_mesh_geom(spec, body, name, shape.vertices, shape.faces, **geom)
+    g = body.add_geom(name=name, type=shape.mj_type, **geom)
+    g.size = shape.mj_size.tolist()
     return g
 
 

@@ -21,7 +21,7 @@ def hand(request):
 
 def _fk_with_jacobian(hand, wrt_palm: bool) -> ca.Function:
     """All outputs of casadi_fk stacked, and their Jacobian w.r.t. q_act (and T_palm)."""
-    f = hand.casadi_fk()
+    f = robots.casadi_fk(hand)
     T, q = ca.SX.sym("T", 4, 4), ca.SX.sym("q", hand.n_act)
     out = ca.vertcat(*[ca.vec(o) for o in f(T, q)])
     x = ca.vertcat(ca.vec(T), q) if wrt_palm else q
@@ -47,7 +47,7 @@ def test_casadi_call_overhead(benchmark):
 
 
 def test_casadi_fk(benchmark, hand):
-    out = benchmark(hand.casadi_fk(), *_args(hand))
+    out = benchmark(robots.casadi_fk(hand), *_args(hand))
     assert out[0].shape == (3, hand.n_tips)
 
 

@@ -1,5 +1,8 @@
 """Benchmarks: mesh SDF + gradient per point, hand-object distances per hand configuration, and the
-mesh-SDF back ends inside Ipopt (projection onto the fingertip offset surface from many starts).
+mesh SDFs inside Ipopt (projection onto the fingertip offset surface from many starts): the
+B-spline of ``Mesh.casadi_sdf()`` against the exact field as a Callback
+(``firmopt.experimental.exact_mesh_sdf``, named ``"exact"`` here), which is why the B-spline is
+what synthesis uses.
 
 Medians: ``python -m pytest tests/benchmarks/test_bench_sdf.py --benchmark-enable``. Targets:
 SDF + gradient <= 50 us per point; all hand-object pairs of one configuration <= 0.5 ms.
@@ -16,6 +19,7 @@ import numpy as np
 import pytest
 
 import firmopt.objects as fo_obj
+from firmopt.experimental import exact_mesh_sdf, hand_object_distance_function
 from firmopt.objects import HandObjectDistance
 
 YCB = SHARED_ASSETS / "ycb"
@@ -38,6 +42,11 @@ def near_surface_points(obj, n, seed):
     return samples + obj.normal(samples) * rng.uniform(-0.002, 0.025, (n, 1))
 
 
+def mesh_sdf(mesh, backend: str) -> ca.Function:
+    """The B-spline back end, or the experimental exact Callback (kept alive by the caller)."""
+    return exact_mesh_sdf(mesh) if backend == "exact" else mesh.casadi_sdf(backend)
+
+
 def value_and_gradient(f: ca.Function, n: int) -> ca.Function:
     p = ca.MX.sym("p", 3)
     d = f(p)
@@ -45,9 +54,9 @@ def value_and_gradient(f: ca.Function, n: int) -> ca.Function:
 
 
 @pytest.mark.slow  # a cold cache builds the mustard bottle's grid (~20-60 s)
-@pytest.mark.parametrize("backend", ["bspline", "coal"])
+@pytest.mark.parametrize("backend", ["bspline", "exact"])
 def test_bench_mesh_sdf_and_gradient_per_point(benchmark, mustard, backend):
-    f = mustard.casadi_sdf(backend)
+    f = mesh_sdf(mustard, backend)
     points = near_surface_points(mustard, N_POINTS, 0)
     batch = value_and_gradient(f, N_POINTS)
     d, g = benchmark(batch, points.T)
@@ -69,7 +78,7 @@ def test_bench_exact_mesh_query_per_point(benchmark, mustard):
 def allegro_placements():
     robots = pytest.importorskip("firmopt.robots")
     hand = robots.load("allegro")
-    fk = hand.casadi_fk()
+    fk = robots.casadi_fk(hand)
     T = np.eye(4)
     T[:3, 3] = [0.0, -0.09, 0.0]  # palm in front of the object, fingers half closed around it
     _, _, shape_p, shape_R = (np.asarray(v) for v in fk(T, 0.5 * (hand.lower + hand.upper)))
@@ -87,10 +96,10 @@ def test_bench_hand_object_distance_one_configuration(benchmark, mustard, allegr
 
 
 def test_bench_hand_object_distance_with_jacobian(benchmark, mustard, allegro_placements):
-    """What the NLP pays per iterate: distances plus their Jacobians through the Callback."""
+    """What an NLP with the experimental Callback pays per iterate: distances plus their Jacobians."""
     hand, shape_p, shape_R = allegro_placements
     dist = HandObjectDistance([s.geometry for s in hand.collision_shapes], mustard)
-    f = dist.casadi_function()
+    f = hand_object_distance_function(dist)
     k = dist.n_shapes
     x = ca.MX.sym("x", 12 * k)  # placements as one vector, as an NLP's chain rule sees them
     d = f(ca.reshape(x[: 3 * k], 3, k), ca.reshape(x[3 * k :], 3, 3 * k))
@@ -120,7 +129,7 @@ def solve_on_offset_surface(f: ca.Function, inits: np.ndarray, targets: np.ndarr
 @pytest.mark.slow
 @pytest.mark.parametrize("task", ["project", "slide"])
 @pytest.mark.parametrize(
-    "backend,hessian", [("bspline", "exact"), ("coal", "exact"), ("coal", "limited-memory")], ids=str
+    "backend,hessian", [("bspline", "exact"), ("exact", "exact"), ("exact", "limited-memory")], ids=str
 )
 def test_bench_sdf_backends_inside_ipopt(benchmark, mustard, backend, hessian, task):
     """Which mesh SDF back end Ipopt handles best.
@@ -132,7 +141,7 @@ def test_bench_sdf_backends_inside_ipopt(benchmark, mustard, backend, hessian, t
     of the target (``project``: no farther than |sdf(target) - r| + 2 mm; ``slide``: within 2 mm of
     ``target - (sdf(target) - r) * normal(target)``).
     """
-    f = mustard.casadi_sdf(backend)
+    f = mesh_sdf(mustard, backend)
     rng = np.random.default_rng(7)
     if task == "project":
         targets = rng.uniform(mustard.mesh.bounds[0] - 0.03, mustard.mesh.bounds[1] + 0.03, (40, 3))

@@ -1,5 +1,7 @@
 """CasADi ``Callback`` for numeric functions with exact sparse Jacobians (Coal distances and the like).
 
+Experimental (see :mod:`firmopt.experimental`): no production path runs a Python callback inside Ipopt.
+
 A :class:`SparseJacobianCallback` wraps a numeric ``y = f(x_0, ..., x_{n-1})`` (``y`` a vector,
 each ``x_i`` a dense matrix) whose first derivatives are known in closed form with a known
 sparsity pattern, e.g. signed distances whose gradients come from witness points and normals.
@@ -21,7 +23,20 @@ from typing import Callable, Sequence
 import casadi as ca
 import numpy as np
 
-__all__ = ["SparseJacobianCallback", "triplet_sparsity"]
+__all__ = ["LastCall", "SparseJacobianCallback", "triplet_sparsity"]
+
+
+class LastCall:
+    """``fn(*arrays)``, recomputed only when the arrays differ from those of the previous call
+    (Ipopt asks a callback's value and derivatives at one point: they share one query)."""
+
+    def __init__(self, fn: Callable):
+        self.fn, self.arrays, self.result = fn, None, None
+
+    def __call__(self, *arrays: np.ndarray):
+        if self.arrays is None or any(not np.array_equal(a, b) for a, b in zip(arrays, self.arrays)):
+            self.arrays, self.result = tuple(np.array(a, copy=True) for a in arrays), self.fn(*arrays)
+        return self.result
 
 
 def triplet_sparsity(n_rows: int, n_cols: int, rows, cols) -> tuple[ca.Sparsity, np.ndarray]:
@@ -67,7 +82,7 @@ class SparseJacobianCallback(ca.Callback):
     Notes
     -----
     ``values`` and ``jacobians`` are called at the same point by Ipopt: memoize the underlying
-    query (e.g. ``firmopt.objects.memo.LastCall``) so that it runs once per point.
+    query (:class:`LastCall`) so that it runs once per point.
     """
 
     def __init__(

@@ -1,7 +1,7 @@
-"""Symbolic (CasADi SX) forward kinematics of a Hand, built by walking its Pinocchio model.
+"""Exporter: symbolic (CasADi SX) forward kinematics of a Hand, built by walking its Pinocchio model.
 
 The PyPI ``pin`` wheel has no ``pinocchio.casadi``; this module re-expresses Pinocchio's
-``forwardKinematics`` for the joint types a :class:`~firmopt.robots.hand.Hand` allows (revolute
+``forwardKinematics`` for the joint types a :class:`~firmopt.robots.Hand` allows (revolute
 and prismatic, axis-aligned or not) with the couplings ``q_full = coupling @ q_act + offset``
 folded in. The expressions are smooth in ``q_act`` (products of sines and cosines, no branches),
 so Ipopt gets exact derivatives.
@@ -10,24 +10,18 @@ so Ipopt gets exact derivatives.
 from __future__ import annotations
 
 import re
-from typing import TYPE_CHECKING
+import weakref
 
 import casadi as ca
 import numpy as np
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .hand import Hand
+from .frames import joint_axis
+from .model import Attachments, Hand
 
-_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
+__all__ = ["casadi_fk"]
 
-
-def _joint_axis(joint) -> tuple[str, np.ndarray]:
-    """('R' or 'P', unit axis in the joint frame) of a Pinocchio revolute/prismatic joint model."""
-    kind = joint.shortname()
-    if kind.endswith("Unaligned"):
-        axis = np.asarray(joint.extract().axis, dtype=float)
-        return ("R" if "Revolute" in kind else "P"), axis / np.linalg.norm(axis)
-    return kind[-2], np.array(_AXES[kind[-1]])
+#: One compiled function per Hand (hands are immutable; the entry goes with the hand).
+_COMPILED: "weakref.WeakKeyDictionary[Hand, ca.Function]" = weakref.WeakKeyDictionary()
 
 
 def _rotation(axis: np.ndarray, c: ca.SX, s: ca.SX) -> ca.SX:
@@ -56,8 +50,8 @@ def _dm(matrix) -> ca.DM:
     return ca.sparsify(ca.DM(matrix))
 
 
-def build_casadi_fk(hand: "Hand") -> ca.Function:
-    """Compile the hand's forward kinematics to a ``casadi.Function`` named ``fk_<hand>``.
+def casadi_fk(hand: Hand) -> ca.Function:
+    """The hand's forward kinematics as a ``casadi.Function`` named ``fk_<hand>`` (compiled once per hand).
 
     Inputs
     ------
@@ -77,6 +71,12 @@ def build_casadi_fk(hand: "Hand") -> ca.Function:
     shape_R : 3 x (3 n_shapes)
         Their rotations side by side.
     """
+    if hand not in _COMPILED:
+        _COMPILED[hand] = _build(hand)
+    return _COMPILED[hand]
+
+
+def _build(hand: Hand) -> ca.Function:
     model = hand.model
     T = ca.SX.sym("T_palm", 4, 4)
     q_act = ca.SX.sym("q_act", hand.n_act)
@@ -92,7 +92,7 @@ def build_casadi_fk(hand: "Hand") -> ca.Function:
         placement = model.jointPlacements[j]
         R = ca.mtimes(rotations[parent], _dm(placement.rotation))
         p = ca.mtimes(rotations[parent], _dm(placement.translation)) + positions[parent]
-        kind, axis = _joint_axis(model.joints[j])
+        kind, axis = joint_axis(model.joints[j])
         qj = q[model.joints[j].idx_q]
         if kind == "R":
             R = ca.mtimes(R, _rotation(axis, ca.cos(qj), ca.sin(qj)))
@@ -101,15 +101,14 @@ def build_casadi_fk(hand: "Hand") -> ca.Function:
         rotations.append(R)
         positions.append(p)
 
-    def attach(joints, R_in_joint, p_in_joint):  # placements rigidly attached to joint frames
+    def attach(a: Attachments):  # placements rigidly attached to joint frames
         return (
-            ca.horzcat(*[ca.mtimes(rotations[j], _dm(p)) + positions[j] for j, p in zip(joints, p_in_joint)]),
-            ca.horzcat(*[ca.mtimes(rotations[j], _dm(R)) for j, R in zip(joints, R_in_joint)]),
+            ca.horzcat(*[ca.mtimes(rotations[j], _dm(p)) + positions[j] for j, p in zip(a.joints, a.translations)]),
+            ca.horzcat(*[ca.mtimes(rotations[j], _dm(R)) for j, R in zip(a.joints, a.rotations)]),
         )
 
-    tips, shapes = hand._attachments
-    tip_p, tip_R = attach(*tips)
-    shape_p, shape_R = attach(*shapes)
+    tip_p, tip_R = attach(hand.attachments.tips)
+    shape_p, shape_R = attach(hand.attachments.shapes)
     name = re.sub(r"[^A-Za-z0-9]+", "_", hand.name).strip("_")
     return ca.Function(
         f"fk_{name}" if name else "fk",
