@@ -118,7 +118,7 @@ def test_fingertips_match_mujoco_fk(pool, code, index):
     for f, link in enumerate(FINGERTIP_LINKS):
         b = d.body(link)
         mj = hand.candidates[f] @ b.xmat.reshape(3, 3).T + b.xpos  # all candidates, mesh frame
-        ours = hand.fingertip_candidates(hand.model.createData(), g.q, g.palm_pose)[f] + com
+        ours = hand.fingertip_candidates(hand.hand.data(), g.q, g.palm_pose)[f] + com
         np.testing.assert_allclose(ours, mj, atol=1e-9)
         np.testing.assert_allclose(np.asarray(g.meta["tip_points"])[f] + com, mj[g.meta["tip_candidate"][f]], atol=1e-9)
 

@@ -9,15 +9,18 @@ of the object mesh ``meshdata/<code>/coacd/decomposed.obj`` scaled by ``s``.
 
 Conversion (recorded in every grasp's ``provenance["conversion"]``)
 -------------------------------------------------------------------
-1. **Forward kinematics** of DexGraspNet's own hand model ``shadow_hand_wrist_free.xml`` through
-   Pinocchio (``pin.buildModelFromMJCF``; 22 revolute joints, the palm is the root), then the
-   wrist pose ``[R(WRJR), WRJT]`` maps the palm frame into the scaled mesh frame.
+1. **Forward kinematics** of DexGraspNet's own hand model ``shadow_hand_wrist_free.xml``: a
+   :class:`firmopt.robots.Hand` built from it by :func:`firmopt.robots.from_mjcf` (Pinocchio's
+   MJCF parser; 22 revolute joints, the palm is the root) and
+   :func:`firmopt.robots.forward_kinematics_full`, then the wrist pose ``[R(WRJR), WRJT]`` maps
+   the palm frame into the scaled mesh frame.
 2. **The fingertip** of each of the five fingers is one of the distal link's contact candidates of
    DexGraspNet's ``contact_points.json`` (10 points spread over the finger pad, the points
    DexGraspNet itself places contacts on): the candidate with the **smallest signed distance** to
    the object surface (the deepest one when the pad penetrates, else the nearest one).
-3. **The object** is the union of the convex pieces of ``decomposed.obj`` (formed with manifold3d),
-   scaled by ``s``, after growing every piece by :data:`CRACK_CLOSING` of the mesh's largest extent
+3. **The object** is the union of the convex pieces of ``decomposed.obj``
+   (:class:`firmopt.objects.union.ConvexUnion`, formed with manifold3d), scaled by ``s``, after
+   growing every piece by :data:`CRACK_CLOSING` of the mesh's largest extent
    (at most ~36 um in the sample): CoACD pieces touch or leave hairline cracks, which a plain union
    keeps as double walls *inside* the object, and a penetrating fingertip would be projected onto
    one. Its volume and centre of mass are those of this solid at uniform density; its outer
@@ -69,6 +72,8 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from ..grasp import Grasp
+from ..objects.mesh import MeshError
+from ..objects.union import ConvexUnion
 from ..wrench import ContactSet
 from .pool import ImportedPool, ImportReport, Skip
 
@@ -147,60 +152,60 @@ def wrist_pose(qpos: Mapping[str, float]) -> np.ndarray:
 
 @dataclass(frozen=True)
 class DexGraspNetHand:
-    """DexGraspNet's Shadow Hand: the Pinocchio model of its MJCF and the fingertip contact candidates.
+    """DexGraspNet's Shadow Hand: its :class:`firmopt.robots.Hand` and the fingertip contact candidates.
 
-    An immutable description; forward kinematics runs on a scratch ``model.createData()``.
+    The hand is built from the MJCF by :func:`firmopt.robots.from_mjcf` (22 revolute joints, every
+    one actuated, the root body ``robot0:palm`` is the palm frame); its fingertips are the distal
+    links of :data:`FINGERTIP_LINKS` (fingertip frame = link frame, with a nominal 1 cm contact
+    sphere that only the hand's bookkeeping uses: the importer places contacts on the candidates).
 
     Attributes
     ----------
-    model : pinocchio.Model
-        Built from ``shadow_hand_wrist_free.xml`` (22 revolute joints, root body ``robot0:palm``).
-    joint_names : tuple of str
-        The model's joints in configuration order (``q[i]`` is ``joint_names[i]``).
-    frame_ids : tuple of int
-        Pinocchio frames of :data:`FINGERTIP_LINKS`.
+    hand : firmopt.robots.Hand
+        Forward kinematics with :func:`firmopt.robots.forward_kinematics_full` on ``hand.data()``.
     candidates : tuple of ndarray
         Per fingertip link, the (k, 3) contact candidates in the link frame (metres).
     mjcf : pathlib.Path
-        The MJCF file the model was built from.
+        The MJCF file the hand was built from.
     """
 
-    model: Any
-    joint_names: tuple[str, ...]
-    frame_ids: tuple[int, ...]
+    hand: Any
     candidates: tuple[np.ndarray, ...]
     mjcf: Path
 
     @classmethod
     def load(cls, mjcf: str | os.PathLike, contact_points: str | os.PathLike | None = None) -> "DexGraspNetHand":
         """Build the hand from DexGraspNet's MJCF and ``contact_points.json`` (default: beside the MJCF)."""
-        import pinocchio as pin
+        from .. import robots
 
         mjcf = Path(mjcf)
         cp_path = Path(contact_points) if contact_points is not None else mjcf.with_name(CONTACT_POINTS_NAME)
         for p in (mjcf, cp_path):
             if not p.is_file():
                 raise FileNotFoundError(f"DexGraspNet hand file not found: {p}")
-        model = pin.buildModelFromMJCF(str(mjcf))
-        names = tuple(model.names[1:])
-        if model.nq != len(names):
-            raise DexGraspNetError(f"{mjcf}: expected one coordinate per joint, got nq={model.nq} for {len(names)} joints")
         try:
             table = json.loads(cp_path.read_text(encoding="utf-8"))
         except json.JSONDecodeError as exc:
             raise DexGraspNetError(f"{cp_path}: not valid JSON ({exc.msg})") from None
-        frame_ids, cands = [], []
+        fingertips = [robots.Fingertip(link.split(":")[-1], link) for link in FINGERTIP_LINKS]
+        try:
+            hand = robots.from_mjcf(mjcf, fingertips, name=HAND_ID)
+        except ValueError as exc:
+            raise DexGraspNetError(f"{mjcf}: {exc} (is this DexGraspNet's Shadow Hand?)") from None
+        cands = []
         for link in FINGERTIP_LINKS:
-            if not model.existFrame(link):
-                raise DexGraspNetError(f"{mjcf}: no body {link!r} (is this DexGraspNet's Shadow Hand?)")
             # DexGraspNet (pytorch_kinematics) names the link frames '<body>_child'
             pts = np.asarray(table.get(f"{link}_child", []), dtype=float).reshape(-1, 3)
             if pts.shape[0] == 0:
                 raise DexGraspNetError(f"{cp_path}: no contact candidates for {link}_child")
             pts.setflags(write=False)
-            frame_ids.append(model.getFrameId(link))
             cands.append(pts)
-        return cls(model=model, joint_names=names, frame_ids=tuple(frame_ids), candidates=tuple(cands), mjcf=mjcf)
+        return cls(hand=hand, candidates=tuple(cands), mjcf=mjcf)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The hand's joints in configuration order (``q[i]`` is ``joint_names[i]``)."""
+        return self.hand.joint_names
 
     @property
     def qpos_keys(self) -> frozenset[str]:
@@ -210,124 +215,13 @@ class DexGraspNetHand:
     def fingertip_candidates(self, data: Any, q: np.ndarray, palm_pose: np.ndarray) -> list[np.ndarray]:
         """Contact candidates of every fingertip link in the frame of ``palm_pose`` (list of (k, 3)).
 
-        ``data`` is a scratch ``self.model.createData()``; ``q`` follows :attr:`joint_names`.
+        ``data`` is a scratch ``self.hand.data()``; ``q`` follows :attr:`joint_names`.
         """
-        import pinocchio as pin
+        from ..robots import forward_kinematics_full
 
-        pin.forwardKinematics(self.model, data, q)
-        pin.updateFramePlacements(self.model, data)
+        P = forward_kinematics_full(self.hand, data, q)  # palm (root) frame
         R, t = palm_pose[:3, :3], palm_pose[:3, 3]
-        out = []
-        for fid, c in zip(self.frame_ids, self.candidates):
-            M = data.oMf[fid]
-            out.append((c @ M.rotation.T + M.translation) @ R.T + t)
-        return out
-
-
-# -- object surface ---------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class _UnionSurface:
-    """The solid of a CoACD decomposition: the union of its convex pieces, cracks closed (file units).
-
-    CoACD pieces touch along faces or leave cracks of ~1e-7 .. 2e-4 file units between them; their
-    plain union keeps those as zero-width double walls inside the object (up to half the surface
-    area of the sample's bottle), and a penetrating fingertip would be projected onto such a wall.
-    So every piece is first **grown** by ``CRACK_CLOSING * extent`` (its faces pushed out, a convex
-    piece again; ``extent`` = the mesh's largest bounding-box side), which closes cracks up to twice
-    that width; the union of the grown pieces (manifold3d) is the object: its surface is what
-    fingertips are projected on, its volume and centre of mass (uniform density) are the object's.
-
-    Distances for *ranking* fingertip candidates come from Coal (BVH, ~40 us a point, within ~2e-5
-    of the exact distance in file units); the chosen fingertips are projected exactly with trimesh.
-    Inside/outside comes from the grown pieces' half-spaces (inside the union iff inside a piece),
-    which is exact whatever the quality of the union's triangles. (Not a
-    :class:`firmopt.objects.Mesh` yet: its constructor re-merges vertices closer than 1e-8, which
-    opens the union's sub-nanometre edges, and its distance field divides by zero on the union's
-    needle triangles.)
-    """
-
-    path: Path
-    mesh: Any  # trimesh.Trimesh, the surface of the solid
-    com: np.ndarray
-    grow: float  # how far each piece was grown, file units
-    halfspaces: tuple[np.ndarray, ...]  # per grown piece (f, 4): [A | b], A x + b <= 0 inside
-    boxes: tuple[np.ndarray, ...]  # per grown piece (2, 3): axis-aligned bounds
-    bvh: Any  # coal.BVHModelOBBRSS of ``mesh``
-
-    @classmethod
-    def load(cls, path: Path) -> "_UnionSurface":
-        import coal
-        import manifold3d
-        import trimesh
-        from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
-
-        try:
-            raw = trimesh.load(path, force="mesh", process=False)
-        except Exception as exc:  # trimesh raises many types for unreadable files
-            raise DexGraspNetError(f"{path}: cannot read the mesh ({exc})") from None
-        if len(getattr(raw, "faces", ())) == 0:
-            raise DexGraspNetError(f"{path}: the mesh has no faces")
-        grow = CRACK_CLOSING * float(np.ptp(raw.vertices, axis=0).max())
-        halfspaces, solids = [], []
-        for k, piece in enumerate(raw.split(only_watertight=False)):
-            try:
-                H = ConvexHull(piece.vertices).equations.copy()
-                H[:, 3] -= grow
-                corners = HalfspaceIntersection(H, piece.vertices.mean(axis=0)).intersections
-            except QhullError as exc:
-                raise DexGraspNetError(f"{path}: convex piece {k} is flat ({str(exc).splitlines()[0]})") from None
-            halfspaces.append(H)
-            solids.append(manifold3d.Manifold.hull_points(corners))
-        out = manifold3d.Manifold.batch_boolean(solids, manifold3d.OpType.Add).to_mesh64()
-        mesh = trimesh.Trimesh(np.asarray(out.vert_properties)[:, :3], np.asarray(out.tri_verts), process=False)
-        if not mesh.is_watertight or mesh.volume <= 0:
-            raise DexGraspNetError(f"{path}: the union of the convex pieces is not a closed positive volume")
-        bvh = coal.BVHModelOBBRSS()
-        bvh.beginModel(len(mesh.faces), len(mesh.vertices))
-        bvh.addVertices(np.asarray(mesh.vertices, dtype=float))
-        bvh.addTriangles(np.asarray(mesh.faces, dtype=np.int64))
-        bvh.endModel()
-        com = np.array(mesh.center_mass, dtype=float)
-        com.setflags(write=False)
-        boxes = tuple(np.reshape(s.bounding_box(), (2, 3)) for s in solids)  # (x, y, z) min, then max
-        return cls(path=path, mesh=mesh, com=com, grow=grow, halfspaces=tuple(halfspaces),
-                   boxes=boxes, bvh=bvh)
-
-    def inside(self, points: np.ndarray) -> np.ndarray:
-        """Boolean mask: strictly inside some convex piece."""
-        inside = np.zeros(len(points), dtype=bool)
-        for H, (lo, hi) in zip(self.halfspaces, self.boxes):
-            idx = np.flatnonzero(~inside & np.all((points > lo) & (points < hi), axis=1))
-            inside[idx] = (points[idx] @ H[:, :3].T + H[:, 3]).max(axis=1) < 0.0
-        return inside
-
-    def ranking_distance(self, points: np.ndarray) -> np.ndarray:
-        """Signed distance (> 0 outside) for ranking candidates (Coal; see the class docstring)."""
-        import coal
-
-        req = coal.DistanceRequest()
-        point = coal.Sphere(0.0)
-        origin = coal.Transform3s()
-        eye = np.eye(3)
-        d = np.empty(len(points))
-        for i, x in enumerate(points):
-            d[i] = coal.distance(self.bvh, origin, point, coal.Transform3s(eye, x), req, coal.DistanceResult())
-        return np.where(self.inside(points), -np.abs(d), np.abs(d))
-
-    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Exact closest surface points (n, 3), signed distances (n,) and outward normals (n, 3)."""
-        import trimesh
-
-        closest, dist, tri = trimesh.proximity.closest_point(self.mesh, points)
-        sign = np.where(self.inside(points), -1.0, 1.0)
-        offset = points - closest
-        scale = float(np.ptp(self.mesh.vertices, axis=0).max())
-        on = dist <= 1e-12 * scale  # on the surface: the gradient is the face normal
-        normal = np.array(self.mesh.face_normals[tri], dtype=float)
-        normal[~on] = sign[~on, None] * offset[~on] / dist[~on, None]
-        return closest, sign * dist, normal
+        return [(c @ Rk.T + pk) @ R.T + t for c, Rk, pk in zip(self.candidates, P.tip_rotations, P.tips)]
 
 
 # -- the importer -----------------------------------------------------------------------------
@@ -489,12 +383,15 @@ def load_dexgraspnet(
         mesh_path = layout.mesh_path(code)
         if not mesh_path.is_file():
             raise FileNotFoundError(f"{path}: the mesh of object {code!r} is missing: {mesh_path}")
-        surface = _UnionSurface.load(mesh_path)
+        try:
+            surface = ConvexUnion.load(mesh_path, CRACK_CLOSING)
+        except MeshError as exc:
+            raise DexGraspNetError(str(exc)) from None
         grasps.extend(_import_file(path, code, records, hand, surface, tol, off_surface, report, progress))
     return ImportedPool(grasps, report)
 
 
-def _import_file(path: Path, code: str, records: np.ndarray, hand: DexGraspNetHand, surface: _UnionSurface,
+def _import_file(path: Path, code: str, records: np.ndarray, hand: DexGraspNetHand, surface: ConvexUnion,
                  tol: float, off_surface: str, report: ImportReport, progress: bool) -> list[Grasp]:
     """Convert the records of one object file (see :func:`load_dexgraspnet`).
 
@@ -504,7 +401,7 @@ def _import_file(path: Path, code: str, records: np.ndarray, hand: DexGraspNetHa
     from tqdm.auto import tqdm
 
     obj = f"dexgraspnet:{code}"
-    data = hand.model.createData()
+    data = hand.hand.data()
     valid = []  # (index, q, palm pose, scale, candidates (n_tips, k, 3) in the scaled mesh frame)
     for k, rec in enumerate(tqdm(records, desc=code[:40], disable=not progress, leave=False)):
         qpos, scale = _qpos_and_scale(rec, hand, path, k)
@@ -526,7 +423,7 @@ def _import_file(path: Path, code: str, records: np.ndarray, hand: DexGraspNetHa
     flat = [c / s for _, _, _, s, cands in valid for c in cands]  # per (record, finger)
     ranking = np.split(surface.ranking_distance(np.concatenate(flat)), np.cumsum([len(c) for c in flat])[:-1])
     chosen_flat = [int(np.argmin(r)) for r in ranking]
-    shape = (len(valid), len(hand.frame_ids))
+    shape = (len(valid), len(FINGERTIP_LINKS))
     tips_unit = np.array([c[j] for c, j in zip(flat, chosen_flat)]).reshape(shape + (3,))
     chosen = np.array(chosen_flat).reshape(shape).tolist()
     closest, sd_unit, n_out = surface.project(tips_unit.reshape(-1, 3))

@@ -8,7 +8,9 @@
 >>> mustard = fo.objects.ycb("006_mustard_bottle")  # root= or $FIRMOPT_YCB_DIR; never downloads
 
 Conventions: SI units, object frame at the centre of mass, outward normals = SDF gradients
-(grasp contacts use the inward normal ``-normal``).
+(grasp contacts use the inward normal ``-normal``). An object's geometry is made of
+:mod:`firmopt.geometry` shapes: a primitive object holds one (``obj.shape``), every object lists
+its convex collision pieces as ``obj.collision_shapes``.
 """
 
 from .base import Object
@@ -17,6 +19,7 @@ from .mesh import Mesh, MeshError
 from .presets import YCB_MASSES, available, get
 from .primitives import Box, Capsule, Cylinder, Primitive, Sphere
 from .registry import from_dict, from_id
+from .union import ConvexUnion
 from .ycb import available_ycb, ycb, ycb_surface_file
 
 __all__ = [
@@ -28,6 +31,7 @@ __all__ = [
     "Capsule",
     "Mesh",
     "MeshError",
+    "ConvexUnion",
     "ycb",
     "ycb_surface_file",
     "available_ycb",
