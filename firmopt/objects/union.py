@@ -20,6 +20,22 @@ from .mesh import MeshError
 __all__ = ["ConvexUnion"]
 
 
+def _finest(solid):
+    """``solid`` at the finest relative precision manifold3d offers.
+
+    manifold3d 4 gives a hull of points float precision, and a union then merges triangles that are
+    coplanar within it: triangles spanning the creases between pieces, whose interior bulges out of
+    the solid by up to that precision times its size, so points projected onto them lie outside
+    every piece (``tests/test_datasets_dexgraspnet.py`` checks the contacts against the pieces). At
+    the finest precision the union keeps every piece's own faces. Releases without
+    ``with_precision`` are used as they compute.
+    """
+    import manifold3d
+
+    finest = getattr(manifold3d, "MIN_RELATIVE_PRECISION", None)
+    return solid if finest is None or not hasattr(solid, "with_precision") else solid.with_precision(finest)
+
+
 @dataclass(frozen=True)
 class ConvexUnion:
     """The solid of a convex decomposition: the union of its convex pieces, cracks closed (file units).
@@ -99,7 +115,7 @@ class ConvexUnion:
             except QhullError as exc:
                 raise MeshError(f"{path}: convex piece {k} is flat ({str(exc).splitlines()[0]})") from None
             halfspaces.append(H)
-            solids.append(manifold3d.Manifold.hull_points(corners))
+            solids.append(_finest(manifold3d.Manifold.hull_points(corners)))
         out = manifold3d.Manifold.batch_boolean(solids, manifold3d.OpType.Add).to_mesh64()
         mesh = trimesh.Trimesh(np.asarray(out.vert_properties)[:, :3], np.asarray(out.tri_verts), process=False)
         if not mesh.is_watertight or mesh.volume <= 0:
