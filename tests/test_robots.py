@@ -204,6 +204,33 @@ def test_from_urdf_missing_frame_is_named(allegro):
         robots.from_urdf("/nonexistent/hand.urdf", fingertips=[], palm_frame=np.eye(4))
 
 
+def test_from_mjcf_two_link_finger_closed_form(tmp_path):
+    """An MJCF planar finger (hinges about z, ranges in rad): every joint actuated, the root frame is
+    the palm frame, and the fingertip follows the closed form."""
+    mjcf = tmp_path / "finger.xml"
+    mjcf.write_text(
+        """<mujoco model="finger"><compiler angle="radian"/><worldbody>
+  <body name="base">
+    <body name="l1"><joint name="j1" type="hinge" axis="0 0 1" range="-1 1"/>
+      <body name="l2" pos="0.05 0 0"><joint name="j2" type="hinge" axis="0 0 1" range="-0.5 1.2"/>
+        <body name="tip" pos="0.03 0 0"/></body></body></body>
+</worldbody></mujoco>"""
+    )
+    hand = robots.from_mjcf(mjcf, [Fingertip("index", "tip", radius=0.004), Fingertip("thumb", "base", radius=0.004)])
+    assert hand.actuated_joint_names == ("j1", "j2") and hand.name == "finger"
+    np.testing.assert_array_equal(hand.coupling, np.eye(2))
+    np.testing.assert_allclose([hand.lower, hand.upper], [[-1, -0.5], [1, 1.2]])
+    np.testing.assert_allclose(hand.palm_frame.homogeneous, np.eye(4))
+    for a, b in [(0.0, 0.0), (0.4, -0.3), (-0.9, 1.1)]:
+        tip = robots.forward_kinematics_full(hand, hand.data(), [a, b]).tips[0]
+        np.testing.assert_allclose(tip, [0.05 * np.cos(a) + 0.03 * np.cos(a + b), 0.05 * np.sin(a) + 0.03 * np.sin(a + b), 0],
+                                   atol=1e-12)
+    with pytest.raises(ValueError, match="mjcf file not found"):
+        robots.from_mjcf(tmp_path / "missing.xml", [Fingertip("index", "tip")])
+    with pytest.raises(ValueError, match="'tipp' is not in the model"):
+        robots.from_mjcf(mjcf, [Fingertip("index", "tipp")])
+
+
 def test_from_urdf_user_hand_defaults(allegro):
     """A user's URDF: default actuated order (Pinocchio), URDF primitives, spheres deduplicated."""
     hand = robots.from_urdf(
