@@ -1,0 +1,192 @@
+"""Where the work units of a run execute: the calling process, a local process pool, or a Ray cluster.
+
+An executor maps a module-level function over work units (seeds, grasps, certificates) and
+yields the results *as they finish* (or in input order, on request), so the caller can append
+each one to its record file at once. ``"local"`` runs in the calling process for one worker and
+in a ``concurrent.futures.ProcessPoolExecutor`` otherwise; ``"ray"`` submits one Ray task per
+chunk of units to the cluster at ``address`` (default ``$RAY_ADDRESS``, else a local Ray
+instance), or to the instance the caller already started with ``ray.init``. Ray is an optional
+extra: ``pip install 'firmopt[ray]'``.
+
+Work that needs an expensive per-process context (a compiled synthesis problem, the meshes of a
+sweep) passes a :class:`WorkerSetup`: each worker process builds the context once and the
+function is called as ``fn(context, unit)``.
+"""
+
+from __future__ import annotations
+
+import os
+import uuid
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterable, Iterator, Sequence
+
+from ..validation import check_choice, check_int
+
+__all__ = ["EXECUTORS", "Executor", "LocalExecutor", "RayExecutor", "WorkerSetup", "make_executor", "import_ray"]
+
+EXECUTORS = ("local", "ray")
+
+
+def import_ray():
+    """The ``ray`` module, or a clear ImportError naming the extra to install."""
+    try:
+        import ray
+    except ImportError:
+        raise ImportError("--executor ray needs Ray, which is not installed: pip install 'firmopt[ray]'") from None
+    return ray
+
+
+@dataclass(frozen=True)
+class WorkerSetup:
+    """How a worker process builds the context its calls share: ``build(*args)``, once per process.
+
+    ``build`` must be a module-level function and ``args`` picklable (they travel to every worker).
+    """
+
+    build: Callable[..., Any]
+    args: tuple = ()
+    token: str = field(default_factory=lambda: uuid.uuid4().hex)
+
+
+# the context of the setup this worker process last built (one at a time: a new run replaces it)
+_CONTEXT: dict[str, Any] = {}
+
+
+def _context(setup: WorkerSetup | None) -> Any:
+    if setup is None:
+        return None
+    if _CONTEXT.get("token") != setup.token:
+        _CONTEXT.clear()
+        _CONTEXT.update(token=setup.token, value=setup.build(*setup.args))
+    return _CONTEXT["value"]
+
+
+def _init_worker(setup: WorkerSetup | None) -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    _context(setup)
+
+
+def _call(fn: Callable, setup: WorkerSetup | None, chunk: Sequence) -> list:
+    """A task: ``fn`` over one chunk of units, in a worker process."""
+    if setup is None:
+        return [fn(u) for u in chunk]
+    ctx = _context(setup)
+    return [fn(ctx, u) for u in chunk]
+
+
+def _chunks(units: Sequence, size: int) -> list[tuple[int, list]]:
+    return [(k, list(units[k:k + size])) for k in range(0, len(units), size)]
+
+
+class Executor:
+    """Interface: :meth:`map_unordered` and :meth:`map_ordered` over the indexed results of :meth:`run`."""
+
+    name = "executor"
+    workers = 1
+
+    def run(self, fn: Callable, units: Sequence, *, setup: WorkerSetup | None = None, local: Any = None,
+            chunksize: int = 1) -> Iterator[tuple[int, Any]]:  # pragma: no cover
+        """Yield ``(index, result)`` for every unit as it finishes.
+
+        ``fn(unit)``, or ``fn(context, unit)`` with a ``setup``; ``local`` is the context to use
+        when the units run in the calling process (default: ``setup`` builds one there).
+        ``chunksize`` units travel to a worker together.
+        """
+        raise NotImplementedError
+
+    def map_unordered(self, fn: Callable, units: Iterable, **kw) -> Iterator[Any]:
+        """``fn`` of every unit, as each finishes."""
+        for _, result in self.run(fn, list(units), **kw):
+            yield result
+
+    def map_ordered(self, fn: Callable, units: Iterable, **kw) -> Iterator[Any]:
+        """``fn`` of every unit, in input order (each as soon as those before it are done)."""
+        held: dict[int, Any] = {}
+        nxt = 0
+        for k, result in self.run(fn, list(units), **kw):
+            held[k] = result
+            while nxt in held:
+                yield held.pop(nxt)
+                nxt += 1
+
+
+class LocalExecutor(Executor):
+    """Process pool of ``workers`` processes (1: run in the calling process)."""
+
+    name = "local"
+
+    def __init__(self, workers: int = 1):
+        self.workers = check_int(workers, "workers", low=1)
+
+    def run(self, fn, units, *, setup=None, local=None, chunksize=1):
+        size = check_int(chunksize, "chunksize", low=1)
+        if self.workers == 1 or len(units) <= 1:
+            ctx = local if local is not None or setup is None else setup.build(*setup.args)
+            for k, u in enumerate(units):
+                yield k, (fn(u) if setup is None else fn(ctx, u))
+            return
+        pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_init_worker, initargs=(setup,))
+        pending = {pool.submit(_call, fn, setup, chunk): start for start, chunk in _chunks(units, size)}
+        try:
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    start = pending.pop(fut)
+                    for k, result in enumerate(fut.result(), start=start):
+                        yield k, result
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+class RayExecutor(Executor):
+    """One Ray task per chunk of units (``num_cpus=1`` each).
+
+    Parameters
+    ----------
+    address : str, optional
+        Cluster address for ``ray.init`` (default ``$RAY_ADDRESS``; none: a local instance). Ignored
+        when Ray is already initialized in this process.
+    workers : int
+        Largest number of tasks in flight (0: all at once; the cluster schedules them).
+    """
+
+    name = "ray"
+
+    def __init__(self, address: str | None = None, workers: int = 0):
+        self.workers = check_int(workers, "workers (tasks in flight for the ray executor)", low=0)
+        self.ray = import_ray()
+        if not self.ray.is_initialized():
+            self.ray.init(address=address or os.environ.get("RAY_ADDRESS") or None, ignore_reinit_error=True,
+                          log_to_driver=False, include_dashboard=False)
+
+    def run(self, fn, units, *, setup=None, local=None, chunksize=1):
+        ray = self.ray
+        task = ray.remote(num_cpus=1)(_call)
+        setup_ref = ray.put(setup)
+        queue = _chunks(units, check_int(chunksize, "chunksize", low=1))
+        limit = self.workers or len(queue)
+        pending: dict[Any, int] = {}
+        try:
+            while queue or pending:
+                while queue and len(pending) < limit:
+                    start, chunk = queue.pop(0)
+                    pending[task.remote(fn, setup_ref, chunk)] = start
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    start = pending.pop(ref)
+                    for k, result in enumerate(ray.get(ref), start=start):
+                        yield k, result
+        finally:
+            for ref in pending:
+                ray.cancel(ref)
+
+
+def make_executor(kind: str | Executor = "local", workers: int = 1, address: str | None = None) -> Executor:
+    """The executor named ``kind`` (:data:`EXECUTORS`) with ``workers``; an :class:`Executor` is returned as is."""
+    if isinstance(kind, Executor):
+        return kind
+    check_choice(kind, "executor", EXECUTORS)
+    if kind == "local":
+        return LocalExecutor(workers)
+    return RayExecutor(address, workers)
