@@ -9,18 +9,16 @@ recomputed).
 from __future__ import annotations
 
 import argparse
-import json
 import re
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-
-from tqdm import tqdm
 
 from .certificate import Certificate, certify
 from .friction import check_beta, parse_prior
 from .grasp import Grasp, load_grasps
-from .records import append_jsonl, markdown_table, read_jsonl, write_table
+from .records import markdown_table, write_table
+from .runs import Progress, RunLog, execute, fingerprint
+from .runs.cli import add_executor_arguments, executor_from_args
 from .solvers import DEFAULT_QP_SOLVER, available_solvers, check_solver
 from .wrench import Convention, check_mu
 
@@ -50,7 +48,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=None, help="write the table to OUT.md and OUT.csv")
     parser.add_argument("--records", type=Path, default=None,
                         help="append every certificate to this JSONL file (resumable)")
-    parser.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    add_executor_arguments(parser)
 
 
 def split_priors(text: str) -> list[str]:
@@ -60,15 +58,19 @@ def split_priors(text: str) -> list[str]:
 
 
 def _settings_key(prior: dict, kw: dict) -> str:
-    """What a stored certificate depends on besides the grasp: records made with other settings
-    are not reused on resume."""
-    return json.dumps({"prior": prior, **kw}, sort_keys=True, default=str)
+    """What a stored certificate depends on besides the grasp (:func:`firmopt.runs.fingerprint`):
+    records made with other settings are not reused on resume."""
+    return fingerprint({"prior": prior, **kw})
 
 
-def _certify_one(job: tuple[dict, dict, dict]) -> dict:
-    grasp_dict, prior_dict, kw = job
+def _certify_one(job: tuple[dict, dict, dict, str, str]) -> dict:
+    grasp_dict, prior_dict, kw, prior_name, settings = job
     cert = certify(Grasp.from_dict(grasp_dict), parse_prior(prior_dict), **kw)
-    return cert.to_dict()
+    return dict(cert.to_dict(), prior_name=prior_name, settings=settings)
+
+
+def _record_key(rec: dict) -> tuple:
+    return rec.get("grasp_id"), rec.get("prior_name"), rec.get("settings")
 
 
 def certificate_rows(grasps: list[Grasp], certs: list[Certificate], prior_names: list[str]) -> list[dict]:
@@ -116,8 +118,7 @@ def run(args: argparse.Namespace) -> int:
     q_beta = args.q_beta
     if q_beta == "auto":
         q_beta = "exact" if len(grasps) <= AUTO_Q_BETA_LIMIT else "none"
-    if args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    executor = executor_from_args(args)
     kw = dict(beta=args.beta, mu_nom=args.mu_nom, n_edges=args.n_edges, normalization=args.normalization,
               qp_solver=args.qp_solver, lp_solver=args.lp_solver, method=args.method,
               q_beta_method=None if q_beta == "none" else q_beta)
@@ -130,38 +131,13 @@ def run(args: argparse.Namespace) -> int:
         check_solver(args.lp_solver)
 
     settings = {pname: _settings_key(prior.to_dict(), kw) for pname, prior in zip(prior_names, priors)}
-    done: dict[tuple[str, str], dict] = {}
-    if args.records is not None and args.records.exists():
-        for rec in read_jsonl(args.records):
-            pname = rec.get("prior_name")
-            if settings.get(pname) == rec.get("settings"):
-                done[(rec.get("grasp_id"), pname)] = rec
-    jobs, keys = [], []
-    for g in grasps:
-        for pname, prior in zip(prior_names, priors):
-            if (g.id, pname) not in done:
-                jobs.append((g.to_dict(), prior.to_dict(), kw))
-                keys.append((g.id, pname))
-    bar = tqdm(total=len(jobs), desc="certify", unit="cert", disable=len(jobs) < 20, file=sys.stderr)
-    if args.workers > 1 and len(jobs) > 1:
-        pool = ProcessPoolExecutor(max_workers=args.workers)
-        results = pool.map(_certify_one, jobs, chunksize=8)
-    else:
-        pool = None
-        results = map(_certify_one, jobs)
-    try:
-        for key, rec in zip(keys, results):
-            rec["prior_name"] = key[1]
-            rec["settings"] = settings[key[1]]
-            done[key] = rec
-            if args.records is not None:
-                append_jsonl(args.records, rec)
-            bar.update(1)
-    finally:
-        bar.close()
-        if pool is not None:
-            pool.shutdown(cancel_futures=True)
-    certs = [Certificate.from_dict(done[(g.id, p)]) for g in grasps for p in prior_names]
+    # one file may hold the certificates of several settings: the fingerprint is part of the key
+    log = RunLog(args.records, key=_record_key).open()
+    jobs = [(g.to_dict(), prior.to_dict(), kw, pname, settings[pname]) for g in grasps
+            for pname, prior in zip(prior_names, priors) if (g.id, pname, settings[pname]) not in log]
+    execute(_certify_one, jobs, log, executor=executor, chunksize=8, ordered=True,
+            progress=Progress(desc="certify", unit="cert", total=len(jobs), enabled=len(jobs) >= 20))
+    certs = [Certificate.from_dict(log.get((g.id, p, settings[p]))) for g in grasps for p in prior_names]
     rows = certificate_rows(grasps, certs, prior_names)
     if args.out is not None:
         md, csv = write_table(args.out, rows, TABLE_COLUMNS, title=f"firmopt certificates (beta = {args.beta:g})")

@@ -16,6 +16,8 @@ __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from firmopt.runs.cli import add_executor_arguments
+
     from .synthesis import OBJECTIVES
 
     parser.add_argument("--hand", default="allegro", help="allegro, leap, realhand_l6 or shadow (default allegro)")
@@ -30,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
     parser.add_argument("--max-attempts", type=int, default=10)
     parser.add_argument("--time-limit", type=float, default=None, help="seconds per seed")
-    parser.add_argument("--workers", type=int, default=1)
+    add_executor_arguments(parser)
     parser.add_argument("--out", type=Path, default=None,
                         help="pool file (default firmopt_out/<hand>_<object>_<objective>.jsonl)")
     parser.add_argument("--render", action="store_true", help="write a PNG picture of each accepted grasp")
@@ -52,6 +54,7 @@ def resolve_object(name: str, ycb_root: Path | None = None):
 def run(args: argparse.Namespace) -> int:
     from firmopt.certificate import Certificate
     from firmopt.friction import parse_prior
+    from firmopt.runs.cli import executor_from_args
 
     from .pool import runs_path, synthesize_pool
 
@@ -60,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     label = re.sub(r"[^A-Za-z0-9.,-]+", "_", f"{args.prior}_beta{args.beta:g}")  # one default file per setting
     out = args.out or Path("firmopt_out") / f"{args.hand}_{obj.name}_{args.objective}_{label}.jsonl"
     seeds = range(args.seed, args.seed + args.n)
-    result = synthesize_pool(args.hand, obj, prior=prior, objective=args.objective, workers=args.workers, out=out,
+    result = synthesize_pool(args.hand, obj, prior=prior, objective=args.objective, executor=executor_from_args(args), out=out,
                              seeds=seeds, max_attempts=args.max_attempts, time_limit=args.time_limit,
                              progress=not args.quiet, beta=args.beta)
     for run_ in result.runs:

@@ -12,18 +12,14 @@ with other settings is refused rather than mixing two pools in one file.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
-from tqdm import tqdm
-
 from firmopt.grasp import Grasp
-from firmopt.records import append_jsonl, read_jsonl
+from firmopt.records import append_jsonl, read_jsonl, repair_torn_tail
+from firmopt.runs import Executor, Progress, RunLog, WorkerSetup, execute, fingerprint, make_executor
 
 __all__ = ["synthesize_pool", "PoolResult", "runs_path", "read_runs"]
 
@@ -62,13 +58,10 @@ def _problem_spec(hand, obj, prior, objective, problem_kw) -> dict:
 
 
 def settings_key(spec: dict, solve_kw: dict) -> str:
-    """Fingerprint of what determines a seed's result: hand, object, prior, objective, options, budget."""
+    """Fingerprint (:func:`firmopt.runs.fingerprint`) of what determines a seed's result: hand, object,
+    prior, objective, options, budget."""
     hand = spec["hand"] if isinstance(spec["hand"], str) else spec["hand"].name
-    text = json.dumps({**spec, "hand": hand, "budget": solve_kw}, sort_keys=True, default=repr)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-_WORKER: dict[str, Any] = {}
+    return fingerprint({**spec, "hand": hand, "budget": solve_kw})
 
 
 def _build(spec: dict):
@@ -82,14 +75,9 @@ def _build(spec: dict):
     return GraspSynthesis(spec["hand"], obj, prior=parse_prior(spec["prior"]), objective=spec["objective"], **spec["kw"])
 
 
-def _init_worker(spec: dict) -> None:
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    _WORKER["problem"] = _build(spec)
-
-
-def _solve_seed(args: tuple[int, dict]) -> dict:
-    seed, solve_kw = args
-    return _record(_WORKER["problem"], seed, solve_kw)
+def _solve_seed(problem, unit: tuple[int, dict]) -> dict:
+    seed, solve_kw = unit
+    return _record(problem, seed, solve_kw)
 
 
 def _record(problem, seed: int, solve_kw: dict) -> dict:
@@ -119,15 +107,12 @@ def _record(problem, seed: int, solve_kw: dict) -> dict:
     return run
 
 
-def _resumable_runs(out: Path, key: str) -> dict[int, dict]:
-    """Finished seeds of an existing pool file (seeds that ended in ``error`` are solved again)."""
-    runs = read_runs(out)
-    other = {r.get("settings") for r in runs} - {key}
-    if other:
-        raise ValueError(f"{runs_path(out)} holds runs made with other settings (hand, object, prior, objective, "
-                         f"options or budget): resuming would mix two pools; choose another `out` or delete "
-                         f"{out} and {runs_path(out)}")
-    return {r["seed"]: r for r in runs if r["status"] != "error"}
+def _run_log(out: Path | None, key: str) -> RunLog:
+    """The per-seed log of a pool (seeds that ended in ``error`` are solved again)."""
+    remedy = "" if out is None else f"; or delete {out} and {runs_path(out)}"
+    return RunLog(None if out is None else runs_path(out), key=lambda r: r["seed"], settings=key,
+                  finished=lambda r: r["status"] != "error",
+                  mismatch="runs made with other settings (hand, object, prior, objective, options or budget)" + remedy)
 
 
 def synthesize_pool(
@@ -138,6 +123,7 @@ def synthesize_pool(
     objective: str = "risk_min_weight",
     workers: int = 1,
     out: str | os.PathLike | None = None,
+    executor: str | Executor = "local",
     seeds: Iterable[int] | None = None,
     max_attempts: int = 10,
     time_limit: float | None = None,
@@ -156,10 +142,13 @@ def synthesize_pool(
     objective : str
         See :data:`firmopt.problems.OBJECTIVES`.
     workers : int
-        Worker processes (1: in this process).
+        Worker processes (1: in this process), or Ray tasks in flight (0: no limit).
     out : path, optional
         Pool file (JSONL of accepted grasps); the per-seed log goes to :func:`runs_path`. With an
         existing log, finished seeds are skipped (resume).
+    executor : {"local", "ray"} or Executor
+        Where the seeds are solved (:func:`firmopt.runs.make_executor`; an executor built with
+        ``make_executor("ray", workers, address)`` reaches a given cluster).
     max_attempts, time_limit
         Per seed, see :meth:`GraspSynthesis.solve`.
     **problem_kw
@@ -167,8 +156,7 @@ def synthesize_pool(
     """
     import firmopt.objects as objects
 
-    if int(workers) != workers or workers < 1:
-        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    runner = make_executor(executor, workers)
     seed_list: Sequence[int] = list(range(int(n))) if seeds is None else [int(s) for s in seeds]
     obj_ = objects.get(obj) if isinstance(obj, str) else obj
     spec = _problem_spec(hand, obj_, prior, objective, problem_kw)
@@ -176,35 +164,26 @@ def synthesize_pool(
     solve_kw = {"max_attempts": max_attempts, "time_limit": time_limit}
     key = settings_key(spec, solve_kw)
     out_path = None if out is None else Path(out)
-    done = _resumable_runs(out_path, key) if out_path is not None else {}
-    todo = [s for s in seed_list if s not in done]
-    bar = tqdm(total=len(seed_list), initial=len(seed_list) - len(todo), desc=f"{problem.hand.name}/{problem.obj.id}",
-               unit="seed", disable=not progress)
+    if out_path is not None:
+        repair_torn_tail(out_path)  # a grasp line cut by a kill (its seed has no run line: it is solved again)
+    log = _run_log(out_path, key).open()
+    todo = [s for s in seed_list if s not in log]
+    fresh: list[Grasp] = []
 
-    def keep(run: dict) -> None:
+    def record(run: dict) -> dict:
         run["settings"] = key
-        done[run["seed"]] = run
-        if out_path is not None:
-            if "grasp" in run:
+        if "grasp" in run:
+            fresh.append(Grasp.from_dict(run["grasp"]))
+            if out_path is not None:
                 append_jsonl(out_path, run["grasp"])
-            append_jsonl(runs_path(out_path), {k: v for k, v in run.items() if k != "grasp"} | {"has_grasp": "grasp" in run})
-        bar.update(1)
-        bar.set_postfix(accepted=sum(r["status"] == "converged" for r in done.values()))
+        return {k: v for k, v in run.items() if k != "grasp"} | {"has_grasp": "grasp" in run}
 
-    try:
-        if workers == 1 or len(todo) <= 1:
-            for s in todo:
-                keep(_record(problem, s, solve_kw))
-        else:
-            with ProcessPoolExecutor(max_workers=int(workers), initializer=_init_worker, initargs=(spec,)) as pool:
-                pending = {pool.submit(_solve_seed, (s, solve_kw)) for s in todo}
-                while pending:
-                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for fut in finished:
-                        keep(fut.result())
-    finally:
-        bar.close()
-    runs = [done[s] for s in seed_list if s in done]
+    bar = Progress(desc=f"{problem.hand.name}/{problem.obj.id}", unit="seed", total=len(seed_list),
+                   initial=len(seed_list) - len(todo), enabled=progress,
+                   postfix=lambda log: {"accepted": sum(r["status"] == "converged" for r in log.records())})
+    execute(_solve_seed, [(s, solve_kw) for s in todo], log, executor=runner, record=record,
+            setup=WorkerSetup(_build, (spec,)), local=problem, progress=bar)
+    runs = [log.get(s) for s in seed_list if s in log]
     if out_path is not None and out_path.exists():
         from firmopt.grasp import load_grasps
 
@@ -212,5 +191,5 @@ def synthesize_pool(
         # a seed interrupted between its grasp and its run line is solved again: keep one copy
         grasps = list({g.id: g for g in load_grasps(out_path) if g.id in wanted}.values())
     else:
-        grasps = [Grasp.from_dict(r["grasp"]) for r in runs if "grasp" in r]
+        grasps = fresh
     return PoolResult(grasps, runs, out_path)

@@ -14,15 +14,9 @@ is computed, and a rerun reuses the records already there (scored with the same 
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor
-from contextlib import ExitStack
 from dataclasses import dataclass
-from itertools import repeat
-from pathlib import Path
 from typing import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
@@ -30,7 +24,7 @@ import numpy as np
 from .. import metrics
 from ..friction import ADVERSE, NOMINAL, Prior, check_beta, parse_prior
 from ..grasp import Grasp
-from ..records import append_jsonl, read_jsonl
+from ..runs import Executor, Progress, RunLog, WorkerSetup, execute, fingerprint, make_executor
 from ..solvers import DEFAULT_QP_SOLVER
 from ..solvers.inscribed import DEFAULT_TOL
 from ..wrench import Convention, check_mu
@@ -70,8 +64,8 @@ class ScoreSettings:
     tol: float
 
     def key(self) -> str:
-        """Short hash identifying these settings."""
-        return hashlib.sha1(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:12]
+        """The fingerprint of these settings (:func:`firmopt.runs.fingerprint`)."""
+        return fingerprint(self.to_dict())
 
     def to_dict(self) -> dict:
         return {"priors": self.priors, "beta": self.beta, "mu_nom": self.mu_nom, "convention": self.convention,
@@ -215,17 +209,14 @@ def score_grasp(grasp: Grasp, priors: Mapping[str, Prior], settings: ScoreSettin
     )
 
 
-def _resume(out: Path, settings: ScoreSettings) -> dict[str, GraspScore]:
-    done: dict[str, GraspScore] = {}
-    if not out.exists():
-        return done
-    key = settings.key()
-    for k, d in enumerate(read_jsonl(out)):
-        if d.get("settings") != key:
-            raise ValueError(f"{out}: record {k} was scored with other settings ({d.get('settings')!r}, now {key!r}); "
-                             "use another output file")
-        done[d["id"]] = GraspScore.from_dict(d)
-    return done
+def _score_unit(context: tuple[Mapping[str, Prior], ScoreSettings], grasp: Grasp) -> dict:
+    """Work unit: the record of one grasp (priors and settings are sent once per process)."""
+    priors, settings = context
+    return dict(score_grasp(grasp, priors, settings).to_dict(), settings=settings.key())
+
+
+def _same(value):
+    return value
 
 
 def score_pool(
@@ -242,6 +233,7 @@ def score_pool(
     out: str | os.PathLike | None = None,
     workers: int = 1,
     progress: bool = False,
+    executor: str | Executor = "local",
 ) -> PoolScore:
     """Score every grasp of a pool under several priors (default: the paper's nominal and adverse).
 
@@ -258,9 +250,11 @@ def score_pool(
         JSONL file of per-grasp records, appended as they are computed; records already there
         (same settings) are reused, so an interrupted run resumes.
     workers : int
-        Processes scoring in parallel (1: in this process).
+        Processes scoring in parallel (1: in this process), or Ray tasks in flight (0: no limit).
     progress : bool
         Show a tqdm progress bar.
+    executor : {"local", "ray"} or Executor
+        Where the grasps are scored (:func:`firmopt.runs.make_executor`).
 
     Returns
     -------
@@ -271,28 +265,16 @@ def score_pool(
     ValueError
         Invalid settings, duplicate grasp ids, or ``out`` holding records of other settings.
     """
-    from tqdm.auto import tqdm
-
     settings, parsed = _settings(priors, beta, mu_nom, n_edges, normalization, torque_scale, method, qp_solver, tol)
-    if int(workers) != workers or workers < 1:
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    runner = make_executor(executor, workers)
     grasps = list(grasps)
     counts = Counter(g.id for g in grasps)
     dup = [i for i, c in counts.items() if c > 1]
     if dup:
         raise ValueError(f"grasp ids must be unique to score a pool; {dup[0]!r} occurs {counts[dup[0]]} times")
-    out_path = Path(out) if out is not None else None
-    done = _resume(out_path, settings) if out_path is not None else {}
-    todo = [g for g in grasps if g.id not in done]
-    key = settings.key()
-    with ExitStack() as stack:
-        if workers > 1 and len(todo) > 1:
-            pool = stack.enter_context(ProcessPoolExecutor(int(workers)))
-            results = pool.map(score_grasp, todo, repeat(parsed), repeat(settings), chunksize=8)
-        else:
-            results = (score_grasp(g, parsed, settings) for g in todo)
-        for g, r in zip(todo, tqdm(results, total=len(todo), desc="scoring", disable=not progress)):
-            if out_path is not None:
-                append_jsonl(out_path, dict(r.to_dict(), settings=key))
-            done[g.id] = r
-    return PoolScore(records=tuple(done[g.id] for g in grasps), settings=settings)
+    log = RunLog(out, key=lambda d: d["id"], settings=settings.key(), mismatch="records scored with other settings").open()
+    todo = [g for g in grasps if g.id not in log]
+    execute(_score_unit, todo, log, executor=runner, setup=WorkerSetup(_same, ((parsed, settings),)),
+            local=(parsed, settings), chunksize=8, progress=Progress(desc="scoring", unit="grasp", total=len(todo),
+                                                                     enabled=progress))
+    return PoolScore(records=tuple(GraspScore.from_dict(log.get(g.id)) for g in grasps), settings=settings)

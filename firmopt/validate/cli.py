@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..grasp import GraspFormatError, load_grasps
 from ..records import write_table
+from ..runs.cli import add_executor_arguments, executor_from_args
 from .protocol import LiftProtocol, ShakeProtocol
 from .records import TrialRecord
 from .sweep import DEFAULT_MUS, DEFAULT_PROTOCOLS, PROTOCOLS, resolve_objects, sweep
@@ -42,7 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="object for every grasp (a firmopt.objects id; default: each record's object)")
     parser.add_argument("--out", type=Path, default=None,
                         help="output folder (default: <records stem>_validate next to RECORDS)")
-    parser.add_argument("--workers", type=int, default=1, metavar="K", help="worker processes (default 1)")
+    add_executor_arguments(parser)
     parser.add_argument("--grip", type=float, default=None, metavar="X",
                         help="total pad force in multiples of the object's weight (default 5)")
     parser.add_argument("--limit", type=int, default=None, metavar="N", help="first N grasps only")
@@ -125,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
         if args.restart and trials_path.exists():
             trials_path.unlink()
         records = sweep(grasps, objects, mus=args.mus, protocols=args.protocol, out=trials_path, resume=True,
-                        workers=args.workers, lift_protocol=LiftProtocol(grip=grip),
+                        executor=executor_from_args(args), lift_protocol=LiftProtocol(grip=grip),
                         shake_protocol=ShakeProtocol(grip=grip), infer_lower=args.infer, progress=not args.quiet)
         rows = summarize(records)
         inferred = sum(r.inferred for r in records)

@@ -16,14 +16,11 @@ contacts are not friction-exact, so one drop says nothing certain about a lower 
 from __future__ import annotations
 
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
-from tqdm.auto import tqdm
-
 from ..grasp import Grasp
-from ..records import append_jsonl, read_jsonl, to_jsonable
+from ..records import to_jsonable
+from ..runs import Executor, Progress, RunLog, WorkerSetup, execute, fingerprint, make_executor
 from .grip import internal_grip
 from .hand_lift import hand_lift
 from .pads import check_trial_mu, lift, shake
@@ -89,13 +86,15 @@ def _drop_above(drops: list[TrialRecord], protocol: str, mu: float) -> TrialReco
     return min((d for d in drops if d.protocol == protocol and d.mu > mu), key=lambda d: d.mu, default=None)
 
 
-def _run_grasp(grasp_dict: dict, todo: list[tuple[str, float]], ctx: dict[str, Any], drops: list[dict]) -> list[dict]:
-    """All pending trials of one grasp, highest friction first; the grip forces are solved once for all.
+def _run_grasp(ctx: dict[str, Any], unit: tuple[dict, list[tuple[str, float]], list[dict]]) -> list[dict]:
+    """Work unit: all pending trials ``(grasp, todo, drops)`` of one grasp, highest friction first; the
+    grip forces are solved once for all (the sweep context ``ctx`` is built once per process).
 
     ``drops`` are the grasp's simulated drops already recorded (a resumed sweep); with
     ``ctx["infer_lower"]`` they and every new drop under a protocol of :data:`INFERABLE` settle
     the lower frictions of that protocol without simulating.
     """
+    grasp_dict, todo, drops = unit
     grasp = Grasp.from_dict(grasp_dict)
     obj, physics = ctx["objects"][grasp.id], ctx["physics"]
     known = [TrialRecord.from_dict(d) for d in drops]
@@ -119,16 +118,9 @@ def _run_grasp(grasp_dict: dict, todo: list[tuple[str, float]], ctx: dict[str, A
     return records
 
 
-# per-process copy of the sweep context, sent once to each worker (objects may be large meshes)
-_WORKER: dict[str, Any] = {}
-
-
-def _init_worker(*args) -> None:
-    _WORKER.update(_context(*args))
-
-
-def _run_in_worker(grasp_dict: dict, todo: list[tuple[str, float]], drops: list[dict]) -> list[dict]:
-    return _run_grasp(grasp_dict, todo, _WORKER, drops)
+def _stamp(settings: Mapping) -> str:
+    """Fingerprint of the protocol and physics settings a trial record carries (``TrialRecord.settings``)."""
+    return fingerprint({"protocol": settings.get("protocol"), "physics": settings.get("physics")})
 
 
 def sweep(
@@ -140,6 +132,7 @@ def sweep(
     out: str | os.PathLike | None = None,
     resume: bool = True,
     workers: int = 1,
+    executor: str | Executor = "local",
     lift_protocol: LiftProtocol | None = None,
     shake_protocol: ShakeProtocol | None = None,
     physics: Physics | None = None,
@@ -162,7 +155,9 @@ def sweep(
     resume : bool
         Skip trials already recorded in ``out``; with ``False`` an existing file is an error.
     workers : int
-        Worker processes (1: run in this process).
+        Worker processes (1: run in this process), or Ray tasks in flight (0: no limit).
+    executor : {"local", "ray"} or Executor
+        Where the grasps run (:func:`firmopt.runs.make_executor`).
     lift_protocol, shake_protocol, physics : optional
         Settings (defaults: the paper's protocols and :data:`DEFAULT_PHYSICS`); ``hand_lift`` uses
         ``lift_protocol``.
@@ -190,56 +185,30 @@ def sweep(
     bad = [p for p in protocols if p not in PROTOCOLS]
     if bad or not protocols or not mus:
         raise ValueError(f"protocols must be a non-empty subset of {PROTOCOLS} and mus non-empty; got {protocols}, {mus}")
-    if int(workers) != workers or workers < 1:
-        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    runner = make_executor(executor, workers)
     objs = resolve_objects(grasps, objects)
     settings = (lift_protocol or LiftProtocol(), shake_protocol or ShakeProtocol(), physics or DEFAULT_PHYSICS)
     infer_lower = bool(infer_lower)
 
-    done: dict[tuple, TrialRecord] = {}
-    path = Path(out) if out is not None else None
-    if path is not None and path.exists():
-        if not resume:
-            raise ValueError(f"{path} exists; pass resume=True to continue it or choose another file")
-        lift_now, shake_now, physics_now = (to_jsonable(x.to_dict()) for x in settings)
-        expected = {"lift": lift_now, "hand_lift": lift_now, "shake": shake_now}
-        for d in read_jsonl(path):
-            r = TrialRecord.from_dict(d)
-            if r.settings.get("protocol") != expected[r.protocol] or r.settings.get("physics") != physics_now:
-                raise ValueError(
-                    f"{path} holds trials run with other protocol or physics settings (grasp {r.grasp_id!r}, "
-                    f"{r.protocol}, mu={r.mu:g}); resume it with the same settings, or start a new file"
-                )
-            if infer_lower or not r.inferred:
-                done[r.key] = r  # a later line supersedes an earlier one (an inferred trial re-run)
+    if out is not None and os.path.exists(out) and not resume:
+        raise ValueError(f"{out} exists; pass resume=True to continue it or choose another file")
+    lift_now, shake_now, physics_now = (to_jsonable(x.to_dict()) for x in settings)
+    expected = {name: _stamp({"protocol": p, "physics": physics_now})
+                for name, p in (("lift", lift_now), ("hand_lift", lift_now), ("shake", shake_now))}
+    log = RunLog(out, key=lambda d: (d["grasp_id"], d["protocol"], round(float(d["mu"]), 12)),
+                 settings=lambda d: expected[d["protocol"]], stamp=lambda d: _stamp(d["settings"]),
+                 finished=lambda d: infer_lower or not d["inferred"],  # a later line supersedes (an inferred trial re-run)
+                 mismatch="trials run with other protocol or physics settings").open()
     drops: dict[str, list[dict]] = {}
-    for r in done.values():
+    for r in map(TrialRecord.from_dict, log.records()):
         if r.outcome == "dropped" and not r.inferred and r.protocol in INFERABLE:
             drops.setdefault(r.grasp_id, []).append(r.to_dict())
     plan = []
     for g in grasps:
-        todo = [(p, m) for p in protocols for m in mus if (g.id, p, round(m, 12)) not in done]
+        todo = [(p, m) for p in protocols for m in mus if (g.id, p, round(m, 12)) not in log]
         if todo:
-            plan.append((g, todo, drops.get(g.id, [])))
-
-    def collect(batch: list[dict]) -> int:
-        if path is not None:
-            append_jsonl(path, batch)
-        for d in batch:
-            r = TrialRecord.from_dict(to_jsonable(d))  # the same plain data a resumed record has
-            done[r.key] = r
-        return len(batch)
-
+            plan.append((g.to_dict(), todo, drops.get(g.id, [])))
     total = sum(len(t) for _, t, _ in plan)
-    with tqdm(total=total, disable=not progress or total == 0, desc="validate", unit="trial") as bar:
-        if workers == 1 or len(plan) <= 1:
-            ctx = _context(objs, *settings, infer_lower)
-            for g, todo, known in plan:
-                bar.update(collect(_run_grasp(g.to_dict(), todo, ctx, known)))
-        else:
-            with ProcessPoolExecutor(max_workers=int(workers), initializer=_init_worker,
-                                     initargs=(objs, *settings, infer_lower)) as pool:
-                futures = [pool.submit(_run_in_worker, g.to_dict(), todo, known) for g, todo, known in plan]
-                for fut in as_completed(futures):
-                    bar.update(collect(fut.result()))
-    return [done[(g.id, p, round(m, 12))] for g in grasps for p in protocols for m in mus]
+    execute(_run_grasp, plan, log, executor=runner, setup=WorkerSetup(_context, (objs, *settings, infer_lower)),
+            progress=Progress(desc="validate", unit="trial", total=total, enabled=progress and total > 0))
+    return [TrialRecord.from_dict(log.get((g.id, p, round(m, 12)))) for g in grasps for p in protocols for m in mus]
