@@ -47,10 +47,10 @@ def study_module(name: str) -> ModuleType:
 
 
 def config_for(name: str, hands: Any, mode: str = "quick", **overrides):
-    """The :class:`~firmopt.studies.common.StudyConfig` of study ``name``: the size preset of
+    """The :class:`~firmopt.studies.config.StudyConfig` of study ``name``: the size preset of
     ``mode`` (``SIZES[mode]`` of the study module: objects, seeds, ...) updated by ``overrides``
     (``None`` values are ignored); ``mode`` is recorded as ``"custom"`` if a preset size is overridden."""
-    from .common import StudyConfig
+    from .config import StudyConfig
 
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")

@@ -13,9 +13,11 @@ from __future__ import annotations
 import numpy as np
 
 from . import paper
-from .common import (QUICK_TIME_LIMIT, ScoreRequest, StudyConfig, StudyError, evaluated_pools, force_closed,
-                     hand_groups, pool_rows, score, timed, v_beta)
+from .analysis import force_closed, hand_groups, timed, v_beta
+from .config import QUICK_TIME_LIMIT, StudyConfig, StudyError
 from .output import Headline, StudyOutput, StudyResult, fmt, new_figure
+from .pools import evaluated_pools, pool_rows
+from .scores import ScoreRequest, score
 from .stats import pearson, spearman
 
 __all__ = ["TITLE", "SIZES", "run", "grasp_rows", "correlation_rows", "sensitivity_rows"]

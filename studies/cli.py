@@ -15,6 +15,8 @@ import shlex
 import sys
 from pathlib import Path
 
+from firmopt.runs.cli import add_executor_arguments, executor_options
+
 __all__ = ["add_arguments", "run"]
 
 
@@ -66,21 +68,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--n-boot", type=int, default=None, help="bootstrap resamples (default 2000)")
     parser.add_argument("--seed", type=int, default=None, help="bootstrap seed (default 0)")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default firmopt_studies/<hands>)")
-    parser.add_argument("--workers", type=int, default=None,
-                        help="worker processes (local, default 1) or Ray tasks in flight (ray, default 0: unlimited)")
-    parser.add_argument("--executor", choices=("local", "ray"), default="local")
-    parser.add_argument("--ray-address", default=None, help="Ray cluster address (default $RAY_ADDRESS or a local instance)")
+    add_executor_arguments(parser)
     parser.add_argument("--ycb-root", type=Path, default=None, help="YCB folder (default $FIRMOPT_YCB_DIR)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
 def run(args: argparse.Namespace) -> int:
     from . import STUDIES, config_for, study_module
-    from .common import StudyError
+    from .config import StudyError
     from .output import fmt
 
     hands = tuple(h.strip() for h in args.hand.split(",") if h.strip())
-    workers = args.workers if args.workers is not None else (0 if args.executor == "ray" else 1)
+    executor, workers, address = executor_options(args)
     overrides = dict(
         objects=None if args.objects is None else tuple(args.objects), n=args.n,
         priors=None if args.priors is None else tuple(p for p in args.priors.split(",") if p.strip()),
@@ -88,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
         pool_prior=args.pool_prior, arms=None if args.arms is None else tuple(args.arms), max_attempts=args.max_attempts,
         time_limit=args.time_limit, lift_per_object=args.lift_per_object,
         pools=None if args.pools is None else tuple(args.pools), own_pool=args.own_pool, n_boot=args.n_boot,
-        seed=args.seed, out=args.out, workers=workers, executor=args.executor, ray_address=args.ray_address,
+        seed=args.seed, out=args.out, workers=workers, executor=executor, ray_address=address,
         ycb_root=args.ycb_root, progress=not args.quiet,
         command=shlex.join(["firmopt", "study", *sys.argv[2:]]) if len(sys.argv) > 1 and sys.argv[1] == "study" else "",
     )

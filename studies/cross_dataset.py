@@ -16,12 +16,12 @@ import numpy as np
 
 from firmopt.datasets import score_pool
 from firmopt.grasp import load_grasps
-from firmopt.records import append_jsonl, read_jsonl
 
 from . import paper
-from .common import (QUICK_TIME_LIMIT, StudyConfig, StudyError, build_pools, pool_notes, pool_rows, repair_torn_tail,
-                     resolve_objects, timed)
+from .analysis import timed
+from .config import QUICK_TIME_LIMIT, StudyConfig, StudyError, resolve_objects
 from .output import Headline, StudyOutput, StudyResult, fmt, new_figure
+from .pools import build_pools, pool_notes, pool_rows
 
 __all__ = ["TITLE", "SIZES", "run", "paper_row"]
 
@@ -41,32 +41,10 @@ def paper_row(label: str, hand: str) -> tuple | None:
     return next((r for r in paper.CROSSCORPUS[:2] if r[1] == hand), None)
 
 
-def _score_chunk(unit: dict) -> list[dict]:
-    """Ray work unit: score a slice of a pool (records in ``score_pool``'s file format)."""
-    from firmopt.grasp import Grasp
-
-    res = score_pool([Grasp.from_dict(d) for d in unit["grasps"]], **unit["kw"])
-    key = res.settings.key()
-    return [dict(r.to_dict(), settings=key) for r in res.records]
-
-
 def _score(cfg: StudyConfig, label: str, grasps: list, path: Path):
-    kw = dict(priors={p: p for p in cfg.priors}, beta=cfg.beta, mu_nom=cfg.mu_nom, n_edges=cfg.n_edges,
-              normalization=cfg.normalization, qp_solver=cfg.qp_solver)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    repair_torn_tail(path)
-    if cfg.executor == "ray":
-        done = _done_ids(path)
-        todo = [g for g in grasps if g.id not in done]
-        units = [{"grasps": [g.to_dict() for g in todo[k:k + 32]], "kw": kw} for k in range(0, len(todo), 32)]
-        for recs in cfg.executor_().map_unordered(_score_chunk, units):
-            append_jsonl(path, recs)
-    return score_pool(grasps, **kw, out=path, workers=cfg.workers if cfg.executor == "local" else 1,
+    return score_pool(grasps, priors={p: p for p in cfg.priors}, beta=cfg.beta, mu_nom=cfg.mu_nom, n_edges=cfg.n_edges,
+                      normalization=cfg.normalization, qp_solver=cfg.qp_solver, out=path, executor=cfg.executor_(),
                       progress=cfg.progress)
-
-
-def _done_ids(path: Path) -> set[str]:
-    return {d["id"] for d in read_jsonl(path)} if path.exists() else set()
 
 
 def _figure(cfg: StudyConfig, out: StudyOutput, results: list[tuple[str, str, object]]) -> None:

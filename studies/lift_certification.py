@@ -14,10 +14,13 @@ import numpy as np
 from scipy.stats import fisher_exact
 
 from . import paper
-from .common import (QUICK_TIME_LIMIT, ScoreRequest, StudyConfig, StudyError, evaluated_pools, pool_rows, score,
-                     simulate, timed)
+from .analysis import timed
+from .config import QUICK_TIME_LIMIT, StudyConfig, StudyError
 from .output import Headline, StudyOutput, StudyResult, fmt, new_figure
+from .pools import evaluated_pools, pool_rows
 from .predictive import PAPER_OBJECTS, adverse_mus, grasp_table, lift_subset, rate_row
+from .scores import ScoreRequest, score
+from .simulation import simulate
 
 __all__ = ["TITLE", "SIZES", "run", "certification_rows", "object_rows"]
 

@@ -20,7 +20,7 @@ from firmopt.friction import parse_prior
 from firmopt.records import atomic_write_bytes, atomic_write_text, markdown_table, to_jsonable
 from firmopt.records import write_table as _write_table
 
-from .common import StudyConfig
+from .config import StudyConfig
 
 __all__ = ["StudyOutput", "StudyResult", "Headline", "versions", "fmt", "new_figure"]
 

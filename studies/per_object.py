@@ -14,9 +14,11 @@ from __future__ import annotations
 import numpy as np
 
 from . import paper
-from .common import (QUICK_TIME_LIMIT, ScoreRequest, StudyConfig, StudyError, evaluated_pools, force_closed, pool_rows,
-                     score, timed, v_beta)
+from .analysis import force_closed, timed, v_beta
+from .config import QUICK_TIME_LIMIT, StudyConfig, StudyError
 from .output import Headline, StudyOutput, StudyResult, fmt, new_figure
+from .pools import evaluated_pools, pool_rows
+from .scores import ScoreRequest, score
 
 __all__ = ["TITLE", "SIZES", "TABLE_BETAS", "run", "representatives", "curve_pair"]
 

@@ -27,9 +27,12 @@ from typing import Any
 import numpy as np
 
 from . import paper
-from .common import (QUICK_TIME_LIMIT, ScoreRequest, StudyConfig, StudyError, evaluated_pools, pool_rows, score,
-                     simulate, timed)
+from .analysis import timed
+from .config import QUICK_TIME_LIMIT, StudyConfig, StudyError
 from .output import Headline, StudyOutput, StudyResult, fmt, new_figure
+from .pools import evaluated_pools, pool_rows
+from .scores import ScoreRequest, score
+from .simulation import simulate
 from .stats import paired_bootstrap_auc, quartile_bins, roc_auc, spearman
 
 __all__ = [

@@ -14,9 +14,11 @@ from __future__ import annotations
 import numpy as np
 
 from . import paper
-from .common import (QUICK_TIME_LIMIT, ScoreRequest, StudyConfig, build_pools, force_closed, hand_groups, pool_notes,
-                     pool_rows, require_grasps, resolve_objects, score, timed)
+from .analysis import force_closed, hand_groups, timed
+from .config import QUICK_TIME_LIMIT, StudyConfig, resolve_objects
 from .output import Headline, StudyOutput, StudyResult, fmt, new_figure
+from .pools import build_pools, pool_notes, pool_rows, require_grasps
+from .scores import ScoreRequest, score
 from .stats import bootstrap_ci
 
 __all__ = ["TITLE", "SIZES", "run", "arm_rows", "difference_rows", "paper_arm"]

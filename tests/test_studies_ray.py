@@ -13,12 +13,12 @@ import pytest
 from firmopt.examples import example_grasps
 from firmopt.grasp import save_grasps
 from firmopt.studies import run_study
-from firmopt.studies.common import simulate
+from firmopt.studies.simulation import simulate
 
 
 def test_ray_missing_is_a_clear_error(monkeypatch, tmp_path):
     from firmopt.studies import run_study as run
-    from firmopt.studies.executor import RayExecutor
+    from firmopt.runs import RayExecutor
 
     monkeypatch.setitem(sys.modules, "ray", None)  # what an environment without the extra looks like
     with pytest.raises(ImportError, match=r"pip install 'firmopt\[ray\]'"):

@@ -11,8 +11,11 @@ import firmopt as fo
 from firmopt import metrics
 from firmopt.examples import example_grasps
 from firmopt.studies import MODES, STUDIES, config_for, study_module
-from firmopt.studies.common import ScoreRequest, StudyConfig, repair_torn_tail, score, v_beta
-from firmopt.studies.executor import LocalExecutor, make_executor
+from firmopt.records import repair_torn_tail
+from firmopt.runs import LocalExecutor, make_executor
+from firmopt.studies.analysis import v_beta
+from firmopt.studies.config import StudyConfig
+from firmopt.studies.scores import ScoreRequest, score
 
 
 def cfg_(tmp_path, **kw) -> StudyConfig:
@@ -61,7 +64,7 @@ def test_config_roles_and_presets(tmp_path):
 def test_pool_folder_follows_the_pool_settings(tmp_path):
     """Pools synthesized with other options or budget land in another folder (never mixed in one file)."""
     from firmopt.objects import get
-    from firmopt.studies.common import pool_path
+    from firmopt.studies.pools import pool_path
 
     def path(**kw):
         cfg = cfg_(tmp_path, **kw)

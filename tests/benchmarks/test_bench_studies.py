@@ -8,7 +8,9 @@ from __future__ import annotations
 import numpy as np
 
 from firmopt.examples import example
-from firmopt.studies.common import StudyConfig, _score_unit, v_beta
+from firmopt.studies.analysis import v_beta
+from firmopt.studies.config import StudyConfig
+from firmopt.studies.scores import score_unit
 from firmopt.studies.stats import paired_bootstrap_auc
 
 
@@ -21,7 +23,7 @@ def test_score_one_grasp_for_the_aggregate_study(benchmark, tmp_path):
     jobs = [{"what": "certificate", "prior": p, "beta": 0.9, "mu": None} for p in cfg.priors]
     jobs += [{"what": "eps", "prior": None, "beta": None, "mu": m} for m in mus]
     unit = {"grasp": g.to_dict(), "jobs": jobs, "settings": cfg.score_settings()}
-    recs = benchmark(_score_unit, unit)
+    recs = benchmark(score_unit, unit)
     assert len(recs) == len(jobs) == 2 + len(mus)
     benchmark.extra_info["scores_per_grasp"] = len(jobs)
 
