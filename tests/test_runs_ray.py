@@ -1,0 +1,84 @@
+"""``--executor ray`` on every command with ``--workers``: a local Ray instance gives the local records.
+
+Ray is an optional extra (``pip install 'firmopt[ray]'``); without it only the error message is tested
+and the Ray run is skipped, saying so.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import pytest
+
+from firmopt.cli import main
+
+TIMINGS = {"wall_time", "certify_time", "elapsed"}
+
+
+def test_ray_missing_is_a_clear_error_on_every_command(monkeypatch, tmp_path, capsys):
+    monkeypatch.setitem(sys.modules, "ray", None)  # what an environment without the extra looks like
+    from firmopt.examples import example_grasps
+    from firmopt.grasp import save_grasps
+
+    pool = save_grasps(tmp_path / "p.jsonl", example_grasps()[:1])
+    for argv in (["certify", "--executor", "ray"], ["synthesize", "--executor", "ray", "--out", str(tmp_path / "s.jsonl")],
+                 ["validate", str(pool), "--executor", "ray", "--out", str(tmp_path / "v")]):
+        assert main(argv) != 0
+        assert "pip install 'firmopt[ray]'" in capsys.readouterr().err, argv
+    assert main(["certify", "--workers", "0"]) == 1
+    assert "--workers must be >= 1 for the local executor" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+def _lines(path):
+    return [json.loads(x) for x in path.read_text().splitlines()]
+
+
+def _strip(record):
+    if isinstance(record, dict):
+        return {k: _strip(v) for k, v in record.items() if k not in TIMINGS}
+    if isinstance(record, list):
+        return [_strip(v) for v in record]
+    return record
+
+
+def _by(records, *fields):
+    return {tuple(r[f] for f in fields): _strip(r) for r in records}
+
+
+@pytest.mark.slow
+def test_synthesize_certify_validate_on_ray_write_the_local_records(tmp_path, local_ray, capsys):
+    runs = {}
+    for name, extra in (("local", []), ("ray", ["--executor", "ray", "--workers", "0"])):
+        d = tmp_path / name
+        pool = d / "pool.jsonl"
+        assert main(["synthesize", "-n", "2", "--out", str(pool), "--quiet", *extra]) == 0
+        assert main(["certify", str(pool), "--records", str(d / "certs.jsonl"), "--q-beta", "none", *extra]) == 0
+        assert main(["validate", str(pool), "--mus", "0.3,0.7", "--protocol", "shake", "--out", str(d / "v"), "--quiet",
+                     *extra]) == 0
+        runs[name] = d
+    capsys.readouterr()
+    a, b = runs["local"], runs["ray"]
+    # the same grasps (synthesis is deterministic per seed), in seed or completion order
+    assert _by(_lines(a / "pool.jsonl"), "id") == _by(_lines(b / "pool.jsonl"), "id")
+    assert len(_lines(a / "pool.jsonl")) == 2
+    assert _by(_lines(a / "pool.runs.jsonl"), "seed") == _by(_lines(b / "pool.runs.jsonl"), "seed")
+    certs = _lines(b / "certs.jsonl")
+    assert [(r["grasp_id"], r["prior_name"]) for r in certs] == [(r["grasp_id"], r["prior_name"])
+                                                                   for r in _lines(a / "certs.jsonl")]  # input order
+    assert _by(certs, "grasp_id", "prior_name") == _by(_lines(a / "certs.jsonl"), "grasp_id", "prior_name")
+    ta, tb = (_lines(d / "v" / "trials.jsonl") for d in (a, b))
+    assert len(ta) == 4 and _by(ta, "grasp_id", "protocol", "mu") == _by(tb, "grasp_id", "protocol", "mu")
+    # a rerun on Ray finds everything done and runs nothing
+    before = (b / "certs.jsonl").read_text()
+    assert main(["certify", str(b / "pool.jsonl"), "--records", str(b / "certs.jsonl"), "--q-beta", "none",
+                 "--executor", "ray"]) == 0
+    assert (b / "certs.jsonl").read_text() == before
