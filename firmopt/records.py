@@ -1,8 +1,10 @@
 """Durable record files: atomic writes, append-only JSONL logs and plain tables.
 
 Long runs (pools, sweeps, studies) append one JSON object per line and flush it to disk, so an
-interrupted run loses at most the line being written; :func:`read_jsonl` skips a torn last line
-and :func:`append_jsonl` drops it before appending.
+interrupted run loses at most the line being written. A record is *committed* by its newline: a
+last line without one was cut by a kill, even when it happens to parse. :func:`append_jsonl` and
+:func:`repair_torn_tail` drop such a line, and ``read_jsonl(..., committed_only=True)`` (how run
+logs are read) skips it, so a record never counts as done and is then deleted.
 Whole files (tables, summaries, figures) are written to a temporary file and renamed into place.
 """
 
@@ -22,6 +24,7 @@ import numpy as np
 __all__ = [
     "atomic_write_text",
     "atomic_write_bytes",
+    "jsonl_line",
     "append_jsonl",
     "repair_torn_tail",
     "read_jsonl",
@@ -85,12 +88,17 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
+def jsonl_line(record: Mapping) -> str:
+    """One record as the line :func:`append_jsonl` writes (compact JSON, newline included)."""
+    return json.dumps(to_jsonable(dict(record)), separators=(",", ":")) + "\n"
+
+
 def append_jsonl(path: str | os.PathLike, records: Mapping | Iterable[Mapping]) -> None:
-    """Append one record (a mapping) or several to a JSONL file and flush them to disk."""
+    """Append one record (a mapping) or several to a JSONL file (in one write) and flush them to disk."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     rows = [records] if isinstance(records, Mapping) else list(records)
-    payload = "".join(json.dumps(to_jsonable(dict(r)), separators=(",", ":")) + "\n" for r in rows)
+    payload = "".join(jsonl_line(r) for r in rows)
     with open(path, "a+b") as fh:
         _drop_torn_tail(fh)
         fh.write(payload.encode("utf-8"))
@@ -135,12 +143,15 @@ def _drop_torn_tail(fh) -> None:
     fh.seek(0, os.SEEK_END)
 
 
-def read_jsonl(path: str | os.PathLike, *, tolerate_torn_tail: bool = True) -> Iterator[dict]:
+def read_jsonl(path: str | os.PathLike, *, tolerate_torn_tail: bool = True,
+               committed_only: bool = False) -> Iterator[dict]:
     """Yield the records of a JSONL file.
 
     A malformed *last* line without a newline (a write interrupted by a kill; :func:`append_jsonl`
     drops it before appending) is skipped when ``tolerate_torn_tail``; a malformed line elsewhere
-    raises ``ValueError`` naming the file and line number.
+    raises ``ValueError`` naming the file and line number. With ``committed_only`` (run logs) a
+    last line without a newline is skipped even when it parses: the kill came before its newline,
+    so the record was not committed (and the next append drops it).
     """
     path = Path(path)
     with open(path, encoding="utf-8") as fh:
@@ -148,6 +159,8 @@ def read_jsonl(path: str | os.PathLike, *, tolerate_torn_tail: bool = True) -> I
     for k, line in enumerate(lines):
         if not line.strip():
             continue
+        if committed_only and k == len(lines) - 1 and not line.endswith("\n"):
+            return
         try:
             yield json.loads(line)
         except json.JSONDecodeError as exc:

@@ -11,8 +11,8 @@ import sys
 import numpy as np
 import pytest
 
-from firmopt.runs import (FINGERPRINT_SCHEME, LocalExecutor, Progress, RunLog, RunMismatch, WorkerSetup, execute,
-                          fingerprint, is_current_fingerprint, make_executor)
+from firmopt.runs import (FINGERPRINT_SCHEME, LocalExecutor, LogView, Progress, RunLocked, RunLog, RunMismatch,
+                          WorkerSetup, execute, fingerprint, is_current_fingerprint, lock_path, make_executor)
 
 
 # ---------------------------------------------------------------------------------- fingerprints
@@ -45,56 +45,151 @@ def _log(path, **kw):
     return RunLog(path, key=lambda r: r["id"], **kw)
 
 
+def _reopen(path, **kw):
+    """Open and close at once: what a resumed run finds in the file."""
+    with _log(path, **kw) as log:
+        return log
+
+
 def test_log_appends_skips_and_resumes(tmp_path):
     path = tmp_path / "sub" / "log.jsonl"
     fp = fingerprint({"a": 1})
-    log = _log(path, settings=fp).open()
-    assert len(log) == 0 and not path.exists()
-    rows = log.append([{"id": 1, "v": np.float64(0.5), "settings": fp}, {"id": 2, "v": math.nan, "settings": fp}])
+    with _log(path, settings=fp) as log:
+        assert len(log) == 0 and not path.exists()
+        rows = log.append([{"id": 1, "v": np.float64(0.5), "settings": fp}, {"id": 2, "v": math.nan, "settings": fp}])
     assert rows[0]["v"] == 0.5 and type(rows[0]["v"]) is float and rows[1]["v"] == "nan"  # as a resumed run reads it
-    again = _log(path, settings=fp).open()
+    again = _reopen(path, settings=fp)
     assert 1 in again and 2 in again and 3 not in again and list(again.records()) == rows
     # a kill mid-line: the torn line is cut, and its unit counts as not done
     with open(path, "a") as fh:
         fh.write('{"id": 3, "v": 1.0, "settings": "' + fp + '"')
-    resumed = _log(path, settings=fp).open()
-    assert 3 not in resumed and path.read_text().count("\n") == 2
-    resumed.append({"id": 3, "v": 1.0, "settings": fp})
+    with _log(path, settings=fp) as resumed:
+        assert 3 not in resumed and path.read_text().count("\n") == 2
+        resumed.append({"id": 3, "v": 1.0, "settings": fp})
     assert [json.loads(x)["id"] for x in path.read_text().splitlines()] == [1, 2, 3]
+
+
+def test_a_line_missing_only_its_newline_is_not_done_on_any_read_path(tmp_path):
+    """A kill after the record but before its newline: the record parses, yet it was not committed."""
+    from firmopt.records import read_jsonl
+
+    path = tmp_path / "log.jsonl"
+    fp = fingerprint({})
+    path.write_text(json.dumps({"id": 1, "settings": fp}) + "\n" + json.dumps({"id": 2, "settings": fp}))
+    assert [r["id"] for r in read_jsonl(path, committed_only=True)] == [1]
+    assert [r["id"] for r in read_jsonl(path)] == [1, 2]  # a file of records someone wrote without a final newline
+    with _log(path, settings=fp) as log:
+        assert 2 not in log and len(log) == 1  # not done: solved again, not lost
+        log.append({"id": 2, "settings": fp})
+    assert [json.loads(x)["id"] for x in path.read_text().splitlines()] == [1, 2]
 
 
 def test_log_refuses_other_settings_and_older_schemes(tmp_path):
     path = tmp_path / "log.jsonl"
     fp, other = fingerprint({"a": 1}), fingerprint({"a": 2})
-    _log(path, settings=fp).open().append({"id": 1, "settings": fp})
+    with _log(path, settings=fp) as log:
+        log.append({"id": 1, "settings": fp})
     with pytest.raises(RunMismatch, match="holds runs of a test made with other settings .line 1."):
         _log(path, settings=other, mismatch="runs of a test made with other settings").open()
-    _log(path).open().append({"id": 2, "settings": other})  # a shared log keeps several settings
-    assert len(_log(path).open()) == 2
+    with _log(path) as shared:  # a shared log keeps several settings
+        shared.append({"id": 2, "settings": other})
+    assert len(_reopen(path)) == 2
     for settings in (None, fp):  # a line stamped by the scheme before this one
         path.write_text(json.dumps({"id": 1, "settings": fp}) + "\n" + json.dumps({"id": 3, "settings": "3f2a9c1d0b7e6a55"}) + "\n")
         with pytest.raises(RunMismatch, match="line 2 .*earlier firmopt"):
             _log(path, settings=settings).open()
+    path.write_text(json.dumps({"id": 1, "settings": fp, "schema": "x/1"}) + "\n")
+    with pytest.raises(RunMismatch, match="schema 'x/1', not 'x/2'"):
+        _log(path, schema="x/2").open()
     assert issubclass(RunMismatch, ValueError)
+    _log(path).open().close()  # a refused open released its lock
 
 
 def test_log_finished_predicate_and_supersede(tmp_path):
     path = tmp_path / "log.jsonl"
     fp = fingerprint({})
-    log = _log(path, settings=fp, finished=lambda r: r["status"] != "error").open()
-    log.append({"id": 1, "status": "error", "settings": fp})
-    assert 1 not in log and 1 not in _log(path, settings=fp, finished=lambda r: r["status"] != "error").open()
-    log.append({"id": 1, "status": "ok", "settings": fp})
-    log.append({"id": 1, "status": "better", "settings": fp})
-    assert _log(path, settings=fp).open().get(1)["status"] == "better"
+    kw = dict(settings=fp, finished=lambda r: r["status"] != "error")
+    with _log(path, **kw) as log:
+        log.append({"id": 1, "status": "error", "settings": fp})
+        log.append({"id": 2, "status": "ok", "settings": fp})
+        assert 1 not in log
+    assert 1 not in _reopen(path, **kw)
+    with _log(path, **kw) as log:
+        log.append({"id": 1, "status": "ok", "settings": fp})
+        log.append({"id": 1, "status": "better", "settings": fp})
+    got = _reopen(path, **kw)
+    assert got.get(1)["status"] == "better" and [r["id"] for r in got.records()] == [2, 1]  # in the order of their lines
     with pytest.raises(RuntimeError, match="open"):
         _log(tmp_path / "x.jsonl").append({"id": 1})
+    with pytest.raises(RuntimeError, match="open"):
+        got.append({"id": 3})  # closed: no writing without the lock
 
 
 def test_log_without_a_file_keeps_records_in_memory():
-    log = _log(None).open()
-    log.append({"id": "a"})
-    assert "a" in log and len(log) == 1
+    with _log(None) as log:
+        log.append({"id": "a"})
+        assert "a" in log and len(log) == 1
+
+
+# ---------------------------------------------------------------------------------- the view
+def _viewed(tmp_path):
+    fp = fingerprint({})
+    view = LogView(tmp_path / "pool.jsonl", lambda r: r.get("grasp"))
+    return (lambda: _log(tmp_path / "runs.jsonl", settings=fp, view=view)), fp
+
+
+def test_the_view_is_the_logs_lines_and_is_rebuilt_after_a_kill(tmp_path):
+    log_, fp = _viewed(tmp_path)
+    pool = tmp_path / "pool.jsonl"
+    with log_() as log:
+        for k in range(4):
+            log.append({"id": k, "settings": fp, **({"grasp": {"id": f"g{k}"}} if k != 2 else {})})
+    full = pool.read_text()
+    assert [json.loads(x)["id"] for x in full.splitlines()] == ["g0", "g1", "g3"]
+    for damaged in (full.splitlines(keepends=True)[0],          # the kill came between a run line and its grasp
+                    full[: len(full) - 5],                       # ... during the grasp line
+                    ""):                                         # ... or the pool file was never written
+        pool.write_text(damaged)
+        log_().open().close()
+        assert pool.read_text() == full
+    pool.unlink()
+    log_().open().close()
+    assert pool.read_text() == full
+
+
+def test_the_view_follows_its_log_and_a_view_without_a_log_is_refused(tmp_path):
+    log_, fp = _viewed(tmp_path)
+    pool = tmp_path / "pool.jsonl"
+    pool.write_text('{"id":"someone else\'s grasp"}\n')
+    with pytest.raises(RunMismatch, match="exists without its run log"):
+        log_().open()
+    assert pool.read_text() == '{"id":"someone else\'s grasp"}\n'  # refused, not overwritten
+    pool.unlink()
+    with log_() as log:
+        log.append({"id": 0, "settings": fp, "grasp": {"id": "g0"}})
+    pool.write_text(pool.read_text() * 2)  # a line the log does not back: the log is the truth
+    log_().open().close()
+    assert pool.read_text() == '{"id":"g0"}\n'
+
+
+# ---------------------------------------------------------------------------------- the lock
+def test_a_second_writer_is_refused_naming_the_first(tmp_path):
+    path = tmp_path / "log.jsonl"
+    code = ("import sys, time; from firmopt.runs import RunLog; log = RunLog(sys.argv[1], key=id).open(); "
+            "print('locked', flush=True); time.sleep(60)")
+    holder = subprocess.Popen([sys.executable, "-c", code, str(path)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(RunLocked, match=rf"being written by another run \(pid {holder.pid} on .*: .*-c"):
+            _log(path).open()
+        assert lock_path(path).exists() and not path.exists()  # nothing was written by the refused run
+    finally:
+        holder.kill()
+        holder.wait()
+    _log(path).open().close()  # the kernel released the dead holder's lock: no stale lock
+    with _log(path):
+        with pytest.raises(RunLocked):
+            _log(path).open()  # one writer per file, in one process too
 
 
 # ---------------------------------------------------------------------------------- executors
@@ -150,13 +245,55 @@ def _unit_records(x):
 
 def test_execute_appends_every_result_and_a_rerun_does_nothing_new(tmp_path):
     path = tmp_path / "log.jsonl"
-    log = _log(path).open()
-    execute(_unit_records, range(5), log, executor=LocalExecutor(2),
-            progress=Progress(desc="t", unit="rec", total=10, enabled=False))
+    with _log(path) as log:
+        execute(_unit_records, range(5), log, executor=LocalExecutor(2),
+                progress=Progress(desc="t", unit="rec", total=10, enabled=False))
     lines = path.read_text().splitlines()
     assert len(lines) == 10 and len({json.loads(x)["id"] for x in lines}) == 10
-    again = _log(path).open()
-    todo = [x for x in range(7) if f"{x}-a" not in again]
-    assert todo == [5, 6]
-    execute(_unit_records, todo, again, ordered=True)
+    with _log(path) as again:
+        todo = [x for x in range(7) if f"{x}-a" not in again]
+        assert todo == [5, 6]
+        execute(_unit_records, todo, again, ordered=True)
     assert [json.loads(x)["id"] for x in path.read_text().splitlines()[10:]] == ["5-a", "5-b", "6-a", "6-b"]
+
+
+# ---------------------------------------------------------------------------------- orphans
+def _alive(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().split(")")[-1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc to find the workers")
+def test_workers_exit_when_the_parent_is_killed(tmp_path):
+    """SIGKILL of a run (no cleanup code runs in it) leaves no worker process behind."""
+    import signal
+    import time
+
+    code = ("import os, time\n"
+            "from firmopt.runs import LocalExecutor\n"
+            "def nap(x):\n"
+            "    print(os.getpid(), flush=True); time.sleep(120)\n"
+            "if __name__ == '__main__':\n"
+            "    list(LocalExecutor(2).map_unordered(nap, range(4)))\n")
+    script = tmp_path / "nap.py"
+    script.write_text(code)
+    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True, cwd=tmp_path)
+    workers = []
+    try:
+        workers = [int(parent.stdout.readline()) for _ in range(2)]
+        assert all(_alive(w) for w in workers) and parent.pid not in workers
+        parent.send_signal(signal.SIGKILL)
+        parent.wait()
+        deadline = time.monotonic() + 10
+        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        left = [w for w in workers if _alive(w)]
+        assert not left, f"workers {left} outlived their parent {parent.pid}"
+    finally:
+        parent.kill()
+        for w in workers:  # never leave a process of the test behind, even when it fails
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)

@@ -8,6 +8,10 @@ chunk of units to the cluster at ``address`` (default ``$RAY_ADDRESS``, else a l
 instance), or to the instance the caller already started with ``ray.init``. Ray is an optional
 extra: ``pip install 'firmopt[ray]'``.
 
+Worker processes die with the run that started them: a killed ``firmopt synthesize`` leaves no
+worker behind to finish its seeds unseen (on Linux the kernel kills them, ``PR_SET_PDEATHSIG``; a
+watchdog thread on the parent's pid covers the other systems and start methods).
+
 Work that needs an expensive per-process context (a compiled synthesis problem, the meshes of a
 sweep) passes a :class:`WorkerSetup`: each worker process builds the context once and the
 function is called as ``fn(context, unit)``.
@@ -15,15 +19,22 @@ function is called as ``fn(context, unit)``.
 
 from __future__ import annotations
 
+import ctypes
 import os
+import signal
+import sys
+import threading
+import time
 import uuid
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Iterator, Sequence
 
 from ..validation import check_choice, check_int
+from .lock import release_inherited
 
-__all__ = ["EXECUTORS", "Executor", "LocalExecutor", "RayExecutor", "WorkerSetup", "make_executor", "import_ray"]
+__all__ = ["EXECUTORS", "Executor", "LocalExecutor", "RayExecutor", "WorkerSetup", "make_executor", "import_ray",
+           "die_with_parent"]
 
 EXECUTORS = ("local", "ray")
 
@@ -62,7 +73,39 @@ def _context(setup: WorkerSetup | None) -> Any:
     return _CONTEXT["value"]
 
 
-def _init_worker(setup: WorkerSetup | None) -> None:
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+#: Seconds between two looks of the watchdog at the parent process.
+WATCHDOG_PERIOD = 0.5
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # pragma: no cover - exists, owned by someone else
+        return True
+    return True
+
+
+def _watch(parent: int) -> None:
+    while _alive(parent):
+        time.sleep(WATCHDOG_PERIOD)
+    os._exit(1)
+
+
+def die_with_parent(parent: int) -> None:
+    """Make this (worker) process exit when process ``parent`` dies, however it dies."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    threading.Thread(target=_watch, args=(parent,), name="firmopt-parent-watchdog", daemon=True).start()
+    if not _alive(parent):
+        os._exit(1)  # the parent died before the kernel was told
+
+
+def _init_worker(setup: WorkerSetup | None, parent: int) -> None:
+    release_inherited()
+    die_with_parent(parent)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     _context(setup)
 
@@ -126,7 +169,7 @@ class LocalExecutor(Executor):
             for k, u in enumerate(units):
                 yield k, (fn(u) if setup is None else fn(ctx, u))
             return
-        pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_init_worker, initargs=(setup,))
+        pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_init_worker, initargs=(setup, os.getpid()))
         pending = {pool.submit(_call, fn, setup, chunk): start for start, chunk in _chunks(units, size)}
         try:
             while pending:

@@ -1,31 +1,41 @@
-"""The record file of a resumable run: append-only JSONL, keyed, stamped with a settings fingerprint.
+"""The record file of a resumable run: append-only JSONL, keyed, stamped, locked, and its derived view.
 
 A :class:`RunLog` holds the finished work of a run: one JSON record per line, appended (and
 flushed to disk) as each unit of work finishes, so a killed run loses at most the unit in flight.
-Opening it repairs a torn last line (:func:`firmopt.records.repair_torn_tail`), reads the
-records, and
+A unit's record is written in one append: it is either in the file, whole and ended by its
+newline, or not at all. Opening the log
 
+- **locks it** (:mod:`firmopt.runs.lock`): a second writer of the same file is refused, naming
+  the first, until :meth:`RunLog.close`;
+- **repairs a torn tail**: a last line without its newline was cut by a kill and is dropped, even
+  when it parses (:func:`firmopt.records.repair_torn_tail`), so its unit is run again;
 - **refuses a mismatch**: a record stamped with other settings than this run's (or with a
-  fingerprint of an older scheme, :mod:`firmopt.runs.fingerprint`) raises :class:`RunMismatch`
-  naming the file, instead of mixing two runs in one file;
+  fingerprint of an older scheme, :mod:`firmopt.runs.fingerprint`, or another record schema)
+  raises :class:`RunMismatch` naming the file, instead of mixing two runs in one file;
 - **skips what is finished**: ``key in log`` tells whether a unit's record is there (a later line
-  supersedes an earlier one with the same key), so a rerun computes only the rest.
+  supersedes an earlier one with the same key), so a rerun computes only the rest;
+- **reconciles its view**: a :class:`LogView` is a second file listing one part of every finished
+  record (a pool file: the grasps of the seeds' run records). It is written after the log and
+  rebuilt from the log on open, so a kill between the two writes can neither lose nor duplicate
+  a line of it.
 
 Logs that several settings share (``settings=None``; e.g. the certificates of several priors in
 one ``--records`` file) put the fingerprint into each record's key instead, and still refuse an
-older scheme. Without a path the log keeps its records in memory only.
+older scheme. Without a path the log keeps its records in memory only (no file, no lock).
 """
 
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Hashable, Iterable, Iterator, Mapping
 
-from ..records import append_jsonl, read_jsonl, repair_torn_tail, to_jsonable
+from ..records import append_jsonl, atomic_write_text, jsonl_line, read_jsonl, repair_torn_tail, to_jsonable
 from .fingerprint import FINGERPRINT_SCHEME, is_current_fingerprint
+from .lock import acquire, release
 
-__all__ = ["RunLog", "RunMismatch", "stored_fingerprint"]
+__all__ = ["RunLog", "RunMismatch", "LogView", "stored_fingerprint"]
 
 
 class RunMismatch(ValueError):
@@ -37,8 +47,21 @@ def stored_fingerprint(record: Mapping) -> Any:
     return record.get("settings")
 
 
+@dataclass(frozen=True)
+class LogView:
+    """A file derived from a log: ``line(record)`` of every finished record (``None``: no line), in log order.
+
+    It is appended after each log append and rebuilt from the log when the log is opened (a kill
+    can only leave it lagging the log, or torn). A view file without its log (another program's
+    file, or a deleted log) is refused, not overwritten.
+    """
+
+    path: Path
+    line: Callable[[Mapping], Mapping | None]
+
+
 class RunLog:
-    """The records of one resumable run (see the module docstring).
+    """The records of one resumable run (see the module docstring); use it as a context manager.
 
     Parameters
     ----------
@@ -55,6 +78,10 @@ class RunLog:
     finished : callable, optional
         ``finished(record)``: whether a record counts as done (default: every record); the units
         of the others are run again and their new records supersede them.
+    schema : str, optional
+        The ``"schema"`` field every record must carry (another one is refused).
+    view : LogView, optional
+        A file kept equal to the finished records' lines (see :class:`LogView`).
     mismatch : str
         What a refused file holds, for the error (e.g. ``"runs made with other settings"``).
     """
@@ -63,30 +90,58 @@ class RunLog:
                  settings: str | Callable[[Mapping], str] | None = None,
                  stamp: Callable[[Mapping], Any] = stored_fingerprint,
                  finished: Callable[[Mapping], bool] | None = None,
+                 schema: str | None = None,
+                 view: LogView | None = None,
                  mismatch: str = "records made with other settings"):
         self.path = None if path is None else Path(path)
+        self.view = view
         self._key = key
         self._settings = settings
         self._stamp = stamp
         self._finished = finished or (lambda record: True)
+        self._schema = schema
         self._mismatch = mismatch
         self._done: dict[Hashable, dict] = {}
-        self._read = False
+        self._lock: int | None = None
+        self._open = False
 
-    # ------------------------------------------------------------------ reading
+    # ------------------------------------------------------------------ opening and closing
     def open(self) -> "RunLog":
-        """Repair the file's torn tail, read its records and check their fingerprints."""
+        """Lock the file, repair its torn tail, read and check its records, reconcile the view."""
         self._done = {}
-        if self.path is not None and self.path.exists():
-            repair_torn_tail(self.path)
-            for line, record in enumerate(read_jsonl(self.path), start=1):
-                self._check(record, line)
-                if self._finished(record):
-                    self._done[self._key(record)] = record
-        self._read = True
+        if self.path is not None:
+            self._lock = acquire(self.path)
+        try:
+            if self.path is not None and self.path.exists():
+                repair_torn_tail(self.path)
+                for line, record in enumerate(read_jsonl(self.path, committed_only=True), start=1):
+                    self._check(record, line)
+                    self._keep(record)
+            if self.view is not None and self.path is not None:
+                self._reconcile()
+        except BaseException:
+            self.close()
+            raise
+        self._open = True
         return self
 
+    def close(self) -> None:
+        """Release the lock (appending needs :meth:`open` again)."""
+        release(self._lock)
+        self._lock = None
+        self._open = False
+
+    def __enter__(self) -> "RunLog":
+        return self.open()
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
     def _check(self, record: Mapping, line: int) -> None:
+        if self._schema is not None and record.get("schema") != self._schema:
+            raise RunMismatch(f"{self.path}: line {line} is a record of schema {record.get('schema')!r}, not "
+                              f"{self._schema!r} (written by an earlier firmopt); resume it with that version, or start "
+                              "a new file")
         stamp = self._stamp(record)
         if not is_current_fingerprint(stamp):
             raise RunMismatch(
@@ -97,6 +152,23 @@ class RunLog:
         if expected is not None and stamp != expected:
             raise RunMismatch(f"{self.path} holds {self._mismatch} (line {line}): resuming would mix two runs in one "
                               f"file; resume it with the same settings, or choose another file")
+
+    def _keep(self, record: dict) -> None:
+        if self._finished(record):
+            key = self._key(record)
+            self._done.pop(key, None)  # a superseding record moves to its own line's place
+            self._done[key] = record
+
+    def _reconcile(self) -> None:
+        path = self.view.path
+        want = "".join(jsonl_line(v) for v in map(self.view.line, self._done.values()) if v is not None)
+        have = path.read_text(encoding="utf-8") if path.exists() else ""
+        if have == want:
+            return
+        if have.strip() and not self.path.exists():
+            raise RunMismatch(f"{path} exists without its run log {self.path} (another program's file, or its log was "
+                              "deleted); choose another output, or move the file away")
+        atomic_write_text(path, want)  # the lines a kill kept the view from writing (or a torn one)
 
     # ------------------------------------------------------------------ queries
     def __contains__(self, key: Hashable) -> bool:
@@ -110,21 +182,24 @@ class RunLog:
         return self._done.get(key, default)
 
     def records(self) -> Iterator[dict]:
-        """The finished records, one per key."""
+        """The finished records, one per key, in the order of their lines."""
         return iter(self._done.values())
 
     # ------------------------------------------------------------------ writing
     def append(self, records: Mapping | Iterable[Mapping]) -> list[dict]:
-        """Write finished records (one, or several as one append) and count them as done.
+        """Write finished records (one, or several as one append), then their view lines; count them as done.
 
         Returns them as plain JSON data (numpy values converted), as a resumed run reads them.
         """
-        if not self._read:
+        if not self._open:
             raise RuntimeError("open() the run log before appending to it")
         rows = [to_jsonable(dict(r)) for r in ([records] if isinstance(records, Mapping) else records)]
         if self.path is not None and rows:
             append_jsonl(self.path, rows)
+            if self.view is not None:
+                lines = [v for v in (self.view.line(r) for r in rows if self._finished(r)) if v is not None]
+                if lines:
+                    append_jsonl(self.view.path, lines)
         for r in rows:
-            if self._finished(r):
-                self._done[self._key(r)] = r
+            self._keep(r)
         return rows
