@@ -132,11 +132,11 @@ def run(args: argparse.Namespace) -> int:
 
     settings = {pname: _settings_key(prior.to_dict(), kw) for pname, prior in zip(prior_names, priors)}
     # one file may hold the certificates of several settings: the fingerprint is part of the key
-    log = RunLog(args.records, key=_record_key).open()
-    jobs = [(g.to_dict(), prior.to_dict(), kw, pname, settings[pname]) for g in grasps
-            for pname, prior in zip(prior_names, priors) if (g.id, pname, settings[pname]) not in log]
-    execute(_certify_one, jobs, log, executor=executor, chunksize=8, ordered=True,
-            progress=Progress(desc="certify", unit="cert", total=len(jobs), enabled=len(jobs) >= 20))
+    with RunLog(args.records, key=_record_key) as log:
+        jobs = [(g.to_dict(), prior.to_dict(), kw, pname, settings[pname]) for g in grasps
+                for pname, prior in zip(prior_names, priors) if (g.id, pname, settings[pname]) not in log]
+        execute(_certify_one, jobs, log, executor=executor, chunksize=8, ordered=True,
+                progress=Progress(desc="certify", unit="cert", total=len(jobs), enabled=len(jobs) >= 20))
     certs = [Certificate.from_dict(log.get((g.id, p, settings[p]))) for g in grasps for p in prior_names]
     rows = certificate_rows(grasps, certs, prior_names)
     if args.out is not None:

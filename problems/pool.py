@@ -2,12 +2,15 @@
 
 :func:`synthesize_pool` solves seeds ``0..n-1`` (or the seeds given) of a :class:`GraspSynthesis`
 in worker processes (each builds the problem once), shows a progress bar and appends every
-result as it arrives: accepted grasps to ``out`` (a JSONL pool of :class:`~firmopt.grasp.Grasp`
-records, certificate and synthesis statistics in ``meta``) and one line per seed to
-``<out>.runs.jsonl`` (status, attempts, iterations, wall time). An interrupted run resumes where
-it stopped: seeds already in the runs file are not solved again (seeds that ended in ``error``
-are). Every run records a fingerprint of the problem and budget settings; resuming a file written
-with other settings is refused rather than mixing two pools in one file.
+result as it arrives, in one write per seed: a line of ``<out>.runs.jsonl`` (status, attempts,
+iterations, wall time, and the accepted grasp). The pool file ``out`` (a JSONL pool of
+:class:`~firmopt.grasp.Grasp` records, certificate and synthesis statistics in ``meta``) is that
+log's view (:class:`firmopt.runs.LogView`): appended after each run line and rebuilt from the log
+when a run starts, so a kill at any point neither loses nor duplicates a grasp. An interrupted run
+resumes where it stopped: seeds already in the runs file are not solved again (seeds that ended
+in ``error`` are). Every run records a fingerprint of the problem and budget settings; resuming a
+file written with other settings is refused rather than mixing two pools in one file, and a
+second run on the same file while the first is writing is refused (:class:`firmopt.runs.RunLocked`).
 """
 
 from __future__ import annotations
@@ -18,12 +21,12 @@ from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 from firmopt.grasp import Grasp
-from firmopt.records import append_jsonl, read_jsonl, repair_torn_tail
-from firmopt.runs import Executor, Progress, RunLog, WorkerSetup, execute, fingerprint, make_executor
+from firmopt.records import read_jsonl
+from firmopt.runs import Executor, LogView, Progress, RunLog, WorkerSetup, execute, fingerprint, make_executor
 
 __all__ = ["synthesize_pool", "PoolResult", "runs_path", "read_runs"]
 
-RUNS_SCHEMA = "firmopt.synthesis-run/1"
+RUNS_SCHEMA = "firmopt.synthesis-run/2"  # /2: the line carries the grasp (the pool file is its view)
 
 
 def runs_path(out: str | os.PathLike) -> Path:
@@ -33,9 +36,9 @@ def runs_path(out: str | os.PathLike) -> Path:
 
 
 def read_runs(out: str | os.PathLike) -> list[dict]:
-    """The per-seed records of a pool (empty if none yet)."""
+    """The per-seed records of a pool, as committed (empty if none yet; a line a kill cut is not one)."""
     path = runs_path(out)
-    return list(read_jsonl(path)) if path.exists() else []
+    return list(read_jsonl(path, committed_only=True)) if path.exists() else []
 
 
 @dataclass(frozen=True)
@@ -108,11 +111,13 @@ def _record(problem, seed: int, solve_kw: dict) -> dict:
 
 
 def _run_log(out: Path | None, key: str) -> RunLog:
-    """The per-seed log of a pool (seeds that ended in ``error`` are solved again)."""
-    remedy = "" if out is None else f"; or delete {out} and {runs_path(out)}"
-    return RunLog(None if out is None else runs_path(out), key=lambda r: r["seed"], settings=key,
-                  finished=lambda r: r["status"] != "error",
-                  mismatch="runs made with other settings (hand, object, prior, objective, options or budget)" + remedy)
+    """The per-seed log of a pool, ``out`` its view (seeds that ended in ``error`` are solved again)."""
+    if out is None:
+        return RunLog(None, key=lambda r: r["seed"], finished=lambda r: r["status"] != "error")
+    return RunLog(runs_path(out), key=lambda r: r["seed"], settings=key, finished=lambda r: r["status"] != "error",
+                  schema=RUNS_SCHEMA, view=LogView(out, lambda r: r.get("grasp")),
+                  mismatch=f"runs made with other settings (hand, object, prior, objective, options or budget); or "
+                           f"delete {out} and {runs_path(out)}")
 
 
 def synthesize_pool(
@@ -164,32 +169,18 @@ def synthesize_pool(
     solve_kw = {"max_attempts": max_attempts, "time_limit": time_limit}
     key = settings_key(spec, solve_kw)
     out_path = None if out is None else Path(out)
-    if out_path is not None:
-        repair_torn_tail(out_path)  # a grasp line cut by a kill (its seed has no run line: it is solved again)
-    log = _run_log(out_path, key).open()
-    todo = [s for s in seed_list if s not in log]
-    fresh: list[Grasp] = []
+    with _run_log(out_path, key) as log:
+        todo = [s for s in seed_list if s not in log]
 
-    def record(run: dict) -> dict:
-        run["settings"] = key
-        if "grasp" in run:
-            fresh.append(Grasp.from_dict(run["grasp"]))
-            if out_path is not None:
-                append_jsonl(out_path, run["grasp"])
-        return {k: v for k, v in run.items() if k != "grasp"} | {"has_grasp": "grasp" in run}
+        def record(run: dict) -> dict:
+            return dict(run, settings=key, has_grasp="grasp" in run)
 
-    bar = Progress(desc=f"{problem.hand.name}/{problem.obj.id}", unit="seed", total=len(seed_list),
-                   initial=len(seed_list) - len(todo), enabled=progress,
-                   postfix=lambda log: {"accepted": sum(r["status"] == "converged" for r in log.records())})
-    execute(_solve_seed, [(s, solve_kw) for s in todo], log, executor=runner, record=record,
-            setup=WorkerSetup(_build, (spec,)), local=problem, progress=bar)
+        bar = Progress(desc=f"{problem.hand.name}/{problem.obj.id}", unit="seed", total=len(seed_list),
+                       initial=len(seed_list) - len(todo), enabled=progress,
+                       postfix=lambda log: {"accepted": sum(r["status"] == "converged" for r in log.records())})
+        execute(_solve_seed, [(s, solve_kw) for s in todo], log, executor=runner, record=record,
+                setup=WorkerSetup(_build, (spec,)), local=problem, progress=bar)
+    wanted = set(seed_list)
     runs = [log.get(s) for s in seed_list if s in log]
-    if out_path is not None and out_path.exists():
-        from firmopt.grasp import load_grasps
-
-        wanted = {problem.grasp_id(s) for s in seed_list}
-        # a seed interrupted between its grasp and its run line is solved again: keep one copy
-        grasps = list({g.id: g for g in load_grasps(out_path) if g.id in wanted}.values())
-    else:
-        grasps = fresh
+    grasps = [Grasp.from_dict(r["grasp"]) for r in log.records() if "grasp" in r and r["seed"] in wanted]
     return PoolResult(grasps, runs, out_path)

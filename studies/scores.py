@@ -101,8 +101,14 @@ def score(cfg: StudyConfig, requests: Iterable[tuple[str, Grasp, ScoreRequest]],
     settings = cfg.score_settings()
     skey = fingerprint(settings)
     # records of several conventions share the file: the fingerprint is part of every key
-    log = RunLog(cfg.records_dir / "scores.jsonl", key=lambda d: d["key"],
-                 finished=lambda d: d.get("schema") == SCORE_SCHEMA).open()
+    log = RunLog(cfg.records_dir / "scores.jsonl", key=lambda d: d["key"], schema=SCORE_SCHEMA)
+    with log:
+        _run(cfg, log, requests, skey, settings, executor)
+    return Scores({d["key"]: d for d in log.records()}, skey)
+
+
+def _run(cfg: StudyConfig, log: RunLog, requests, skey: str, settings: dict, executor: Executor | None) -> None:
+    """The missing scores of ``requests``, appended to ``log`` grasp by grasp."""
     units = []
     wanted = set()
     for pool, g, req in requests:
@@ -125,4 +131,3 @@ def score(cfg: StudyConfig, requests: Iterable[tuple[str, Grasp, ScoreRequest]],
     total = sum(len(u["jobs"]) for u in units)
     execute(score_unit, units, log, executor=executor or cfg.executor_(),
             progress=Progress(desc="scores", unit="score", total=total, enabled=cfg.progress and total > 0))
-    return Scores({d["key"]: d for d in log.records()}, skey)

@@ -272,9 +272,9 @@ def score_pool(
     dup = [i for i, c in counts.items() if c > 1]
     if dup:
         raise ValueError(f"grasp ids must be unique to score a pool; {dup[0]!r} occurs {counts[dup[0]]} times")
-    log = RunLog(out, key=lambda d: d["id"], settings=settings.key(), mismatch="records scored with other settings").open()
-    todo = [g for g in grasps if g.id not in log]
-    execute(_score_unit, todo, log, executor=runner, setup=WorkerSetup(_same, ((parsed, settings),)),
-            local=(parsed, settings), chunksize=8, progress=Progress(desc="scoring", unit="grasp", total=len(todo),
-                                                                     enabled=progress))
+    with RunLog(out, key=lambda d: d["id"], settings=settings.key(), mismatch="records scored with other settings") as log:
+        todo = [g for g in grasps if g.id not in log]
+        execute(_score_unit, todo, log, executor=runner, setup=WorkerSetup(_same, ((parsed, settings),)),
+                local=(parsed, settings), chunksize=8,
+                progress=Progress(desc="scoring", unit="grasp", total=len(todo), enabled=progress))
     return PoolScore(records=tuple(GraspScore.from_dict(log.get(g.id)) for g in grasps), settings=settings)

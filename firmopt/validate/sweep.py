@@ -198,17 +198,18 @@ def sweep(
     log = RunLog(out, key=lambda d: (d["grasp_id"], d["protocol"], round(float(d["mu"]), 12)),
                  settings=lambda d: expected[d["protocol"]], stamp=lambda d: _stamp(d["settings"]),
                  finished=lambda d: infer_lower or not d["inferred"],  # a later line supersedes (an inferred trial re-run)
-                 mismatch="trials run with other protocol or physics settings").open()
-    drops: dict[str, list[dict]] = {}
-    for r in map(TrialRecord.from_dict, log.records()):
-        if r.outcome == "dropped" and not r.inferred and r.protocol in INFERABLE:
-            drops.setdefault(r.grasp_id, []).append(r.to_dict())
-    plan = []
-    for g in grasps:
-        todo = [(p, m) for p in protocols for m in mus if (g.id, p, round(m, 12)) not in log]
-        if todo:
-            plan.append((g.to_dict(), todo, drops.get(g.id, [])))
-    total = sum(len(t) for _, t, _ in plan)
-    execute(_run_grasp, plan, log, executor=runner, setup=WorkerSetup(_context, (objs, *settings, infer_lower)),
-            progress=Progress(desc="validate", unit="trial", total=total, enabled=progress and total > 0))
+                 mismatch="trials run with other protocol or physics settings")
+    with log:
+        drops: dict[str, list[dict]] = {}
+        for r in map(TrialRecord.from_dict, log.records()):
+            if r.outcome == "dropped" and not r.inferred and r.protocol in INFERABLE:
+                drops.setdefault(r.grasp_id, []).append(r.to_dict())
+        plan = []
+        for g in grasps:
+            todo = [(p, m) for p in protocols for m in mus if (g.id, p, round(m, 12)) not in log]
+            if todo:
+                plan.append((g.to_dict(), todo, drops.get(g.id, [])))
+        total = sum(len(t) for _, t, _ in plan)
+        execute(_run_grasp, plan, log, executor=runner, setup=WorkerSetup(_context, (objs, *settings, infer_lower)),
+                progress=Progress(desc="validate", unit="trial", total=total, enabled=progress and total > 0))
     return [TrialRecord.from_dict(log.get((g.id, p, round(m, 12)))) for g in grasps for p in protocols for m in mus]
