@@ -103,6 +103,22 @@ def test_cli_writes_records_and_tables(tmp_path, capsys):
     assert len(list(csv.DictReader((out / "trials.csv").open()))) == 4
 
 
+def test_cli_restart_and_a_second_writer_wait_for_the_run_writing_the_file(tmp_path, capsys):
+    from firmopt.runs.lock import holding
+
+    pool_file = save_grasps(tmp_path / "pool.jsonl", pool()[:1])
+    out = tmp_path / "res"
+    argv = [str(pool_file), "--mus", "0.7", "--protocol", "lift", "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    before = (out / "trials.jsonl").read_text()
+    with holding(out / "trials.jsonl"):  # another run is writing the file
+        for extra in ([], ["--restart"]):
+            assert main(argv + extra) == 1
+            assert "is being written by another run" in capsys.readouterr().err
+    assert (out / "trials.jsonl").read_text() == before  # --restart did not delete it under the other run
+    assert main(argv + ["--restart"]) == 0 and (out / "trials.jsonl").read_text().count("\n") == 1
+
+
 @pytest.mark.parametrize(
     "argv, message",
     [

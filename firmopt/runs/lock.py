@@ -14,14 +14,16 @@ import os
 import socket
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 try:
     import fcntl
 except ImportError:  # pragma: no cover - not POSIX
     fcntl = None
 
-__all__ = ["RunLocked", "lock_path", "acquire", "release", "release_inherited"]
+__all__ = ["RunLocked", "lock_path", "acquire", "release", "holding", "release_inherited"]
 
 # lock file descriptors this process holds; a forked worker closes its copies (release_inherited)
 _held: dict[int, Path] = {}
@@ -80,6 +82,16 @@ def release(fd: int | None) -> None:
     del _held[fd]
     fcntl.flock(fd, fcntl.LOCK_UN)
     os.close(fd)
+
+
+@contextmanager
+def holding(path: str | os.PathLike) -> Iterator[None]:
+    """Hold the lock of record file ``path`` for a ``with`` block (e.g. to delete the file for a restart)."""
+    fd = acquire(path)
+    try:
+        yield
+    finally:
+        release(fd)
 
 
 def release_inherited() -> None:

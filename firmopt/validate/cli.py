@@ -9,6 +9,7 @@ from pathlib import Path
 from ..grasp import GraspFormatError, load_grasps
 from ..records import write_table
 from ..runs.cli import add_executor_arguments, executor_from_args
+from ..runs.lock import holding
 from .protocol import LiftProtocol, ShakeProtocol
 from .records import TrialRecord
 from .sweep import DEFAULT_MUS, DEFAULT_PROTOCOLS, PROTOCOLS, resolve_objects, sweep
@@ -123,8 +124,9 @@ def run(args: argparse.Namespace) -> int:
         grip = LiftProtocol.grip if args.grip is None else args.grip  # the protocols' default
         out = args.out if args.out is not None else args.records.with_name(args.records.name.split(".")[0] + "_validate")
         trials_path = out / "trials.jsonl"
-        if args.restart and trials_path.exists():
-            trials_path.unlink()
+        if args.restart:
+            with holding(trials_path):  # never under a run that is writing it
+                trials_path.unlink(missing_ok=True)
         records = sweep(grasps, objects, mus=args.mus, protocols=args.protocol, out=trials_path, resume=True,
                         executor=executor_from_args(args), lift_protocol=LiftProtocol(grip=grip),
                         shake_protocol=ShakeProtocol(grip=grip), infer_lower=args.infer, progress=not args.quiet)

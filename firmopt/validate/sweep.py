@@ -2,8 +2,9 @@
 
 Each grasp is one unit of work (its grip forces are solved once and reused for every trial);
 records are appended to a JSONL file as each grasp finishes, so an interrupted sweep restarts where
-it stopped (``resume=True`` skips every ``(grasp_id, protocol, mu)`` already in the file). Each trial
-stops as soon as its outcome is known (the object left the tolerance).
+it stopped (``resume=True`` skips every ``(grasp_id, protocol, mu)`` already in the file; one sweep
+writes a file at a time, :class:`firmopt.runs.RunLog`). Each trial stops as soon as its outcome is
+known (the object left the tolerance).
 
 Early exit across frictions (``infer_lower=True``): a grasp's frictions run from the highest down,
 and once a pad protocol (``lift``, ``shake``) drops the object at some mu, every lower mu of that
