@@ -24,3 +24,12 @@ def shared_assets() -> Path:
     if not SHARED_ASSETS.is_dir():
         pytest.fail(f"reference assets not found at {SHARED_ASSETS} (set FIRMOPT_SHARED_ASSETS)")
     return SHARED_ASSETS
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    """A local Ray instance for one test module (skipped, saying why, without the ``[ray]`` extra)."""
+    ray = pytest.importorskip("ray", reason="the Ray executor needs the optional extra: pip install 'firmopt[ray]'")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()

@@ -30,14 +30,6 @@ def test_ray_missing_is_a_clear_error_on_every_command(monkeypatch, tmp_path, ca
     assert "--workers must be >= 1 for the local executor" in capsys.readouterr().err
 
 
-@pytest.fixture(scope="module")
-def local_ray():
-    ray = pytest.importorskip("ray")
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    yield ray
-    ray.shutdown()
-
-
 def _lines(path):
     return [json.loads(x) for x in path.read_text().splitlines()]
 

@@ -28,14 +28,6 @@ def test_ray_missing_is_a_clear_error(monkeypatch, tmp_path):
             pools=((None, save_grasps(tmp_path / "p.jsonl", example_grasps())),), progress=False)
 
 
-@pytest.fixture(scope="module")
-def local_ray():
-    ray = pytest.importorskip("ray")
-    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
-    yield ray
-    ray.shutdown()
-
-
 def _lines(path):
     return [json.loads(x) for x in path.read_text().splitlines()]
 

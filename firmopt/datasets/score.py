@@ -215,8 +215,9 @@ def _score_unit(context: tuple[Mapping[str, Prior], ScoreSettings], grasp: Grasp
     return dict(score_grasp(grasp, priors, settings).to_dict(), settings=settings.key())
 
 
-def _same(value):
-    return value
+def _context(priors: Mapping[str, Prior], settings: ScoreSettings) -> tuple[Mapping[str, Prior], ScoreSettings]:
+    """A worker's context: the parsed priors and the settings, as sent (once per process)."""
+    return priors, settings
 
 
 def score_pool(
@@ -274,7 +275,7 @@ def score_pool(
         raise ValueError(f"grasp ids must be unique to score a pool; {dup[0]!r} occurs {counts[dup[0]]} times")
     with RunLog(out, key=lambda d: d["id"], settings=settings.key(), mismatch="records scored with other settings") as log:
         todo = [g for g in grasps if g.id not in log]
-        execute(_score_unit, todo, log, executor=runner, setup=WorkerSetup(_same, ((parsed, settings),)),
+        execute(_score_unit, todo, log, executor=runner, setup=WorkerSetup(_context, (parsed, settings)),
                 local=(parsed, settings), chunksize=8,
                 progress=Progress(desc="scoring", unit="grasp", total=len(todo), enabled=progress))
     return PoolScore(records=tuple(GraspScore.from_dict(log.get(g.id)) for g in grasps), settings=settings)
