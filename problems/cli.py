@@ -63,8 +63,8 @@ def run(args: argparse.Namespace) -> int:
     label = re.sub(r"[^A-Za-z0-9.,-]+", "_", f"{args.prior}_beta{args.beta:g}")  # one default file per setting
     out = args.out or Path("firmopt_out") / f"{args.hand}_{obj.name}_{args.objective}_{label}.jsonl"
     seeds = range(args.seed, args.seed + args.n)
-    result = synthesize_pool(args.hand, obj, prior=prior, objective=args.objective, executor=executor_from_args(args), out=out,
-                             seeds=seeds, max_attempts=args.max_attempts, time_limit=args.time_limit,
+    result = synthesize_pool(args.hand, obj, prior=prior, objective=args.objective, executor=executor_from_args(args),
+                             out=out, seeds=seeds, max_attempts=args.max_attempts, time_limit=args.time_limit,
                              progress=not args.quiet, beta=args.beta)
     for run_ in result.runs:
         print(f"seed {run_['seed']}: {run_['status']} after {run_['attempts']} attempt(s), "

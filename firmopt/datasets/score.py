@@ -273,7 +273,8 @@ def score_pool(
     dup = [i for i, c in counts.items() if c > 1]
     if dup:
         raise ValueError(f"grasp ids must be unique to score a pool; {dup[0]!r} occurs {counts[dup[0]]} times")
-    with RunLog(out, key=lambda d: d["id"], settings=settings.key(), mismatch="records scored with other settings") as log:
+    log = RunLog(out, key=lambda d: d["id"], settings=settings.key(), mismatch="records scored with other settings")
+    with log:
         todo = [g for g in grasps if g.id not in log]
         execute(_score_unit, todo, log, executor=runner, setup=WorkerSetup(_context, (parsed, settings)),
                 local=(parsed, settings), chunksize=8,

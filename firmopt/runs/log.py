@@ -140,8 +140,8 @@ class RunLog:
     def _check(self, record: Mapping, line: int) -> None:
         if self._schema is not None and record.get("schema") != self._schema:
             raise RunMismatch(f"{self.path}: line {line} is a record of schema {record.get('schema')!r}, not "
-                              f"{self._schema!r} (written by an earlier firmopt); resume it with that version, or start "
-                              "a new file")
+                              f"{self._schema!r} (written by an earlier firmopt); resume it with that version, or "
+                              "start a new file")
         stamp = self._stamp(record)
         if not is_current_fingerprint(stamp):
             raise RunMismatch(

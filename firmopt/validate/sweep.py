@@ -198,7 +198,8 @@ def sweep(
                 for name, p in (("lift", lift_now), ("hand_lift", lift_now), ("shake", shake_now))}
     log = RunLog(out, key=lambda d: (d["grasp_id"], d["protocol"], round(float(d["mu"]), 12)),
                  settings=lambda d: expected[d["protocol"]], stamp=lambda d: _stamp(d["settings"]),
-                 finished=lambda d: infer_lower or not d["inferred"],  # a later line supersedes (an inferred trial re-run)
+                 # with infer_lower=False an inferred trial is run again; its new line supersedes
+                 finished=lambda d: infer_lower or not d["inferred"],
                  mismatch="trials run with other protocol or physics settings")
     with log:
         drops: dict[str, list[dict]] = {}
