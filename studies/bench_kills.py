@@ -7,7 +7,7 @@ it leaves are then compared with those of one uninterrupted run. Per kill it als
 worker processes alive just before the kill and whether any outlived the parent by more than
 :data:`ORPHAN_GRACE` seconds, and whether the restart was refused (a lock left behind).
 
-Counts per workload: kills, trials, records lost (a key of the reference missing), records
+Counts per workload: kills (and how many of them left worker processes to reap), trials, records lost (a key of the reference missing), records
 duplicated (a key written twice), records that differ from the reference (beyond timings and
 round-off), orphan workers, refused restarts.
 
@@ -71,6 +71,7 @@ class KillReport:
 
     workload: str
     kills: int = 0
+    with_workers: int = 0
     trials: int = 0
     lost: int = 0
     duplicated: int = 0
@@ -164,6 +165,7 @@ def _kill_and_watch(proc: subprocess.Popen, report: KillReport) -> None:
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     report.kills += 1
+    report.with_workers += bool(workers)
     deadline = time.monotonic() + ORPHAN_GRACE
     while any(alive(w) for w in workers) and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -235,13 +237,14 @@ def main(argv: list[str] | None = None) -> int:
         share = args.kills // len(works) + (k < args.kills % len(works))
         reports.append(kill_trials(work, ref, duration, share, args.out, rng))
         r = reports[-1]
-        print(f"{r.workload}: reference {duration:.1f} s; {r.kills} kills over {r.trials} trials: {r.lost} lost, "
+        print(f"{r.workload}: reference {duration:.1f} s; {r.kills} kills ({r.with_workers} with live workers) over "
+              f"{r.trials} trials: {r.lost} lost, "
               f"{r.duplicated} duplicated, {r.differing} differing records, {r.orphans} orphan workers, "
               f"{r.refused} refused restarts", flush=True)
         for note in r.notes:
             print(f"  {note}")
-    total = {f: sum(getattr(r, f) for r in reports) for f in ("kills", "lost", "duplicated", "differing", "orphans",
-                                                              "refused")}
+    total = {f: sum(getattr(r, f) for r in reports) for f in ("kills", "with_workers", "lost", "duplicated", "differing",
+                                                              "orphans", "refused")}
     print("all: " + ", ".join(f"{v} {k}" for k, v in total.items()))
     return 0 if all(r.clean for r in reports) else 1
 

@@ -35,10 +35,11 @@ def test_random_kills_of_a_pool_and_a_sweep_lose_and_duplicate_nothing(tmp_path,
         ref, duration = bench.reference(work, tmp_path / f"reference-{work.name}")
         assert all(ref.values()), work.name  # the reference wrote records to compare with
         reports.append(bench.kill_trials(work, ref, duration, kills=10, root=tmp_path, rng=rng, max_kills_per_trial=5))
-    summary = {r.workload: {f: getattr(r, f) for f in ("kills", "trials", "lost", "duplicated", "differing", "orphans",
-                                                        "refused")} for r in reports}
+    summary = {r.workload: {f: getattr(r, f) for f in ("kills", "with_workers", "trials", "lost", "duplicated",
+                                                        "differing", "orphans", "refused")} for r in reports}
     print(json.dumps(summary))
     assert sum(r.kills for r in reports) >= 20
+    assert all(r.with_workers for r in reports), summary  # kills that left workers to reap, not only start-ups
     for r in reports:
         assert r.clean, (summary[r.workload], r.notes)
 
