@@ -64,8 +64,8 @@ def test_synthesize_certify_validate_on_ray_write_the_local_records(tmp_path, lo
     assert len(_lines(a / "pool.jsonl")) == 2
     assert _by(_lines(a / "pool.runs.jsonl"), "seed") == _by(_lines(b / "pool.runs.jsonl"), "seed")
     certs = _lines(b / "certs.jsonl")
-    assert [(r["grasp_id"], r["prior_name"]) for r in certs] == [(r["grasp_id"], r["prior_name"])
-                                                                   for r in _lines(a / "certs.jsonl")]  # input order
+    assert [(r["grasp_id"], r["prior_name"]) for r in certs] == [(g["id"], p) for g in _lines(b / "pool.jsonl")
+                                                                   for p in ("nominal", "adverse")]  # input order
     assert _by(certs, "grasp_id", "prior_name") == _by(_lines(a / "certs.jsonl"), "grasp_id", "prior_name")
     ta, tb = (_lines(d / "v" / "trials.jsonl") for d in (a, b))
     assert len(ta) == 4 and _by(ta, "grasp_id", "protocol", "mu") == _by(tb, "grasp_id", "protocol", "mu")
