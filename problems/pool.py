@@ -2,32 +2,31 @@
 
 :func:`synthesize_pool` solves seeds ``0..n-1`` (or the seeds given) of a :class:`GraspSynthesis`
 in worker processes (each builds the problem once), shows a progress bar and appends every
-result as it arrives: accepted grasps to ``out`` (a JSONL pool of :class:`~firmopt.grasp.Grasp`
-records, certificate and synthesis statistics in ``meta``) and one line per seed to
-``<out>.runs.jsonl`` (status, attempts, iterations, wall time). An interrupted run resumes where
-it stopped: seeds already in the runs file are not solved again (seeds that ended in ``error``
-are). Every run records a fingerprint of the problem and budget settings; resuming a file written
-with other settings is refused rather than mixing two pools in one file.
+result as it arrives, in one write per seed: a line of ``<out>.runs.jsonl`` (status, attempts,
+iterations, wall time, and the accepted grasp). The pool file ``out`` (a JSONL pool of
+:class:`~firmopt.grasp.Grasp` records, certificate and synthesis statistics in ``meta``) is that
+log's view (:class:`firmopt.runs.LogView`): appended after each run line and rebuilt from the log
+when a run starts, so a kill at any point neither loses nor duplicates a grasp. An interrupted run
+resumes where it stopped: seeds already in the runs file are not solved again (seeds that ended
+in ``error`` are). Every run records a fingerprint of the problem and budget settings; resuming a
+file written with other settings is refused rather than mixing two pools in one file, and a
+second run on the same file while the first is writing is refused (:class:`firmopt.runs.RunLocked`).
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
-from tqdm import tqdm
-
 from firmopt.grasp import Grasp
-from firmopt.records import append_jsonl, read_jsonl
+from firmopt.records import read_jsonl
+from firmopt.runs import Executor, LogView, Progress, RunLog, WorkerSetup, execute, fingerprint, make_executor
 
 __all__ = ["synthesize_pool", "PoolResult", "runs_path", "read_runs"]
 
-RUNS_SCHEMA = "firmopt.synthesis-run/1"
+RUNS_SCHEMA = "firmopt.synthesis-run/2"  # /2: the line carries the grasp (the pool file is its view)
 
 
 def runs_path(out: str | os.PathLike) -> Path:
@@ -37,9 +36,9 @@ def runs_path(out: str | os.PathLike) -> Path:
 
 
 def read_runs(out: str | os.PathLike) -> list[dict]:
-    """The per-seed records of a pool (empty if none yet)."""
+    """The per-seed records of a pool, as committed (empty if none yet; a line a kill cut is not one)."""
     path = runs_path(out)
-    return list(read_jsonl(path)) if path.exists() else []
+    return list(read_jsonl(path, committed_only=True)) if path.exists() else []
 
 
 @dataclass(frozen=True)
@@ -62,13 +61,10 @@ def _problem_spec(hand, obj, prior, objective, problem_kw) -> dict:
 
 
 def settings_key(spec: dict, solve_kw: dict) -> str:
-    """Fingerprint of what determines a seed's result: hand, object, prior, objective, options, budget."""
+    """Fingerprint (:func:`firmopt.runs.fingerprint`) of what determines a seed's result: hand, object,
+    prior, objective, options, budget."""
     hand = spec["hand"] if isinstance(spec["hand"], str) else spec["hand"].name
-    text = json.dumps({**spec, "hand": hand, "budget": solve_kw}, sort_keys=True, default=repr)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-_WORKER: dict[str, Any] = {}
+    return fingerprint({**spec, "hand": hand, "budget": solve_kw})
 
 
 def _build(spec: dict):
@@ -82,14 +78,9 @@ def _build(spec: dict):
     return GraspSynthesis(spec["hand"], obj, prior=parse_prior(spec["prior"]), objective=spec["objective"], **spec["kw"])
 
 
-def _init_worker(spec: dict) -> None:
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    _WORKER["problem"] = _build(spec)
-
-
-def _solve_seed(args: tuple[int, dict]) -> dict:
-    seed, solve_kw = args
-    return _record(_WORKER["problem"], seed, solve_kw)
+def _solve_seed(problem, unit: tuple[int, dict]) -> dict:
+    seed, solve_kw = unit
+    return _record(problem, seed, solve_kw)
 
 
 def _record(problem, seed: int, solve_kw: dict) -> dict:
@@ -119,15 +110,14 @@ def _record(problem, seed: int, solve_kw: dict) -> dict:
     return run
 
 
-def _resumable_runs(out: Path, key: str) -> dict[int, dict]:
-    """Finished seeds of an existing pool file (seeds that ended in ``error`` are solved again)."""
-    runs = read_runs(out)
-    other = {r.get("settings") for r in runs} - {key}
-    if other:
-        raise ValueError(f"{runs_path(out)} holds runs made with other settings (hand, object, prior, objective, "
-                         f"options or budget): resuming would mix two pools; choose another `out` or delete "
-                         f"{out} and {runs_path(out)}")
-    return {r["seed"]: r for r in runs if r["status"] != "error"}
+def _run_log(out: Path | None, key: str) -> RunLog:
+    """The per-seed log of a pool, ``out`` its view (seeds that ended in ``error`` are solved again)."""
+    if out is None:
+        return RunLog(None, key=lambda r: r["seed"], finished=lambda r: r["status"] != "error")
+    return RunLog(runs_path(out), key=lambda r: r["seed"], settings=key, finished=lambda r: r["status"] != "error",
+                  schema=RUNS_SCHEMA, view=LogView(out, lambda r: r.get("grasp")),
+                  mismatch=f"runs made with other settings (hand, object, prior, objective, options or budget); or "
+                           f"delete {out} and {runs_path(out)}")
 
 
 def synthesize_pool(
@@ -138,6 +128,7 @@ def synthesize_pool(
     objective: str = "risk_min_weight",
     workers: int = 1,
     out: str | os.PathLike | None = None,
+    executor: str | Executor = "local",
     seeds: Iterable[int] | None = None,
     max_attempts: int = 10,
     time_limit: float | None = None,
@@ -156,10 +147,13 @@ def synthesize_pool(
     objective : str
         See :data:`firmopt.problems.OBJECTIVES`.
     workers : int
-        Worker processes (1: in this process).
+        Worker processes (1: in this process), or Ray tasks in flight (0: no limit).
     out : path, optional
         Pool file (JSONL of accepted grasps); the per-seed log goes to :func:`runs_path`. With an
         existing log, finished seeds are skipped (resume).
+    executor : {"local", "ray"} or Executor
+        Where the seeds are solved (:func:`firmopt.runs.make_executor`; an executor built with
+        ``make_executor("ray", workers, address)`` reaches a given cluster).
     max_attempts, time_limit
         Per seed, see :meth:`GraspSynthesis.solve`.
     **problem_kw
@@ -167,8 +161,7 @@ def synthesize_pool(
     """
     import firmopt.objects as objects
 
-    if int(workers) != workers or workers < 1:
-        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    runner = make_executor(executor, workers)
     seed_list: Sequence[int] = list(range(int(n))) if seeds is None else [int(s) for s in seeds]
     obj_ = objects.get(obj) if isinstance(obj, str) else obj
     spec = _problem_spec(hand, obj_, prior, objective, problem_kw)
@@ -176,41 +169,18 @@ def synthesize_pool(
     solve_kw = {"max_attempts": max_attempts, "time_limit": time_limit}
     key = settings_key(spec, solve_kw)
     out_path = None if out is None else Path(out)
-    done = _resumable_runs(out_path, key) if out_path is not None else {}
-    todo = [s for s in seed_list if s not in done]
-    bar = tqdm(total=len(seed_list), initial=len(seed_list) - len(todo), desc=f"{problem.hand.name}/{problem.obj.id}",
-               unit="seed", disable=not progress)
+    with _run_log(out_path, key) as log:
+        todo = [s for s in seed_list if s not in log]
 
-    def keep(run: dict) -> None:
-        run["settings"] = key
-        done[run["seed"]] = run
-        if out_path is not None:
-            if "grasp" in run:
-                append_jsonl(out_path, run["grasp"])
-            append_jsonl(runs_path(out_path), {k: v for k, v in run.items() if k != "grasp"} | {"has_grasp": "grasp" in run})
-        bar.update(1)
-        bar.set_postfix(accepted=sum(r["status"] == "converged" for r in done.values()))
+        def record(run: dict) -> dict:
+            return dict(run, settings=key, has_grasp="grasp" in run)
 
-    try:
-        if workers == 1 or len(todo) <= 1:
-            for s in todo:
-                keep(_record(problem, s, solve_kw))
-        else:
-            with ProcessPoolExecutor(max_workers=int(workers), initializer=_init_worker, initargs=(spec,)) as pool:
-                pending = {pool.submit(_solve_seed, (s, solve_kw)) for s in todo}
-                while pending:
-                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for fut in finished:
-                        keep(fut.result())
-    finally:
-        bar.close()
-    runs = [done[s] for s in seed_list if s in done]
-    if out_path is not None and out_path.exists():
-        from firmopt.grasp import load_grasps
-
-        wanted = {problem.grasp_id(s) for s in seed_list}
-        # a seed interrupted between its grasp and its run line is solved again: keep one copy
-        grasps = list({g.id: g for g in load_grasps(out_path) if g.id in wanted}.values())
-    else:
-        grasps = [Grasp.from_dict(r["grasp"]) for r in runs if "grasp" in r]
+        bar = Progress(desc=f"{problem.hand.name}/{problem.obj.id}", unit="seed", total=len(seed_list),
+                       initial=len(seed_list) - len(todo), enabled=progress,
+                       postfix=lambda log: {"accepted": sum(r["status"] == "converged" for r in log.records())})
+        execute(_solve_seed, [(s, solve_kw) for s in todo], log, executor=runner, record=record,
+                setup=WorkerSetup(_build, (spec,)), local=problem, progress=bar)
+    wanted = set(seed_list)
+    runs = [log.get(s) for s in seed_list if s in log]
+    grasps = [Grasp.from_dict(r["grasp"]) for r in log.records() if "grasp" in r and r["seed"] in wanted]
     return PoolResult(grasps, runs, out_path)
