@@ -60,7 +60,7 @@ class WitnessSlots:
     hand : firmopt.robots.Hand
     obj : firmopt.objects.Object
     shape_p, shape_R : casadi.SX
-        Shape placements in the object frame (``hand.casadi_fk()`` layout: 3 x n, 3 x 3n).
+        Shape placements in the object frame (``robots.casadi_fk(hand)`` layout: 3 x n, 3 x 3n).
     palm_shape_p, palm_shape_R : casadi.SX
         The same in the canonical palm frame.
     n_object_slots, n_pair_slots : int

@@ -115,21 +115,11 @@ def l1_directions(scale: float) -> np.ndarray:
 
 
 def table_rows(hand, shape_p: ca.SX, shape_R: ca.SX, height: float) -> Rows:
-    """Every hand shape's lowest point above the table plane ``z = height`` (object frame)."""
-    lows = []
-    for k, s in enumerate(hand.collision_shapes):
-        c = shape_p[:, k]
-        z_axis = shape_R[:, 3 * k + 2]
-        if s.kind == "sphere":
-            lows.append(c[2] - s.size[0])
-        elif s.kind in ("capsule", "cylinder"):
-            r, length = s.size
-            lows += [c[2] + sgn * 0.5 * length * z_axis[2] - r for sgn in (-1.0, 1.0)]
-        else:
-            half = np.asarray(s.size) / 2.0
-            reach = sum(half[a] * ca.fabs(shape_R[2, 3 * k + a]) for a in range(3))
-            lows.append(c[2] - reach)
-    e = ca.vertcat(*lows)
+    """Every hand shape's lowest point above the table plane ``z = height`` (object frame): the
+    shapes' own rows (:meth:`firmopt.geometry.shapes.Primitive.lowest_z_rows`), which the
+    independent check evaluates numerically (``lowest_z``)."""
+    e = ca.vertcat(*[s.shape.lowest_z_rows(shape_p[:, k], shape_R[:, 3 * k:3 * k + 3])
+                     for k, s in enumerate(hand.collision_shapes)])
     return Rows(e, np.full(e.shape[0], height), np.full(e.shape[0], np.inf))
 
 

@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 
 from firmopt.geometry import quat_to_rot, rot_to_quat
+from firmopt.robots import casadi_fk
 from firmopt.validation import check_int
 from firmopt.wrench import Convention
 
@@ -140,7 +141,7 @@ class SynthesisProgram:
         R = quat_to_rot(self.palm_quaternion)
         self.palm_rotation = R
         # forward kinematics in the palm frame (self-collision rows live there), then placed by the palm
-        tips0, _, palm_p, palm_R = hand.casadi_fk()(ca.DM.eye(4), self.q)
+        tips0, _, palm_p, palm_R = casadi_fk(hand)(ca.DM.eye(4), self.q)
         self.tips = ca.mtimes(R, tips0) + ca.repmat(self.palm_position, 1, n_tips)
         #: every collision shape's origin (3 x n) and rotation (3 x 3n) in the object frame, and in the palm frame
         self.shape_positions = ca.mtimes(R, palm_p) + ca.repmat(self.palm_position, 1, palm_p.shape[1])

@@ -32,9 +32,7 @@ from firmopt.validation import check_positive
 from .frames import as_se3, attach
 
 if TYPE_CHECKING:  # pragma: no cover
-    import casadi
     import coal
-    import mujoco
 
 __all__ = ["Attachments", "AttachmentTable", "CollisionShape", "Fingertip", "Hand"]
 
@@ -304,16 +302,3 @@ class Hand:
         """Pose of the root frame in the world given the canonical palm pose (4x4 or SE3)."""
         palm = pin.SE3.Identity() if palm_pose is None else as_se3(palm_pose, "palm_pose")
         return palm * self.palm_frame.inverse()
-
-    # ------------------------------------------------------------------ exporter aliases
-    def casadi_fk(self) -> "casadi.Function":
-        """Alias of :func:`firmopt.robots.casadi_fk` ``(hand)`` (kept for callers not yet moved to it)."""
-        from .symbolic import casadi_fk
-
-        return casadi_fk(self)
-
-    def to_mjspec(self, base: str = "free", palm_pose=None, **options) -> "mujoco.MjSpec":
-        """Alias of :func:`firmopt.robots.to_mjspec` ``(hand, ...)`` (kept for callers not yet moved to it)."""
-        from .mjcf import to_mjspec
-
-        return to_mjspec(self, base=base, palm_pose=palm_pose, **options)
