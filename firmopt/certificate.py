@@ -17,8 +17,8 @@ from typing import Any
 from . import metrics
 from .friction import Prior, check_beta, parse_prior
 from .records import from_json_float
-from .solvers import DEFAULT_QP_SOLVER, check_solver
-from .solvers.inscribed import DEFAULT_TOL, METHODS, default_lp_solver
+from .inscribed import DEFAULT_TOL, METHODS
+from .solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
 from .wrench import check_mu
 
 __all__ = ["Certificate", "certify", "CERTIFICATE_FIELDS"]

@@ -32,9 +32,9 @@ from typing import Any, Sequence
 import numpy as np
 
 from .friction import Prior, check_beta
-from .solvers import DEFAULT_QP_SOLVER
-from .solvers.inscribed import DEFAULT_TOL, RadiusResult, default_lp_solver, signed_radius
-from .solvers.programs import min_weight
+from .inscribed import DEFAULT_TOL, RadiusResult, signed_radius
+from .programs import min_weight
+from .solvers import DEFAULT_QP_SOLVER, default_lp_solver
 from .wrench import ContactSet, WrenchBasis
 
 __all__ = [
@@ -81,7 +81,7 @@ def eps_result(
     tol: float = DEFAULT_TOL,
 ) -> RadiusResult:
     """Signed Ferrari-Canny margin at friction ``mu`` with its provenance (method, back ends,
-    certified interval, classification); see :func:`firmopt.solvers.inscribed.signed_radius`."""
+    certified interval, classification); see :func:`firmopt.inscribed.signed_radius`."""
     B = basis_of(contacts, n_edges, normalization, torque_scale)
     return signed_radius(B.W(mu), method=method, qp_solver=qp_solver, lp_solver=lp_solver, tol=tol)
 

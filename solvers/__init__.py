@@ -7,10 +7,8 @@ guarded imports; one :class:`SolverNotFound` error listing what is installed. Ea
 accuracy options our certificates need and handles its back end's quirks (LPs posed with ``P = 0``,
 semi-definite ``P``). :func:`solve_problem` dispatches by name and snaps every answer onto its active
 set (:mod:`.polish`), so back ends agree to round-off whenever they find the right active set; the
-programs in :mod:`.programs` then *certify* each answer (bounds, residuals) instead of trusting it.
-
-On top sit the certifier's engine (:mod:`.inscribed`: the signed inscribed radius of a wrench
-polytope) and the NLP back end (:mod:`.ipopt_`: Ipopt through CasADi).
+wrench-space programs built on it (:mod:`firmopt.programs`, :mod:`firmopt.inscribed`) then
+*certify* each answer (bounds, residuals) instead of trusting it.
 """
 
 from __future__ import annotations
@@ -35,6 +33,7 @@ __all__ = [
     "DEFAULT_QP_SOLVER",
     "solve_problem",
     "check_solver",
+    "default_lp_solver",
 ]
 
 #: Back-end name -> ``<name>_solve_problem`` function (filled by guarded imports below).
@@ -138,3 +137,16 @@ def solve_problem(
         sol.found = False  # a back end that claims success at an infeasible point
         sol.extras["reason"] = "primal residual above the feasibility tolerance"
     return sol
+
+
+def default_lp_solver(qp_solver: str) -> str:
+    """The LP back end paired with a QP back end.
+
+    An exact LP engine (active set / simplex: DAQP, HiGHS) is used as chosen; the others
+    (ProxQP, Clarabel, OSQP, quadprog) are not LP engines (no vertex solutions, slow or inexact on
+    LPs), so their LPs go to DAQP (HiGHS if DAQP is missing). Pass ``lp_solver`` to override.
+    """
+    name = check_solver(qp_solver)
+    if name in exact_solvers:
+        return name
+    return "daqp" if "daqp" in lp_solvers else "highs"

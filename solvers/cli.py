@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from . import DEFAULT_QP_SOLVER, available_solvers, exact_solvers, lp_solvers
-from .inscribed import default_lp_solver
+from . import DEFAULT_QP_SOLVER, available_solvers, default_lp_solver, exact_solvers, lp_solvers
 
 __all__ = ["add_arguments", "run"]
 

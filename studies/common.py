@@ -344,7 +344,7 @@ class StudyConfig:
 
     def score_settings(self) -> dict:
         """What a score record depends on besides its key (a changed setting is a new key)."""
-        from firmopt.solvers.inscribed import DEFAULT_TOL
+        from firmopt.inscribed import DEFAULT_TOL
 
         return {"mu_nom": self.mu_nom, "n_edges": self.n_edges, "normalization": self.normalization,
                 "qp_solver": self.qp_solver, "tol": DEFAULT_TOL}

@@ -165,7 +165,7 @@ def test_sign_inside_the_tolerance_band_is_the_boundary_on_every_back_end():
 def test_an_interval_straddling_the_band_is_uncertain():
     """The classification of a certified interval: a sign is only given when the whole interval is
     beyond the tolerance; an interval that straddles it is 'uncertain' (certify then notes it)."""
-    from firmopt.solvers.inscribed import _classify
+    from firmopt.inscribed import _classify
 
     tol = 1e-10
     assert _classify(2e-10, 3e-10, tol) == "interior"

@@ -197,7 +197,7 @@ def test_collision_rounds_repair_colliding_first_solves(allegro):
 def test_risk_l1_enlarges_the_l1_ball_of_the_min_weight_grasp(allegro, cylinder):
     """risk_l1 starts from the risk_min_weight solution of the same attempt and keeps the polished
     grasp only when it passes the checks: its L1 ball at v_beta (ray-shooting LPs) is at least as large."""
-    from firmopt.solvers.programs import ray_shoot
+    from firmopt.programs import ray_shoot
 
     def l1_radius(prob, grasp):
         W = fo.metrics.basis_of(grasp, prob.n_edges).W(prob.v_beta)

@@ -21,10 +21,11 @@ from firmopt.solvers import (
     available_solvers,
     check_solver,
     lp_solvers,
+    default_lp_solver,
     solve_problem,
 )
-from firmopt.solvers.inscribed import DEFAULT_TOL, METHODS, default_lp_solver, signed_radius
-from firmopt.solvers.programs import min_weight, ray_shoot, simplex_distance
+from firmopt.inscribed import DEFAULT_TOL, METHODS, signed_radius
+from firmopt.programs import min_weight, ray_shoot, simplex_distance
 
 CASES = sc.cases()
 #: Slack on certified bounds for floating-point round-off in the reference itself.

@@ -32,7 +32,7 @@ from ..friction import ADVERSE, NOMINAL, Prior, check_beta, parse_prior
 from ..grasp import Grasp
 from ..records import append_jsonl, read_jsonl
 from ..solvers import DEFAULT_QP_SOLVER
-from ..solvers.inscribed import DEFAULT_TOL
+from ..inscribed import DEFAULT_TOL
 from ..wrench import Convention, check_mu
 
 __all__ = ["score_pool", "score_grasp", "GraspScore", "PoolScore", "ScoreSettings", "DEFAULT_PRIORS"]

@@ -17,7 +17,7 @@ from firmopt import certify
 from firmopt import friction as F
 from firmopt import metrics as M
 from firmopt.examples import example
-from firmopt.solvers.inscribed import signed_radius
+from firmopt.inscribed import signed_radius
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 

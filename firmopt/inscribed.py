@@ -38,10 +38,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from . import DEFAULT_QP_SOLVER, check_solver, exact_solvers, lp_solvers
 from .programs import ray_shoot, simplex_distance
+from .solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
 
-__all__ = ["RadiusResult", "signed_radius", "METHODS", "DEFAULT_TOL", "default_lp_solver"]
+__all__ = ["RadiusResult", "signed_radius", "METHODS", "DEFAULT_TOL"]
 
 METHODS = ("qhull", "lp")
 DEFAULT_TOL = 1e-10
@@ -84,19 +84,6 @@ class RadiusResult:
     def sign(self) -> int | None:
         """+1 interior, 0 boundary, -1 exterior, None uncertain."""
         return {"interior": 1, "boundary": 0, "exterior": -1}.get(self.status)
-
-
-def default_lp_solver(qp_solver: str) -> str:
-    """The LP back end paired with a QP back end.
-
-    An exact LP engine (active set / simplex: DAQP, HiGHS) is used as chosen; the others
-    (ProxQP, Clarabel, OSQP, quadprog) are not LP engines (no vertex solutions, slow or inexact on
-    LPs), so their LPs go to DAQP (HiGHS if DAQP is missing). Pass ``lp_solver`` to override.
-    """
-    name = check_solver(qp_solver)
-    if name in exact_solvers:
-        return name
-    return "daqp" if "daqp" in lp_solvers else "highs"
 
 
 def _unique_columns(W: np.ndarray) -> np.ndarray:

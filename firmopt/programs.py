@@ -1,0 +1,227 @@
+"""The small convex programs of wrench-space analysis, each with a certificate of its answer.
+
+For a primitive wrench matrix ``W`` (6 x m, columns ``w_k``):
+
+- :func:`simplex_distance` — the QP ``min ||W a||  s.t.  a >= 0, 1'a = 1``: the distance from the
+  origin to ``conv{w_k}``. Certified by the interval ``[max(0, min_k d'w_k), ||W a||]`` with
+  ``d = W a / ||W a||`` (a separating hyperplane gives the lower bound, a feasible point the upper).
+- :func:`min_weight` — FRoGGeR's LP ``max l  s.t.  W a = 0, 1'a = 1, a >= l`` (the min-weight
+  metric ``l_star``); ``-inf`` when the origin is not even in the affine hull of the ``w_k``.
+- :func:`ray_shoot` — the LP ``max t  s.t.  W a = t d, 1'a = 1, a >= 0``: the radial function
+  ``rho(d)`` of the polytope (distance from the origin to the boundary along ``d``), with the
+  supporting hyperplane its dual certifies.
+
+Every function takes the back-end name (see :mod:`firmopt.solvers`) and reports its status.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from qpsolvers import Problem
+
+from .solvers import DEFAULT_QP_SOLVER, check_solver, solve_problem
+
+#: |l_star| below which a non-simplex back end's answer is re-solved by HiGHS.
+NEAR_ZERO = 1e-6
+
+__all__ = ["DistanceResult", "MinWeightResult", "RayResult", "simplex_distance", "min_weight", "ray_shoot"]
+
+
+@dataclass(frozen=True)
+class DistanceResult:
+    """Distance from the origin to ``conv(W)`` with a certified interval.
+
+    Attributes
+    ----------
+    distance : float
+        Upper bound ``||W a||`` at a feasible ``a`` (the reported value).
+    lower : float
+        Certified lower bound (a separating hyperplane's offset, 0 if none found).
+    weights : ndarray
+        The convex weights ``a`` (feasible: non-negative, summing to 1).
+    solver : str
+        Back end used.
+    found : bool
+        Whether the back end reported success.
+    """
+
+    distance: float
+    lower: float
+    weights: np.ndarray
+    solver: str
+    found: bool
+
+    @property
+    def gap(self) -> float:
+        return self.distance - self.lower
+
+
+@dataclass(frozen=True)
+class MinWeightResult:
+    """Value of the min-weight LP (``l_star``) and its weights.
+
+    ``status`` is ``"optimal"``, ``"infeasible"`` (origin outside the affine hull: ``value = -inf``)
+    or ``"failed"`` (the back end did not solve it: ``value = nan``). ``residual`` is
+    ``max(||W a||_inf, |1'a - 1|)`` at the returned weights.
+    """
+
+    value: float
+    weights: np.ndarray | None
+    status: str
+    residual: float
+    solver: str
+
+
+@dataclass(frozen=True)
+class RayResult:
+    """Radial function ``rho(d)`` and a supporting hyperplane ``{x : normal'x = offset}``.
+
+    ``normal`` is a unit vector with ``normal'w_k <= offset`` for every column (exact by
+    construction: ``offset = max_k normal'w_k``), so ``offset`` is an upper bound on the inscribed
+    radius; ``point = t d`` is the boundary point hit along ``d``.
+    """
+
+    t: float
+    point: np.ndarray
+    normal: np.ndarray
+    offset: float
+    found: bool
+    solver: str
+
+
+def _simplex_projection(a: np.ndarray) -> np.ndarray:
+    """Nearest point of the probability simplex (Euclidean projection)."""
+    a = np.asarray(a, dtype=float)
+    u = np.sort(a)[::-1]
+    css = np.cumsum(u) - 1.0
+    k = np.arange(1, a.size + 1)
+    rho = np.nonzero(u - css / k > 0)[0][-1]
+    return np.maximum(a - css[rho] / (rho + 1), 0.0)
+
+
+def simplex_distance(W: np.ndarray, solver: str = DEFAULT_QP_SOLVER) -> DistanceResult:
+    """Distance from the origin to the convex hull of the columns of ``W`` (certified).
+
+    Parameters
+    ----------
+    W : ndarray, shape (6, m)
+        Primitive wrenches as columns.
+    solver : str
+        QP back end.
+    """
+    m = W.shape[1]
+    problem = Problem(W.T @ W, np.zeros(m), None, None, np.ones((1, m)), np.ones(1), np.zeros(m), None)
+    sol = solve_problem(problem, solver)
+    if sol.x is None or not np.all(np.isfinite(sol.x)):
+        a = np.full(m, 1.0 / m)
+        found = False
+    else:
+        a = _simplex_projection(sol.x)
+        found = bool(sol.found)
+    y = W @ a
+    dist = float(np.linalg.norm(y))
+    lower = 0.0
+    if dist > 0.0:
+        lower = max(0.0, float(np.min((y / dist) @ W)))
+    return DistanceResult(dist, min(lower, dist), a, sol.extras["solver"], found)
+
+
+def _weights_and_scalar(W: np.ndarray, column: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(q, A, b)`` of an LP over ``z = (a, s)`` maximizing the scalar ``s`` subject to
+    ``W a + column s = 0`` and ``1'a = 1`` (the min-weight and ray-shooting LPs share this form)."""
+    m = W.shape[1]
+    q = np.zeros(m + 1)
+    q[-1] = -1.0
+    A = np.zeros((7, m + 1))
+    A[:6, :m] = W
+    A[:6, m] = column
+    A[6, :m] = 1.0
+    b = np.zeros(7)
+    b[6] = 1.0
+    return q, A, b
+
+
+def min_weight(W: np.ndarray, solver: str = "highs", fallback: bool = True, refine: bool = True) -> MinWeightResult:
+    """FRoGGeR's min-weight LP ``l_star = max l  s.t.  W a = 0, 1'a = 1, a >= l``.
+
+    If the back end fails (``fallback``), or its value is within ``NEAR_ZERO`` of 0 (``refine``;
+    DAQP's proximal iterations shrink tiny values: 1e-11 for a true 2.5e-8, the sign kept), HiGHS
+    answers instead (``solver`` then reads ``"<name>->highs"``). Root finding on the sign only
+    (``mu_star``) turns ``refine`` off: it costs a simplex solve per step near the root.
+
+    Positive iff the origin is a strictly positive combination of every generator (the relative
+    interior of the hull); negative when the origin is outside the hull; ``-inf`` when it is outside
+    the affine hull (e.g. a single contact).
+    """
+    solver = check_solver(solver)  # canonical name: an alias of HiGHS is HiGHS below
+    m = W.shape[1]
+    q, A, b = _weights_and_scalar(W, np.zeros(6))
+    G = np.hstack([-np.eye(m), np.ones((m, 1))])  # l - a_k <= 0
+    problem = Problem(np.zeros((m + 1, m + 1)), q, G, np.zeros(m), A, b, None, None)
+    sol = solve_problem(problem, solver)
+    name = sol.extras["solver"]
+    if sol.x is not None and np.all(np.isfinite(sol.x)):
+        a = sol.x[:m]
+        residual = max(float(np.max(np.abs(W @ a))), abs(float(a.sum()) - 1.0))
+        value = float(min(sol.x[-1], a.min()))
+        if sol.found and residual <= 1e-8 and (abs(value) > NEAR_ZERO or solver == "highs" or not refine):
+            return MinWeightResult(value, a, "optimal", residual, name)
+    if solver != "highs" and fallback:
+        # a back end that fails on a (degenerate) instance, or answers so close to 0 that the sign
+        # (force closure) hinges on its stopping rule: the exact simplex answers instead
+        alt = min_weight(W, "highs", fallback=False, refine=False)
+        if alt.status != "failed":
+            return MinWeightResult(alt.value, alt.weights, alt.status, alt.residual, f"{name}->highs")
+    # Distinguish a genuinely infeasible LP (origin outside the affine hull) from a solver failure.
+    M = np.vstack([W, np.ones((1, m))])
+    rhs = np.zeros(7)
+    rhs[6] = 1.0
+    z, *_ = np.linalg.lstsq(M, rhs, rcond=None)
+    aff_residual = float(np.max(np.abs(M @ z - rhs)))
+    if aff_residual > 1e-9:
+        return MinWeightResult(-np.inf, None, "infeasible", aff_residual, name)
+    return MinWeightResult(np.nan, None, "failed", np.inf, name)
+
+
+def ray_shoot(W: np.ndarray, d: np.ndarray, solver: str = "highs") -> RayResult:
+    """Radial function ``rho(d) = max{t : t d in conv(W)}`` for a unit direction ``d``.
+
+    The origin must be interior for ``rho`` to be positive. The supporting hyperplane comes from
+    the LP dual (``n'd = 1, n'w_k <= s``); if the back end gives no dual, ``d`` itself is used. Its
+    offset is recomputed exactly as ``max_k n'w_k`` so it is always a valid supporting hyperplane.
+    """
+    m = W.shape[1]
+    q, A, b = _weights_and_scalar(W, -np.asarray(d, dtype=float))
+    lb = np.zeros(m + 1)
+    lb[-1] = -np.inf
+    problem = Problem(np.zeros((m + 1, m + 1)), q, None, None, A, b, lb, None)
+    sol = solve_problem(problem, solver)
+    name = sol.extras["solver"]
+    ok = sol.x is not None and np.all(np.isfinite(sol.x))
+    t = float(sol.x[-1]) if ok else np.nan
+    candidates = [d]
+    if sol.y is not None and np.all(np.isfinite(sol.y)):
+        candidates.append(-np.asarray(sol.y[:6], dtype=float))  # dual: n'd = 1, n'w_k <= s
+    if ok:
+        # the facet through the hit point: n orthogonal to w_k - t d on the active generators
+        support = sol.x[:m] > 1e-12
+        M = (W[:, support] - (t * d)[:, None]).T
+        _, sv, Vt = np.linalg.svd(M) if M.shape[0] else (None, np.zeros(0), np.eye(6))
+        null = Vt[np.sum(sv > 1e-12 * max(1.0, sv.max(initial=0.0))):]
+        if null.shape[0] >= 1:
+            # within the null space, the direction closest to the dual normal (or d)
+            ref = candidates[-1]
+            cand = null.T @ (null @ ref)
+            candidates.append(cand if np.linalg.norm(cand) > 0 else null[0])
+    best_normal, best_offset = d, float(np.max(d @ W))
+    for cand in candidates:
+        nn = np.linalg.norm(cand)
+        if nn == 0.0 or not np.isfinite(nn):
+            continue
+        unit = cand / nn if cand @ d >= 0 else -cand / nn
+        off = float(np.max(unit @ W))
+        if off < best_offset:
+            best_normal, best_offset = unit, off
+    return RayResult(t, t * d, best_normal, best_offset, bool(sol.found and ok), name)
