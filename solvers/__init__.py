@@ -19,7 +19,7 @@ from typing import Callable
 import numpy as np
 from qpsolvers import Problem, Solution
 
-from ._common import is_lp, primal_residual, unsupported
+from ._common import check_problem, is_lp, primal_residual
 from .polish import polish_solution
 
 __all__ = [
@@ -33,6 +33,7 @@ __all__ = [
     "DEFAULT_QP_SOLVER",
     "solve_problem",
     "check_solver",
+    "check_problem",
     "default_lp_solver",
 ]
 
@@ -108,24 +109,35 @@ def solve_problem(
     Parameters
     ----------
     problem : qpsolvers.Problem
-        ``min 1/2 x'Px + q'x  s.t.  Gx <= h, Ax = b, lb <= x <= ub``.
+        ``min 1/2 x'Px + q'x  s.t.  Gx <= h, Ax = b, lb <= x <= ub`` (dense or scipy sparse
+        matrices: each back end gets the kind it takes).
     solver : str
         Back-end name (see :data:`available_solvers`).
     polish : bool
         Snap the answer onto its active set (exact KKT solve) when that improves it.
+    **kwargs
+        Back-end settings, passed on (see each ``<name>_.py``).
 
     Returns
     -------
     qpsolvers.Solution
-        ``found`` says whether the back end succeeded; ``extras["solver"]`` names it and
-        ``extras["polished"]`` says whether polishing changed the answer. Never raises on a
-        numerical failure of the back end (``found`` is False and ``extras["reason"]`` says why).
+        The layer's status is qpsolvers' ``found``: True when ``x`` is a solution (the back end
+        says so and the constraint residual is at most :data:`FEASIBILITY_TOL`); False otherwise,
+        with ``extras["reason"]`` saying why in words. ``extras["solver"]`` names the back end and
+        ``extras["polished"]`` says whether polishing changed the answer.
+
+    Raises
+    ------
+    SolverNotFound
+        ``solver`` is not an installed back end.
+    ValueError
+        The problem is malformed (shapes, non-finite data; see :func:`check_problem`) or a
+        setting is refused. Caller errors raise; only the back end's own failures become
+        ``found = False``.
     """
     name = check_solver(solver)
-    try:
-        sol = solve_function[name](problem, initvals, verbose, **kwargs)
-    except Exception as exc:  # a back end's own error becomes a status the caller can branch on
-        sol = unsupported(problem, f"{type(exc).__name__}: {exc}")
+    check_problem(problem)
+    sol = solve_function[name](problem, initvals, verbose, **kwargs)
     sol.extras = dict(sol.extras or {}, solver=name, polished=False)
     residual = primal_residual(problem, sol.x)  # inf when there is no finite answer
     if polish and sol.x is not None and np.all(np.isfinite(sol.x)):
@@ -136,6 +148,8 @@ def solve_problem(
     if sol.found and residual > FEASIBILITY_TOL:
         sol.found = False  # a back end that claims success at an infeasible point
         sol.extras["reason"] = "primal residual above the feasibility tolerance"
+    elif not sol.found:
+        sol.extras.setdefault("reason", f"{name} reported no solution")
     return sol
 
 

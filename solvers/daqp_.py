@@ -1,9 +1,10 @@
 """DAQP back end (dual active-set, dense).
 
-Very fast on our problem sizes (~0.1-0.2 ms). LPs are solved through DAQP's proximal-point
-iterations (``eps_prox > 0``; a few weights are tried in turn). When the solution is not unique (the simplex-distance QP has a
-unique point ``W a`` but many weights ``a``) its answer can be off by ~1e-5; the caller polishes and
-certifies every answer, and reports a back end that cannot be polished to the needed accuracy.
+Very fast on our problem sizes (``tests/benchmarks/test_bench_certify.py`` times every back end).
+LPs are solved through DAQP's proximal-point iterations (``eps_prox > 0``; a few weights are tried in
+turn). When the solution is not unique (the simplex-distance QP has a unique point ``W a`` but many
+weights ``a``) its answer can be slightly off; the caller polishes and certifies every answer, and
+reports a back end that cannot be polished to the needed accuracy.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import numpy as np
 from qpsolvers import Problem, Solution
 from qpsolvers.solvers.daqp_ import daqp_solve_problem as _daqp
 
-from ._common import is_lp
+from ._common import dense_problem, is_lp
 
 __all__ = ["daqp_solve_problem"]
 
@@ -27,10 +28,13 @@ def daqp_solve_problem(problem: Problem, initvals: np.ndarray | None = None, ver
     """Solve a QP/LP with DAQP (LPs through proximal-point iterations, see :data:`LP_EPS_PROX`)."""
     settings = {"primal_tol": 1e-12, "iter_limit": 10000}
     settings.update(kwargs)
+    dense = dense_problem(problem)
     if not is_lp(problem) or "eps_prox" in kwargs:
-        return _daqp(problem, None, verbose, **settings)
-    for eps_prox in LP_EPS_PROX:
-        sol = _daqp(problem, None, verbose, **settings, eps_prox=eps_prox)
-        if sol.found:
-            break
+        sol = _daqp(dense, None, verbose, **settings)
+    else:
+        for eps_prox in LP_EPS_PROX:
+            sol = _daqp(dense, None, verbose, **settings, eps_prox=eps_prox)
+            if sol.found:
+                break
+    sol.problem = problem
     return sol

@@ -1,51 +1,71 @@
-"""HiGHS back end (dual simplex for LPs, active-set for QPs).
+"""HiGHS back end (dual simplex for LPs, active-set for QPs, sparse).
 
-The natural LP engine: basic (vertex) solutions with tight feasibility tolerances. HiGHS prints a
-copyright banner from C++ when the first solver object of a process is created, before any option
-can switch output off; this module creates that first object at import with the C-level standard
-output sent to /dev/null, so nothing reaches a user's terminal or a CLI table. Like DAQP it can be ~1e-5 off on QPs whose minimizer is not unique in ``a``; the
-caller polishes and certifies.
+The natural LP engine: basic (vertex) solutions with tight feasibility tolerances. Like DAQP it can
+be slightly off on QPs whose minimizer is not unique in ``a``; the caller polishes and certifies.
+HiGHS takes CSC matrices: they are converted here, so qpsolvers has nothing to convert.
+
+qpsolvers passes options to HiGHS one by one and HiGHS only answers an unknown name or a bad value
+with a status, so every option is first tried on a silent instance of our own (:func:`_checker`)
+and a refused one raises ``ValueError``. That instance is created on the first solve, with the C-level
+standard output sent to /dev/null: some HiGHS releases print a copyright banner from C++ when the
+first solver object of a process is created, before any option can switch output off, and it must
+not reach a user's terminal or a CLI table.
 """
 
 from __future__ import annotations
 
-import highspy  # noqa: F401
+import functools
+import os
+import sys
+
+import highspy
 import numpy as np
-import scipy.sparse as spa
 from qpsolvers import Problem, Solution
 from qpsolvers.solvers.highs_ import highs_solve_problem as _highs
+
+from ._common import sparse_problem
 
 __all__ = ["highs_solve_problem"]
 
 
-def _create_first_instance_quietly() -> None:
-    import os
-    import sys
-
+@functools.cache
+def _checker() -> highspy.Highs:
+    """A silent HiGHS instance that validates options, created quietly on first use."""
     sys.stdout.flush()
     saved = os.dup(1)
     try:
         with open(os.devnull, "w") as devnull:
             os.dup2(devnull.fileno(), 1)
-            highspy.Highs()
+            checker = highspy.Highs()
     finally:
         os.dup2(saved, 1)
         os.close(saved)
+    checker.setOptionValue("output_flag", False)
+    return checker
 
 
-_create_first_instance_quietly()
+def _check_options(options: dict) -> None:
+    checker = _checker()
+    try:
+        for key, value in options.items():
+            if key != "output_flag" and checker.setOptionValue(key, value) != highspy.HighsStatus.kOk:
+                raise ValueError(f"HiGHS refuses the option {key}={value!r} (unknown name or bad value)")
+    finally:
+        checker.resetOptions()
+        checker.setOptionValue("output_flag", False)
 
 
 def highs_solve_problem(problem: Problem, initvals: np.ndarray | None = None, verbose: bool = False, **kwargs) -> Solution:
-    """Solve an LP/QP with HiGHS at tight feasibility tolerances."""
+    """Solve an LP/QP with HiGHS at tight feasibility tolerances (a refused option raises ``ValueError``)."""
     settings = {
         "output_flag": bool(verbose),
         "primal_feasibility_tolerance": 1e-10,
         "dual_feasibility_tolerance": 1e-10,
     }
+    _check_options(kwargs)
     settings.update(kwargs)
-    sparse = Problem(*(spa.csc_matrix(M) if M is not None and i in (0, 2, 4) else M
-                       for i, M in enumerate(problem.unpack())))  # HiGHS takes CSC matrices
-    sol = _highs(sparse, initvals, verbose, **settings)
+    sol = _highs(sparse_problem(problem), initvals, verbose, **settings)
     sol.problem = problem
+    if sol.x is not None and sol.x.size != np.size(problem.q):
+        sol.x = None  # HiGHS leaves an empty primal vector when it has no solution
     return sol

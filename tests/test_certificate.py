@@ -17,8 +17,6 @@ from firmopt.examples import example, example_grasps, example_names
 from firmopt.records import to_jsonable
 from firmopt.solvers import SolverNotFound, available_solvers
 
-pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")  # qpsolvers' sparse-conversion notes
-
 
 @pytest.fixture(scope="module")
 def certificates():

@@ -23,8 +23,6 @@ from firmopt.examples import example, example_grasps
 from firmopt.grasp import Grasp, save_grasps
 from firmopt.solvers import available_solvers
 
-pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")  # qpsolvers' sparse-conversion notes
-
 FAST = ["--q-beta", "none"]
 
 

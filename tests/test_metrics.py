@@ -24,8 +24,6 @@ from firmopt.examples import example
 from firmopt.solvers import SolverNotFound
 from firmopt.wrench import ContactSet
 
-pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")  # qpsolvers' sparse-conversion notes
-
 TOL = 1e-10
 
 

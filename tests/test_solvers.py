@@ -8,6 +8,7 @@ interval) -- it never returns a wrong sign, and every certified interval contain
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -32,8 +33,6 @@ CASES = sc.cases()
 ROUND = 1e-12
 #: The accuracy ``signed_radius`` promises when it reports ``accurate=True``.
 ACCURACY = 1e-9
-
-pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")  # qpsolvers' sparse-conversion notes
 
 
 def test_the_usual_back_ends_are_installed():
@@ -213,7 +212,7 @@ def _min_weight_params():
                 yield pytest.param(name, solver, fallback, marks=marks, id=f"{name}-{solver}-{tag}")
 
 
-@pytest.mark.parametrize("name, solver, fallback", _min_weight_params())
+@pytest.mark.parametrize("name, solver, fallback", list(_min_weight_params()))
 def test_min_weight(name, solver, fallback):
     c = CASES[name]
     r = min_weight(c.W, solver, fallback=fallback, refine=fallback)
@@ -303,6 +302,87 @@ def test_a_simple_qp_to_round_off(solver):
     sol = solve_problem(problem, solver)
     assert sol.found
     np.testing.assert_allclose(sol.x, [1.0, 0.0], atol=1e-12)
+
+
+#: min 1/2 x'Px + q'x on the simplex with a non-diagonal P: x = (0.8, 0.2, 0) (KKT by hand:
+#: P x + q = (-1.1, -1.1, -1.0) = lambda 1 + mu e_3 with lambda = -1.1 and mu = 0.1 >= 0).
+SIMPLEX_QP = dict(P=np.array([[2.0, 1.0, 0.0], [1.0, 2.0, 0.0], [0.0, 0.0, 1.0]]), q=np.array([-2.9, -2.3, -1.0]),
+                  A=np.ones((1, 3)), b=np.ones(1), lb=np.zeros(3))
+
+
+@pytest.mark.parametrize("sparse", [False, True], ids=["dense", "csc"])
+@pytest.mark.parametrize("solver", available_solvers)
+def test_each_back_end_gets_the_matrices_it_takes(solver, sparse):
+    """Dense or CSC input, every back end answers without a warning: the sparse back ends
+    (Clarabel, OSQP, HiGHS) get CSC matrices (qpsolvers warns when it has to convert), the dense
+    ones get arrays (quadprog refuses sparse matrices), OSQP is told how to report a failure."""
+    import scipy.sparse as spa
+
+    c = dict(SIMPLEX_QP)
+    if sparse:
+        c.update(P=spa.csc_matrix(c["P"]), A=spa.csc_matrix(c["A"]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sol = solve_problem(Problem(c["P"], c["q"], None, None, c["A"], c["b"], c["lb"], None), solver)
+    assert sol.found and sol.extras["solver"] == solver
+    np.testing.assert_allclose(sol.x, [0.8, 0.2, 0.0], atol=1e-12)
+
+
+MALFORMED = {
+    "P not n x n": (dict(P=np.eye(4)), "P must have shape"),
+    "A with the wrong width": (dict(A=np.ones((1, 4))), "A must have shape"),
+    "b of the wrong size": (dict(b=np.ones(2)), "b must have shape"),
+    "lb of the wrong size": (dict(lb=np.zeros(2)), "lb must have shape"),
+    "NaN in q": (dict(q=np.array([np.nan, 0.0, 0.0])), "q must be finite"),
+    "inf in A": (dict(A=np.array([[1.0, np.inf, 1.0]])), "A must be finite"),
+    "lb of +inf": (dict(lb=np.full(3, np.inf)), "lb must be finite or -inf"),
+}
+
+
+@pytest.mark.parametrize("case", list(MALFORMED))
+@pytest.mark.parametrize("solver", available_solvers)
+def test_a_malformed_problem_raises_instead_of_becoming_a_status(solver, case):
+    """Back ends disagree on a malformed problem (some raise, some solve another problem and
+    report success): the front door refuses it with a ValueError naming the part."""
+    change, match = MALFORMED[case]
+    c = {**SIMPLEX_QP, **change}
+    with pytest.raises(ValueError, match=match):
+        solve_problem(Problem(c["P"], c["q"], None, None, c["A"], c["b"], c["lb"], None), solver)
+
+
+@pytest.mark.parametrize("solver", available_solvers)
+def test_a_setting_the_back_end_does_not_know_raises(solver):
+    c = SIMPLEX_QP
+    with pytest.raises((TypeError, ValueError, AttributeError)):
+        solve_problem(Problem(c["P"], c["q"], None, None, c["A"], c["b"], c["lb"], None), solver,
+                      no_such_setting=1)
+
+
+#: back end -> a well-formed problem it cannot set up (its own failure, not the caller's): a
+#: non-convex P that OSQP cannot factorize and quadprog cannot Cholesky-factor; an unbounded
+#: unconstrained LP that qpsolvers' Clarabel path refuses.
+SETUP_FAILURES = {
+    "osqp": Problem(-np.eye(2), np.zeros(2), None, None, np.ones((1, 2)), np.ones(1), np.zeros(2), None),
+    "quadprog": Problem(-np.eye(2), np.zeros(2), None, None, np.ones((1, 2)), np.ones(1), np.zeros(2), None),
+    "clarabel": Problem(np.zeros((2, 2)), np.array([-1.0, 0.0])),
+}
+
+
+@pytest.mark.parametrize("solver", [s for s in SETUP_FAILURES if s in available_solvers])
+def test_a_back_end_that_cannot_set_up_a_problem_returns_a_status(solver):
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "QP is unconstrained", UserWarning)  # qpsolvers' note on Clarabel's path
+        sol = solve_problem(SETUP_FAILURES[solver], solver)
+    assert not sol.found and sol.x is None
+    assert sol.extras["solver"] == solver and sol.extras["reason"]
+
+
+@pytest.mark.parametrize("solver", available_solvers)
+def test_an_infeasible_problem_says_why(solver):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the failure is a status, not a printed warning
+        sol = solve_problem(INFEASIBLE["infeasible_bounds"], solver)
+    assert not sol.found and sol.extras["reason"]
 
 
 def test_unknown_back_end_lists_the_installed_ones():

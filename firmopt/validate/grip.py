@@ -19,6 +19,9 @@ Two small QPs on the stored contact frames decide it:
 When no internal force exists even with unlimited friction (e.g. every contact on one side), the
 shares fall back to uniform with status ``"unbalanced"``: the pads then push the object away, and
 the trial records it. Torque rows are divided by the largest lever arm so all rows are O(1).
+
+Both QPs go through :func:`firmopt.solvers.solve_problem` like every QP of firmopt (polished onto
+the active set, the registry's feasibility check; a stage is feasible when its answer is found).
 """
 
 from __future__ import annotations
@@ -26,15 +29,23 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from qpsolvers import Problem, solve_problem
 
+from ..solvers import Problem, check_solver, solve_problem
+from ..validation import check_number
 from ..wrench import ContactSet
 
-__all__ = ["Grip", "internal_grip", "GRIP_STATUSES"]
+__all__ = ["Grip", "internal_grip", "GRIP_STATUSES", "GRIP_QP_SOLVER"]
 
+#: How the shares were found (the module docstring says when each applies).
 GRIP_STATUSES = ("balanced", "friction", "unbalanced")
+
+#: Default back end of the two grip QPs. Both are strictly convex, small and dense, and the first
+#: is infeasible for most grasps that need friction: a dual active-set method proves that in a few
+#: steps where the proximal and interior-point back ends iterate to their limits
+#: (``tests/benchmarks/test_bench_validate.py::test_grip_forces`` times each back end).
+GRIP_QP_SOLVER = "quadprog"
+
 _REGULARIZATION = 1e-3
-_FEASIBILITY_TOL = 1e-7
 
 
 @dataclass(frozen=True)
@@ -52,7 +63,7 @@ class Grip:
     status : str
         ``"balanced"``, ``"friction"`` or ``"unbalanced"`` (see the module docstring).
     solver : str
-        QP back end (qpsolvers name).
+        QP back end (:mod:`firmopt.solvers` name).
     """
 
     shares: np.ndarray
@@ -81,17 +92,12 @@ def _grasp_matrices(contacts: ContactSet) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _solve(P, q, A, b, lb, solver) -> np.ndarray | None:
-    sol = solve_problem(Problem(P, q, A=A, b=b, lb=lb, ub=np.full(lb.size, np.inf)), solver=solver)
-    if sol.x is None:
-        return None
-    x = np.asarray(sol.x, dtype=float)
-    # independent feasibility check: never trust the back end's flag alone
-    if np.abs(A @ x - b).max() > _FEASIBILITY_TOL * max(1.0, float(np.abs(b).max())) or np.any(x < lb - 1e-9):
-        return None
-    return x
+    """The QP's answer, or None when the stage is infeasible (the answer is not found)."""
+    sol = solve_problem(Problem(P, q, A=A, b=b, lb=lb, ub=np.full(lb.size, np.inf)), solver)
+    return np.asarray(sol.x, dtype=float) if sol.found else None
 
 
-def internal_grip(contacts: ContactSet, floor: float = 0.2, solver: str = "quadprog") -> Grip:
+def internal_grip(contacts: ContactSet, floor: float = 0.2, solver: str = GRIP_QP_SOLVER) -> Grip:
     """Pad force shares from the grasp's balanced internal forces (see the module docstring).
 
     Parameters
@@ -101,9 +107,7 @@ def internal_grip(contacts: ContactSet, floor: float = 0.2, solver: str = "quadp
     floor : float
         Smallest share a pad may get, relative to the mean (``0 <= floor < 1``).
     solver : str
-        qpsolvers back end for the two QPs (both strictly convex; the dense active-set
-        ``"quadprog"`` is exact and ~1 ms here, ``"proxqp"`` needs ~100 ms to detect the
-        infeasible first stage).
+        Back end of the two QPs (a :mod:`firmopt.solvers` name; default :data:`GRIP_QP_SOLVER`).
 
     Returns
     -------
@@ -111,21 +115,21 @@ def internal_grip(contacts: ContactSet, floor: float = 0.2, solver: str = "quadp
     """
     if not isinstance(contacts, ContactSet):
         raise ValueError(f"contacts must be a ContactSet, got {type(contacts).__name__}")
-    if not 0.0 <= float(floor) < 1.0:
-        raise ValueError(f"floor must be in [0, 1), got {floor!r}")
+    floor = check_number(floor, "floor", low=0.0, high=1.0, high_open=True)
+    solver = check_solver(solver)
     n = contacts.n
     G_n, G_t = _grasp_matrices(contacts)
     ones = np.ones(n)
     b = np.r_[np.zeros(6), n]
     # 1. normal forces alone
-    c = _solve(np.eye(n), -ones, np.vstack([G_n, ones]), b, np.full(n, float(floor)), solver)
+    c = _solve(np.eye(n), -ones, np.vstack([G_n, ones]), b, np.full(n, floor), solver)
     if c is not None:
         return Grip(c, np.zeros((n, 2)), 0.0, "balanced", solver)
     # 2. least tangential load
     P = np.diag(np.r_[np.full(n, _REGULARIZATION), np.ones(2 * n)])
     q = np.r_[-_REGULARIZATION * ones, np.zeros(2 * n)]
     A = np.vstack([np.hstack([G_n, G_t]), np.r_[ones, np.zeros(2 * n)]])
-    lb = np.r_[np.full(n, float(floor)), np.full(2 * n, -np.inf)]
+    lb = np.r_[np.full(n, floor), np.full(2 * n, -np.inf)]
     x = _solve(P, q, A, b, lb, solver)
     if x is None:
         return Grip(ones, np.zeros((n, 2)), float("inf"), "unbalanced", solver)

@@ -19,8 +19,6 @@ from firmopt import metrics as M
 from firmopt.examples import example
 from firmopt.inscribed import signed_radius
 
-pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
-
 GRASP = example("cylinder_opposed")
 BASIS = GRASP.contacts.basis(8)
 W = BASIS.W(0.7)
