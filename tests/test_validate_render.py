@@ -201,6 +201,24 @@ def test_grasp_pictures_with_mujoco_offscreen(tmp_path):
     assert counts["hand"] < 50 and counts["orange"] > 500 and counts["red"] > 20, counts
 
 
+def test_importing_validate_leaves_the_gl_backend_alone_and_the_first_picture_chooses_egl(tmp_path):
+    """No import-time side effect: ``import firmopt.validate`` does not touch ``MUJOCO_GL``. On a
+    headless Linux with no backend chosen, the first MuJoCo picture selects EGL itself, even when
+    mujoco was imported first (its default GLFW needs a display)."""
+    code = ("import os, sys; sys.path.insert(0, %r)\n"
+            "import mujoco\nimport firmopt.validate\nprint(os.environ.get('MUJOCO_GL'))\n"
+            "from _validate_cases import BOX, pinch\nfrom firmopt.validate.render import render_grasp\n"
+            "r = render_grasp(pinch(), BOX, %r, width=64, height=64)\n"
+            "print(r.backend, os.environ.get('MUJOCO_GL'))\n") % (str(HERE), str(tmp_path / "x.png"))
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY")}
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert res.returncode == 0, res.stderr
+    imported, drawn = res.stdout.splitlines()[:2]
+    assert imported == "None"
+    if sys.platform.startswith("linux"):
+        assert drawn == ("mujoco egl" if _egl_available() else "matplotlib egl")
+
+
 def test_cli_render_writes_the_grasp_picture_and_the_trial_sheet(tmp_path, capsys):
     from firmopt.cli import main
     from firmopt.grasp import save_grasps

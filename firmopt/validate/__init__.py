@@ -8,18 +8,10 @@
 >>> trials = fo.validate.sweep(grasps, obj, mus=(0.2, 0.3, 0.4, 0.7), out="trials.jsonl", workers=2)
 >>> picture = fo.validate.render_grasp(grasp, obj, "grasp.png")  # hand, object, contact arrows
 
-The simulator settings that make Coulomb friction faithful live in :mod:`firmopt.validate.physics`.
+The simulator settings that make Coulomb friction faithful live in :mod:`firmopt.validate.physics`;
+the OpenGL backend of the pictures is chosen when the first picture is drawn
+(:mod:`firmopt.validate.render`), not on import.
 """
-
-import os as _os
-import sys as _sys
-
-# Headless Linux: MuJoCo offscreen rendering works through EGL; select it unless the user chose a
-# backend (effective only when firmopt.validate is imported before mujoco itself).
-if _sys.platform.startswith("linux") and "MUJOCO_GL" not in _os.environ and not (
-    _os.environ.get("DISPLAY") or _os.environ.get("WAYLAND_DISPLAY")
-):
-    _os.environ["MUJOCO_GL"] = "egl"
 
 from .grip import Grip, internal_grip
 from .hand_lift import hand_lift

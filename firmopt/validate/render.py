@@ -1,9 +1,10 @@
 """Pictures: a grasp (hand, object, contacts) and the frames of a trial, MuJoCo offscreen or matplotlib.
 
 Offscreen MuJoCo rendering needs an OpenGL backend. On a machine without a display use EGL
-(``MUJOCO_GL=egl``, Debian packages ``libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri``);
-``firmopt.validate`` selects it by default when no display is set and it is imported before
-``mujoco``. Without any GL backend the same compiled scene is drawn with matplotlib instead (every
+(``MUJOCO_GL=egl``, Debian packages ``libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri``); when no
+backend was chosen and Linux has no display, the first MuJoCo picture selects EGL itself
+(:func:`_select_headless_gl`: it sets ``MUJOCO_GL=egl`` for this process and its children).
+Without any GL backend the same compiled scene is drawn with matplotlib instead (every
 visible geom as a shaded triangle mesh, the same camera) and the result says why.
 
 >>> picture = render_grasp(grasp, obj, "grasp.png")      # RenderResult(path, backend, note)
@@ -13,7 +14,11 @@ visible geom as a shaded triangle mesh, the same camera) and the result says why
 
 from __future__ import annotations
 
+import functools
+import importlib
 import io
+import os
+import sys
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -79,8 +84,31 @@ def _png(image: np.ndarray, path: Path) -> Path:
     return atomic_write_bytes(path, buf.getvalue())
 
 
+@functools.cache
+def _select_headless_gl() -> None:
+    """EGL for MuJoCo's offscreen rendering on a headless Linux where the user chose no backend.
+
+    MuJoCo reads ``MUJOCO_GL`` when it is imported (GLFW by default, which needs a display) and
+    its renderer asks its GL-context module for the context class at each construction; so on the
+    first picture this sets ``MUJOCO_GL=egl`` and reloads that module. It runs once per process,
+    before any GL context exists; a missing EGL library leaves the default (the picture then falls
+    back to matplotlib with a note).
+    """
+    headless = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if not sys.platform.startswith("linux") or "MUJOCO_GL" in os.environ or not headless:
+        return
+    os.environ["MUJOCO_GL"] = "egl"
+    gl_context = getattr(sys.modules[mujoco.Renderer.__module__], "gl_context", None)
+    if gl_context is not None:
+        try:
+            importlib.reload(gl_context)
+        except ImportError:
+            pass
+
+
 def _mujoco_images(model: mujoco.MjModel, states: list[tuple[np.ndarray, View]], width: int,
                    height: int) -> list[np.ndarray]:
+    _select_headless_gl()
     renderer = mujoco.Renderer(model, height, width)
     try:
         data = mujoco.MjData(model)
