@@ -19,6 +19,7 @@ from .friction import Prior, check_beta, parse_prior
 from .records import from_json_float
 from .inscribed import DEFAULT_TOL, METHODS
 from .solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
+from .validation import check_choice
 from .wrench import check_mu
 
 __all__ = ["Certificate", "certify", "CERTIFICATE_FIELDS"]
@@ -175,10 +176,8 @@ def certify(
     prior = parse_prior(prior)
     beta = check_beta(beta)
     mu_nom = check_mu(mu_nom, "mu_nom")
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    if q_beta_method not in ("exact", "mc", None):
-        raise ValueError(f"q_beta_method must be 'exact', 'mc' or None, got {q_beta_method!r}")
+    check_choice(method, "method", METHODS)
+    check_choice(q_beta_method, "q_beta_method", (*metrics.Q_BETA_METHODS, None))
     qp = check_solver(qp_solver)
     lp = default_lp_solver(qp) if lp_solver is None else check_solver(lp_solver)
     B = metrics.basis_of(contacts_or_grasp, n_edges, normalization, torque_scale)

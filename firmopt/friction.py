@@ -31,6 +31,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from scipy import integrate, special
 
+from .validation import check_int, check_nonnegative, check_number, check_positive
+
 __all__ = [
     "Prior",
     "Normal",
@@ -55,15 +57,9 @@ def check_beta(beta: float, name: str = "beta") -> float:
     Raises
     ------
     ValueError
-        If ``beta`` is not a finite number strictly between 0 and 1.
+        If ``beta`` is not a finite number strictly between 0 and 1 (the message names ``name``).
     """
-    try:
-        b = float(beta)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number in the open interval (0, 1), got {beta!r}") from None
-    if not (0.0 < b < 1.0):
-        raise ValueError(f"{name} must be in the open interval (0, 1), got {beta!r}")
-    return b
+    return check_number(beta, name, low=0.0, high=1.0, low_open=True, high_open=True)
 
 
 def _check_unit_interval(u: Any) -> np.ndarray:
@@ -73,17 +69,10 @@ def _check_unit_interval(u: Any) -> np.ndarray:
     return arr
 
 
-def check_friction(value: Any, name: str, what: str = "number") -> float:
-    """Return ``value`` as a float after checking it is a finite friction value ``>= 0``
-    (the error names ``name`` and says what it must be: ``"{name} must be a finite {what} >= 0"``)."""
-    message = f"{name} must be a finite {what} >= 0 (friction is non-negative), got {value!r}"
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(message) from None
-    if not math.isfinite(v) or v < 0.0:
-        raise ValueError(message)
-    return v
+def check_friction(value: Any, name: str) -> float:
+    """Return ``value`` as a float after checking it is a finite friction value ``>= 0`` (friction
+    is non-negative; the error names ``name``)."""
+    return check_nonnegative(value, name)
 
 
 def _scalar_or_array(x: np.ndarray) -> float | np.ndarray:
@@ -144,9 +133,8 @@ class Prior:
         rng : numpy.random.Generator or int or None
             Random generator or seed.
         """
-        if int(n) != n or n < 0:
-            raise ValueError(f"n must be a non-negative integer, got {n!r}")
-        return np.asarray(self._ppf(np.random.default_rng(rng).random(int(n))), dtype=float)
+        n = check_int(n, "n", low=0)
+        return np.asarray(self._ppf(np.random.default_rng(rng).random(n)), dtype=float)
 
     def var(self, beta: float) -> float:
         """Lower Value-at-Risk: the (1 - beta)-quantile ``F^-1(1 - beta)``."""
@@ -473,10 +461,7 @@ class Mixture(Prior):
                 raise ValueError(f"each component must be a (weight, prior) pair, got {item!r}") from None
             if not isinstance(p, Prior):
                 raise ValueError(f"mixture component must be a Prior, got {type(p).__name__}")
-            w = float(w)
-            if not math.isfinite(w) or w <= 0.0:
-                raise ValueError(f"mixture weights must be > 0, got {w!r}")
-            comps.append((w, p))
+            comps.append((check_positive(w, "mixture weights"), p))
         total = sum(w for w, _ in comps)
         if abs(total - 1.0) > 1e-9:
             raise ValueError(f"mixture weights must sum to 1, got {total!r}")

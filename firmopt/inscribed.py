@@ -40,6 +40,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from .programs import ray_shoot, simplex_distance
 from .solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
+from .validation import check_choice
 
 __all__ = ["RadiusResult", "signed_radius", "METHODS", "DEFAULT_TOL"]
 
@@ -128,8 +129,7 @@ def signed_radius(
     max_lps : int
         LP budget of the branch and bound (``method="lp"``).
     """
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    check_choice(method, "method", METHODS)
     qp = check_solver(qp_solver)
     lp = default_lp_solver(qp) if lp_solver is None else check_solver(lp_solver)
     W = np.asarray(W, dtype=float)

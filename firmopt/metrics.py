@@ -35,6 +35,7 @@ from .friction import Prior, check_beta
 from .inscribed import DEFAULT_TOL, RadiusResult, signed_radius
 from .programs import min_weight
 from .solvers import DEFAULT_QP_SOLVER, default_lp_solver
+from .validation import check_choice, check_int
 from .wrench import ContactSet, WrenchBasis
 
 __all__ = [
@@ -50,8 +51,11 @@ __all__ = [
     "beta_c",
     "force_closed",
     "MU_MAX",
+    "Q_BETA_METHODS",
 ]
 
+#: How :func:`q_beta` integrates: the exact 1-D quadrature or the paper's Monte Carlo estimator.
+Q_BETA_METHODS = ("exact", "mc")
 #: Largest friction searched for ``mu_star``; beyond it a grasp counts as never force-closed.
 MU_MAX = 1e4
 #: A critical friction found below this is reported as 0: there ``l_star(mu) ~ mu`` is comparable
@@ -138,6 +142,7 @@ def q_beta(
     ``mu_star_value``, the grasp's critical friction when already known, spares ``"exact"`` its LPs.
     """
     b = check_beta(beta)
+    check_choice(method, "method", Q_BETA_METHODS)
     basis_kw = {k: kwargs.pop(k) for k in ("normalization", "torque_scale") if k in kwargs}
     if "radius_method" in kwargs:  # the inscribed-radius method ("qhull"/"lp") of each eps
         kwargs["method"] = kwargs.pop("radius_method")
@@ -149,16 +154,12 @@ def q_beta(
             ms = float(mu_star_value)
         kinks = [ms] if math.isfinite(ms) else []
         return prior.tail_mean(lambda m: eps_result(B, m, **kwargs).value, b, kinks)
-    if method == "mc":
-        if int(n_samples) < 1:
-            raise ValueError(f"n_samples must be >= 1, got {n_samples!r}")
-        samples = np.sort(prior.sample(int(n_samples), rng))
-        k = int(math.ceil((1.0 - b) * samples.size))
-        # eps is non-decreasing in mu: the worst k margins are those of the k lowest frictions
-        tail, counts = np.unique(samples[:k], return_counts=True)
-        values = np.array([eps_result(B, m, **kwargs).value for m in tail])
-        return float(np.sum(values * counts) / k)
-    raise ValueError(f"method must be 'exact' or 'mc', got {method!r}")
+    samples = np.sort(prior.sample(check_int(n_samples, "n_samples", low=1), rng))
+    k = int(math.ceil((1.0 - b) * samples.size))
+    # eps is non-decreasing in mu: the worst k margins are those of the k lowest frictions
+    tail, counts = np.unique(samples[:k], return_counts=True)
+    values = np.array([eps_result(B, m, **kwargs).value for m in tail])
+    return float(np.sum(values * counts) / k)
 
 
 def l_star(contacts: Any, mu: float, n_edges: int = 8, qp_solver: str = DEFAULT_QP_SOLVER,

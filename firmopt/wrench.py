@@ -232,4 +232,4 @@ class WrenchBasis:
 
 def check_mu(mu: Any, name: str = "mu") -> float:
     """Return the friction coefficient ``mu`` as a float after checking it is finite and ``>= 0``."""
-    return check_friction(mu, name, "friction coefficient")
+    return check_friction(mu, name)

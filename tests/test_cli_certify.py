@@ -86,7 +86,7 @@ def test_console_script(tmp_path):
     assert "adverse    3/6 certified" in proc.stdout
     bad = subprocess.run([exe, "certify", "--beta", "1.5"], capture_output=True, text=True, cwd=tmp_path, timeout=300)
     assert bad.returncode == 1 and bad.stdout == ""
-    assert bad.stderr.splitlines() == ["firmopt certify: error: beta must be in the open interval (0, 1), got 1.5"]
+    assert bad.stderr.splitlines() == ["firmopt certify: error: beta must be a finite number in (0, 1), got 1.5"]
 
 
 def _pool(tmp_path: Path, n_random: int = 0) -> tuple[Path, list[Grasp]]:
@@ -211,13 +211,13 @@ ZERO_NORMAL = {"schema": "firmopt.grasp/1", "contacts": {"points": [[0, 0, 0]], 
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--beta", "0"], "beta must be in the open interval (0, 1), got 0.0"),
-    (["--beta", "1"], "beta must be in the open interval (0, 1)"),
-    (["--beta", "-0.1"], "beta must be in the open interval (0, 1)"),
-    (["--beta", "1.5"], "beta must be in the open interval (0, 1)"),
-    (["--beta", "nan"], "beta must be in the open interval (0, 1)"),
-    (["--mu-nom", "-1"], "--mu-nom must be a finite friction coefficient >= 0"),
-    (["--mu-nom", "inf"], "--mu-nom must be a finite friction coefficient >= 0"),
+    (["--beta", "0"], "beta must be a finite number in (0, 1), got 0.0"),
+    (["--beta", "1"], "beta must be a finite number in (0, 1)"),
+    (["--beta", "-0.1"], "beta must be a finite number in (0, 1)"),
+    (["--beta", "1.5"], "beta must be a finite number in (0, 1)"),
+    (["--beta", "nan"], "beta must be a finite number in (0, 1)"),
+    (["--mu-nom", "-1"], "--mu-nom must be a finite number >= 0"),
+    (["--mu-nom", "inf"], "--mu-nom must be a finite number >= 0"),
     (["--qp-solver", "gurobi"], "installed back ends: " + ", ".join(available_solvers)),
     (["--lp-solver", "glpk"], "'glpk' is not available"),
     (["--prior", "slippery"], "cannot parse prior 'slippery'"),

@@ -107,8 +107,8 @@ def test_cli_writes_records_and_tables(tmp_path, capsys):
     "argv, message",
     [
         (["missing.jsonl"], "grasp file not found"),
-        (["{pool}", "--mus", "0,0.5"], "mu must be a finite friction coefficient > 0"),
-        (["{pool}", "--mus", "-1"], "mu must be a finite friction coefficient > 0 for a trial, got -1.0"),
+        (["{pool}", "--mus", "0,0.5"], "mu must be a finite number > 0, got 0.0"),
+        (["{pool}", "--mus", "-1"], "mu must be a finite number > 0, got -1.0"),
         (["{pool}", "--object", "teapot"], "unknown object id 'teapot'"),
     ],
 )

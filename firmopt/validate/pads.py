@@ -21,7 +21,8 @@ import mujoco
 import numpy as np
 
 from ..grasp import Grasp
-from ..wrench import ContactSet, check_mu
+from ..validation import check_positive
+from ..wrench import ContactSet
 from .grip import Grip, internal_grip
 from .monitor import Observer, Tracker, contact_stats, fingers_in_contact, run_phase
 from .physics import DEFAULT_PHYSICS, Physics
@@ -34,13 +35,7 @@ __all__ = ["lift", "shake", "check_trial_mu", "contacts_of", "pad_forces", "rais
 
 def check_trial_mu(mu: Any) -> float:
     """``mu`` as a float; a trial needs a finite friction coefficient > 0 (zero friction holds nothing)."""
-    try:
-        v = check_mu(mu)  # finite and >= 0
-    except ValueError:
-        v = 0.0
-    if v == 0.0:
-        raise ValueError(f"mu must be a finite friction coefficient > 0 for a trial, got {mu!r}")
-    return v
+    return check_positive(mu, "mu")
 
 
 def contacts_of(grasp: Grasp | ContactSet) -> tuple[ContactSet, str, np.ndarray | None]:

@@ -52,10 +52,11 @@ Pads
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, fields
 
 import mujoco
+
+from ..validation import check_int, check_positive
 
 __all__ = ["Physics", "DEFAULT_PHYSICS", "apply_physics", "geom_friction"]
 
@@ -67,13 +68,6 @@ _INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
     "rk4": mujoco.mjtIntegrator.mjINT_RK4,
 }
-
-
-def _positive(name: str, value: float) -> float:
-    v = float(value)
-    if not math.isfinite(v) or v <= 0.0:
-        raise ValueError(f"Physics.{name} must be a finite number > 0, got {value!r}")
-    return v
 
 
 @dataclass(frozen=True)
@@ -150,12 +144,9 @@ class Physics:
             raise ValueError(f"Physics.condim must be one of 1, 3, 4, 6, got {self.condim!r}")
         for name in ("timestep", "impratio", "tolerance", "torsional_radius", "pad_radius", "pad_mass",
                      "pad_advance", "pad_retract", "mount_mass", "servo_frequency", "touch_margin"):
-            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+            object.__setattr__(self, name, check_positive(getattr(self, name), f"Physics.{name}"))
         for name in ("noslip_iterations", "iterations"):
-            v = getattr(self, name)
-            if int(v) != v or v < 0:
-                raise ValueError(f"Physics.{name} must be an integer >= 0, got {v!r}")
-            object.__setattr__(self, name, int(v))
+            object.__setattr__(self, name, check_int(getattr(self, name), f"Physics.{name}", low=0))
         if len(self.solref) != 2 or self.solref[0] < 2 * self.timestep:
             raise ValueError(
                 f"Physics.solref must be (time constant >= 2 * timestep = {2 * self.timestep:g} s, damping), "

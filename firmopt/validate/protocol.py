@@ -25,6 +25,8 @@ from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
+from ..validation import check_int, check_nonnegative, check_positive
+
 __all__ = [
     "GRAVITY",
     "Tolerance",
@@ -55,14 +57,6 @@ def min_jerk(tau: float) -> float:
     return t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
 
 
-def _check(owner: str, name: str, value, minimum: float = 0.0, strict: bool = True) -> float:
-    v = float(value)
-    ok = math.isfinite(v) and (v > minimum if strict else v >= minimum)
-    if not ok:
-        raise ValueError(f"{owner}.{name} must be a finite number {'>' if strict else '>='} {minimum:g}, got {value!r}")
-    return v
-
-
 @dataclass(frozen=True)
 class Tolerance:
     """Largest slip (m) and rotation (degrees) of the object relative to the hand still counted as held."""
@@ -71,8 +65,8 @@ class Tolerance:
     rotation: float
 
     def __post_init__(self):
-        object.__setattr__(self, "slip", _check("Tolerance", "slip", self.slip))
-        object.__setattr__(self, "rotation", _check("Tolerance", "rotation", self.rotation))
+        object.__setattr__(self, "slip", check_positive(self.slip, "Tolerance.slip", "m"))
+        object.__setattr__(self, "rotation", check_positive(self.rotation, "Tolerance.rotation", "degrees"))
 
     def holds(self, slip: float, rotation: float) -> bool:
         return slip <= self.slip and rotation <= self.rotation
@@ -112,19 +106,17 @@ class Protocol:
     min_pads: int = 2
     standard: Tolerance = STANDARD
     strict: Tolerance = STRICT
-    check_every: int = 10  # simulation steps between pose and contact checks (20 ms at the default step)
+    check_every: int = 10  # simulation steps between pose and contact checks
 
     def __post_init__(self):
         name = type(self).__name__
         for f in fields(self):
             v = getattr(self, f.name)
             if isinstance(v, float | int) and not isinstance(v, bool) and f.name not in ("min_pads", "check_every"):
-                object.__setattr__(self, f.name, _check(name, f.name, v, strict=f.name not in _MAY_BE_ZERO))
+                check = check_nonnegative if f.name in _MAY_BE_ZERO else check_positive
+                object.__setattr__(self, f.name, check(v, f"{name}.{f.name}"))
         for key in ("min_pads", "check_every"):
-            v = getattr(self, key)
-            if int(v) != v or v < 1:
-                raise ValueError(f"{name}.{key} must be an integer >= 1, got {v!r}")
-            object.__setattr__(self, key, int(v))
+            object.__setattr__(self, key, check_int(getattr(self, key), f"{name}.{key}", low=1))
         for key in ("standard", "strict"):
             if not isinstance(getattr(self, key), Tolerance):
                 raise ValueError(f"{name}.{key} must be a Tolerance, got {getattr(self, key)!r}")
@@ -164,8 +156,8 @@ class LiftProtocol(Protocol):
 
     def __post_init__(self):
         super().__post_init__()
-        mult = tuple(float(k) for k in self.pull_multiples)
-        if any(not math.isfinite(k) or k <= 0 for k in mult) or list(mult) != sorted(mult):
+        mult = tuple(check_positive(k, "LiftProtocol.pull_multiples entries") for k in self.pull_multiples)
+        if list(mult) != sorted(mult):
             raise ValueError(f"LiftProtocol.pull_multiples must be increasing positive numbers, got {self.pull_multiples!r}")
         object.__setattr__(self, "pull_multiples", mult)
         if self.pull_direction is not None:
