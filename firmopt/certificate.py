@@ -22,7 +22,12 @@ from .solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
 from .validation import check_choice
 from .wrench import check_mu
 
-__all__ = ["Certificate", "certify", "CERTIFICATE_FIELDS"]
+__all__ = ["Certificate", "certify", "CERTIFICATE_FIELDS", "CERTIFICATE_STATUSES"]
+
+#: ``Certificate.status``: ``"ok"`` (every sign certified), or ``"uncertain"`` when a back end could
+#: not certify the sign of ``eps_nom`` or ``eps_beta`` (their radius status was ``"uncertain"``,
+#: see :data:`firmopt.inscribed.RADIUS_STATUSES`; ``notes`` say which and why).
+CERTIFICATE_STATUSES = ("ok", "uncertain")
 
 
 @dataclass(frozen=True)
@@ -48,7 +53,8 @@ class Certificate:
     certified : bool
         ``eps_beta > tol`` (interior at ``v_beta``): force-closed with probability >= beta.
     status : str
-        ``"ok"``, or ``"uncertain"`` when a back end could not certify a sign (see ``notes``).
+        One of :data:`CERTIFICATE_STATUSES` (``"uncertain"``: a back end could not certify a sign,
+        see ``notes``).
     """
 
     eps_nom: float

@@ -42,10 +42,16 @@ from .programs import ray_shoot, simplex_distance
 from .solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
 from .validation import check_choice
 
-__all__ = ["RadiusResult", "signed_radius", "METHODS", "DEFAULT_TOL"]
+__all__ = ["RadiusResult", "signed_radius", "classify", "METHODS", "DEFAULT_TOL", "RADIUS_STATUSES"]
 
 METHODS = ("qhull", "lp")
 DEFAULT_TOL = 1e-10
+
+#: Classification of a signed radius from its certified interval (:func:`classify`):
+#: ``"interior"`` (the whole interval above ``tol``), ``"exterior"`` (below ``-tol``),
+#: ``"boundary"`` (inside ``[-tol, tol]``, reported as 0) or ``"uncertain"`` (the interval
+#: straddles the band: the back end could not certify the sign).
+RADIUS_STATUSES = ("interior", "boundary", "exterior", "uncertain")
 
 
 @dataclass(frozen=True)
@@ -59,9 +65,9 @@ class RadiusResult:
     lower, upper : float
         Certified interval containing the exact value (``lower == upper`` when exact).
     status : str
-        ``"interior"`` (value > tol), ``"boundary"`` (``|eps| <= tol``, reported as 0),
-        ``"exterior"`` (value < -tol) or ``"uncertain"`` (the back end could not certify the
-        sign: the interval straddles the tolerance band).
+        One of :data:`RADIUS_STATUSES`: ``"interior"`` (value > tol), ``"boundary"``
+        (``|eps| <= tol``, reported as 0), ``"exterior"`` (value < -tol) or ``"uncertain"`` (the
+        back end could not certify the sign: the interval straddles the tolerance band).
     accurate : bool
         Whether ``upper - lower <= accuracy`` (the back end reached the accuracy asked for).
     method, qp_solver, lp_solver : str
@@ -91,7 +97,8 @@ def _unique_columns(W: np.ndarray) -> np.ndarray:
     return np.unique(np.round(W, 15), axis=1)
 
 
-def _classify(lower: float, upper: float, tol: float) -> str:
+def classify(lower: float, upper: float, tol: float) -> str:
+    """The :data:`RADIUS_STATUSES` entry of a certified interval ``[lower, upper]`` at tolerance ``tol``."""
     if lower > tol:
         return "interior"
     if upper < -tol:
@@ -143,7 +150,7 @@ def signed_radius(
     sigma6 = float(sv[5]) if sv.size == 6 else 0.0
 
     def result(lower: float, upper: float, value: float, method_used: str, n_lps: int = 0) -> RadiusResult:
-        status = _classify(lower, upper, tol)
+        status = classify(lower, upper, tol)
         return RadiusResult(0.0 if status == "boundary" else float(value), float(lower), float(upper), status,
                             bool(upper - lower <= accuracy), method_used, qp, lp, rank, n_lps)
 
@@ -179,9 +186,11 @@ def signed_radius(
 
 #: qhull options tried in turn: scipy's default for 6-D, then the same allowing wide merges. Grasps
 #: with several contacts on one face (parallel normals) give many coplanar wrenches; at low friction
-#: qhull then stops on a merge it finds too wide ("QH6347 ... Allow with 'Q12'"), measured on a
-#: RealHand L6 box grasp with merge widths of 3e-11 (below ``DEFAULT_TOL``), where the LP method
-#: needs 10 s instead of 10 ms.
+#: qhull then stops on a merge it finds too wide ("QH6347 ... Allow with 'Q12'") although the merge
+#: widths are below ``DEFAULT_TOL`` (a RealHand L6 box grasp:
+#: ``tests/test_solvers.py::test_coplanar_wrenches_that_stop_a_bare_qhull_stay_on_the_qhull_path``).
+#: Retrying keeps such grasps off the LP method, which costs ray-shooting LPs by the thousand
+#: (``tests/benchmarks/test_bench_certify.py`` times both methods).
 QHULL_OPTIONS = ("Qx", "Qx Q12")
 
 

@@ -11,7 +11,8 @@ For a primitive wrench matrix ``W`` (6 x m, columns ``w_k``):
   ``rho(d)`` of the polytope (distance from the origin to the boundary along ``d``), with the
   supporting hyperplane its dual certifies.
 
-Every function takes the back-end name (see :mod:`firmopt.solvers`) and reports its status.
+Every function takes the back-end name (see :mod:`firmopt.solvers`) and reports its status, one
+of :data:`PROGRAM_STATUSES`.
 """
 
 from __future__ import annotations
@@ -19,18 +20,34 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from qpsolvers import Problem
 
-from .solvers import DEFAULT_QP_SOLVER, check_solver, solve_problem
+from .solvers import DEFAULT_QP_SOLVER, Problem, check_solver, solve_problem
 
 #: |l_star| below which a non-simplex back end's answer is re-solved by HiGHS.
 NEAR_ZERO = 1e-6
 
-__all__ = ["DistanceResult", "MinWeightResult", "RayResult", "simplex_distance", "min_weight", "ray_shoot"]
+#: The status of every program's answer: ``"optimal"`` (the back end solved it), ``"infeasible"``
+#: (the program has no feasible point: the min-weight LP when the origin is outside the affine
+#: hull, value ``-inf``), ``"failed"`` (no back end answered; the result says what still holds).
+PROGRAM_STATUSES = ("optimal", "infeasible", "failed")
+
+__all__ = ["DistanceResult", "MinWeightResult", "RayResult", "simplex_distance", "min_weight", "ray_shoot",
+           "PROGRAM_STATUSES"]
+
+
+class _Answer:
+    """``found`` of a result with a :data:`PROGRAM_STATUSES` status (qpsolvers' spelling)."""
+
+    status: str
+
+    @property
+    def found(self) -> bool:
+        """``status == "optimal"``."""
+        return self.status == "optimal"
 
 
 @dataclass(frozen=True)
-class DistanceResult:
+class DistanceResult(_Answer):
     """Distance from the origin to ``conv(W)`` with a certified interval.
 
     Attributes
@@ -43,15 +60,16 @@ class DistanceResult:
         The convex weights ``a`` (feasible: non-negative, summing to 1).
     solver : str
         Back end used.
-    found : bool
-        Whether the back end reported success.
+    status : str
+        ``"optimal"``, or ``"failed"`` when the back end gave no answer (the weights are then
+        uniform: the interval still holds, only wider). The QP is always feasible.
     """
 
     distance: float
     lower: float
     weights: np.ndarray
     solver: str
-    found: bool
+    status: str
 
     @property
     def gap(self) -> float:
@@ -59,7 +77,7 @@ class DistanceResult:
 
 
 @dataclass(frozen=True)
-class MinWeightResult:
+class MinWeightResult(_Answer):
     """Value of the min-weight LP (``l_star``) and its weights.
 
     ``status`` is ``"optimal"``, ``"infeasible"`` (origin outside the affine hull: ``value = -inf``)
@@ -75,19 +93,20 @@ class MinWeightResult:
 
 
 @dataclass(frozen=True)
-class RayResult:
+class RayResult(_Answer):
     """Radial function ``rho(d)`` and a supporting hyperplane ``{x : normal'x = offset}``.
 
     ``normal`` is a unit vector with ``normal'w_k <= offset`` for every column (exact by
     construction: ``offset = max_k normal'w_k``), so ``offset`` is an upper bound on the inscribed
-    radius; ``point = t d`` is the boundary point hit along ``d``.
+    radius; ``point = t d`` is the boundary point hit along ``d``. ``status`` is ``"optimal"`` or
+    ``"failed"`` (no answer from the back end: ``t`` may be nan, the hyperplane still holds).
     """
 
     t: float
     point: np.ndarray
     normal: np.ndarray
     offset: float
-    found: bool
+    status: str
     solver: str
 
 
@@ -116,16 +135,16 @@ def simplex_distance(W: np.ndarray, solver: str = DEFAULT_QP_SOLVER) -> Distance
     sol = solve_problem(problem, solver)
     if sol.x is None or not np.all(np.isfinite(sol.x)):
         a = np.full(m, 1.0 / m)
-        found = False
+        status = "failed"
     else:
         a = _simplex_projection(sol.x)
-        found = bool(sol.found)
+        status = "optimal" if sol.found else "failed"
     y = W @ a
     dist = float(np.linalg.norm(y))
     lower = 0.0
     if dist > 0.0:
         lower = max(0.0, float(np.min((y / dist) @ W)))
-    return DistanceResult(dist, min(lower, dist), a, sol.extras["solver"], found)
+    return DistanceResult(dist, min(lower, dist), a, sol.extras["solver"], status)
 
 
 def _weights_and_scalar(W: np.ndarray, column: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -147,8 +166,8 @@ def min_weight(W: np.ndarray, solver: str = "highs", fallback: bool = True, refi
     """FRoGGeR's min-weight LP ``l_star = max l  s.t.  W a = 0, 1'a = 1, a >= l``.
 
     If the back end fails (``fallback``), or its value is within ``NEAR_ZERO`` of 0 (``refine``;
-    DAQP's proximal iterations shrink tiny values: 1e-11 for a true 2.5e-8, the sign kept), HiGHS
-    answers instead (``solver`` then reads ``"<name>->highs"``). Root finding on the sign only
+    DAQP's proximal iterations can shrink a tiny value below the sign tolerance, the sign kept:
+    ``tests/test_solvers.py::MIN_WEIGHT_KNOWN_WRONG``), HiGHS answers instead (``solver`` then reads ``"<name>->highs"``). Root finding on the sign only
     (``mu_star``) turns ``refine`` off: it costs a simplex solve per step near the root.
 
     Positive iff the origin is a strictly positive combination of every generator (the relative
@@ -224,4 +243,4 @@ def ray_shoot(W: np.ndarray, d: np.ndarray, solver: str = "highs") -> RayResult:
         off = float(np.max(unit @ W))
         if off < best_offset:
             best_normal, best_offset = unit, off
-    return RayResult(t, t * d, best_normal, best_offset, bool(sol.found and ok), name)
+    return RayResult(t, t * d, best_normal, best_offset, "optimal" if sol.found and ok else "failed", name)

@@ -1,14 +1,20 @@
-"""Solver back ends behind one interface each.
+"""QP/LP back ends behind one interface each, and the one front door to them.
 
 Modelled on qpsolvers: one module per back end (``<name>_.py``) exposing
 ``<name>_solve_problem(problem, initvals, verbose, **kwargs) -> Solution`` on
 :class:`qpsolvers.Problem`; a registry (:data:`solve_function`, :data:`available_solvers`) filled by
 guarded imports; one :class:`SolverNotFound` error listing what is installed. Each module sets the
-accuracy options our certificates need and handles its back end's quirks (LPs posed with ``P = 0``,
-semi-definite ``P``). :func:`solve_problem` dispatches by name and snaps every answer onto its active
-set (:mod:`.polish`), so back ends agree to round-off whenever they find the right active set; the
+accuracy options our certificates need, gives its back end the matrices it takes (CSC for
+Clarabel, OSQP and HiGHS; arrays for the others) and handles its quirks (LPs posed with ``P = 0``,
+semi-definite ``P``, failure reports). :func:`solve_problem` checks the problem
+(:func:`check_problem`), dispatches by name and snaps every answer onto its active set
+(:mod:`.polish`), so back ends agree to round-off whenever they find the right active set; the
 wrench-space programs built on it (:mod:`firmopt.programs`, :mod:`firmopt.inscribed`) then
 *certify* each answer (bounds, residuals) instead of trusting it.
+
+Status of this layer: qpsolvers' ``Solution.found``, with ``extras["reason"]`` in words when it is
+False. Caller errors (a malformed problem, an unknown back end or setting) raise; a back end's own
+failure (infeasible, stopped short, could not set the problem up) is ``found = False``.
 """
 
 from __future__ import annotations

@@ -163,14 +163,14 @@ def test_sign_inside_the_tolerance_band_is_the_boundary_on_every_back_end():
 def test_an_interval_straddling_the_band_is_uncertain():
     """The classification of a certified interval: a sign is only given when the whole interval is
     beyond the tolerance; an interval that straddles it is 'uncertain' (certify then notes it)."""
-    from firmopt.inscribed import _classify
+    from firmopt.inscribed import classify
 
     tol = 1e-10
-    assert _classify(2e-10, 3e-10, tol) == "interior"
-    assert _classify(-3e-10, -2e-10, tol) == "exterior"
-    assert _classify(-5e-11, 5e-11, tol) == "boundary"
-    assert _classify(-1e-9, 5e-11, tol) == "uncertain"
-    assert _classify(5e-11, 1e-9, tol) == "uncertain"
+    assert classify(2e-10, 3e-10, tol) == "interior"
+    assert classify(-3e-10, -2e-10, tol) == "exterior"
+    assert classify(-5e-11, 5e-11, tol) == "boundary"
+    assert classify(-1e-9, 5e-11, tol) == "uncertain"
+    assert classify(5e-11, 1e-9, tol) == "uncertain"
 
 
 def test_tolerance_is_used_for_the_classification():

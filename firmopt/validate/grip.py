@@ -39,10 +39,11 @@ __all__ = ["Grip", "internal_grip", "GRIP_STATUSES", "GRIP_QP_SOLVER"]
 #: How the shares were found (the module docstring says when each applies).
 GRIP_STATUSES = ("balanced", "friction", "unbalanced")
 
-#: Default back end of the two grip QPs. Both are strictly convex, small and dense, and the first
-#: is infeasible for most grasps that need friction: a dual active-set method proves that in a few
-#: steps where the proximal and interior-point back ends iterate to their limits
-#: (``tests/benchmarks/test_bench_validate.py::test_grip_forces`` times each back end).
+#: Default back end of the two grip QPs. Both are small, dense and strictly convex, quadprog's
+#: class (an exact dual active-set solve, no regularization), and the first is infeasible for every
+#: grasp that needs friction: an active-set method proves that in a few steps, where a proximal or
+#: interior-point method may iterate long (``tests/benchmarks/test_bench_validate.py::
+#: test_grip_forces`` times every back end on two such grasps).
 GRIP_QP_SOLVER = "quadprog"
 
 _REGULARIZATION = 1e-3
