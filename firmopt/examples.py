@@ -7,12 +7,13 @@ They exercise the certificate across its regimes without any hand model or downl
     grasp is force-closed for any friction ``mu > 0`` (``mu_star = 0``) and certified under both priors.
 ``sphere_ring_above``
     three contacts 30 degrees above the equator: the normals push the sphere down and friction
-    must hold it up. A circular cone needs ``mu >= tan(30 deg) ~ 0.58``; the inscribed 8-edge cone
-    needs a little more (about 0.61 with these tangent frames). Force-closed at ``mu_nom = 0.7`` but
+    must hold it up. A circular cone needs ``mu >= tan(30 deg)``; the inscribed 8-edge cone needs a
+    little more (how much depends on the tangent frames). Force-closed at ``mu_nom = 0.7`` but
     friction-sensitive: not certified under either prior.
 ``sphere_ring_low``
-    the same ring 15 degrees above the equator (``mu_star ~ 0.28``): certified under the nominal
-    prior (``v_0.9 = 0.52``), not under the adverse one (``v_0.9 = 0.12``).
+    the same ring 15 degrees above the equator (``mu_star`` a little above ``tan(15 deg)``):
+    certified under the nominal prior, not under the adverse one (``mu_star`` lies between their
+    ``v_0.9``).
 ``cylinder_opposed``
     four contacts in two opposed pairs on a 3.4 cm cylinder, one pair off the mid-plane: the normals
     balance, so it is force-closed for every ``mu > 0`` (``mu_star = 0``) and certified under both

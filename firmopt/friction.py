@@ -5,7 +5,7 @@ coefficient ``mu >= 0``. Every prior offers the same interface:
 
 ``cdf(x)``, ``ppf(u)``, ``sample(n, rng)``, ``mean``, ``ess_inf``, ``var(beta)``, ``cvar(beta)``.
 
-Conventions (DESIGN.md section 3; paper eq. ``eq:cvardef``):
+Conventions (paper eq. ``eq:cvardef``):
 
 - ``ppf(u) = inf{x : F(x) >= u}`` (the left-continuous generalized inverse).
 - ``var(beta)`` is the *lower* (1 - beta)-quantile, ``VaR_beta(mu) = F^-1(1 - beta)``.

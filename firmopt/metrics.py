@@ -2,7 +2,7 @@
 
 All functions take the contacts as a :class:`~firmopt.wrench.ContactSet`, a
 :class:`~firmopt.grasp.Grasp` or a prebuilt :class:`~firmopt.wrench.WrenchBasis` and the wrench
-convention (``n_edges``, ``normalization``, ``torque_scale``; DESIGN.md section 3).
+convention (``n_edges``, ``normalization``, ``torque_scale``; see :mod:`firmopt.wrench`).
 
 Names from the paper:
 
@@ -215,7 +215,7 @@ def mu_star(
             # The origin is a strictly positive combination of the normal wrenches. With the
             # symmetric cone edges (sum_j t_ij = 0) the same weights balance W(mu) for every mu,
             # so l_star(mu) > 0 and, rank W(mu) being 6 for mu > 0, the grasp is force-closed for
-            # every mu > 0: mu_star = 0 (e.g. opposed normals; DESIGN.md: l_star saturates).
+            # every mu > 0: mu_star = 0 (e.g. opposed normals; l_star saturates).
             return 0.0
         lo, f_lo, hi = 0.0, f0, 1.0
         f_hi = f(hi)

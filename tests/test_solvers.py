@@ -117,7 +117,7 @@ def test_tolerance_moves_the_boundary_band():
 def test_coplanar_wrenches_that_stop_a_bare_qhull_stay_on_the_qhull_path():
     """A synthesized RealHand L6 box grasp (four contacts on one face) at mu = 0.12: a bare qhull
     stops on a wide merge; signed_radius retries with merges allowed instead of falling back to
-    the (here 1000x slower) LP method, and agrees with a joggled hull."""
+    the (far slower) LP method, and agrees with a joggled hull."""
     from scipy.spatial import ConvexHull, QhullError
 
     from firmopt import ContactSet

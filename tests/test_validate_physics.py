@@ -49,7 +49,7 @@ def test_three_pad_ring_flips_within_ten_percent_of_mu_star(latitude):
 
 
 def test_contacts_above_and_below_the_equator_need_very_different_friction():
-    """Above the equator the pads push the ball down (mu* ~ 0.87); below they push it up (mu* ~ 0.14)."""
+    """Above the equator the pads push the ball down (mu* > 0.8); below they push it up (mu* < 0.2)."""
     protocol = fv.LiftProtocol(grip=3.0, **NO_PULL)
     above, below = ring_mu_worst(25.0, 3.0, protocol.a_max), ring_mu_worst(-25.0, 3.0, protocol.a_max)
     assert above > 0.8 and below < 0.2
@@ -123,7 +123,7 @@ def _cases():
     yield "pinch raise", pinch_mu(2.0, 9.81 + a), 0.03, lambda mu: fv.lift(pinch(), BOX, mu, protocol=lift2).success_strict
     for lat, tol in ((0.0, 0.03), (25.0, 0.03), (-25.0, 0.12)):
         # below the equator mu* = tan(25) - W'/(3F cos 25) is a small difference of large terms, and
-        # the pads' own inertia (0.05 kg) while the hand decelerates adds ~2 % to their push: +10 % measured
+        # the pads' own inertia while the hand decelerates adds to their push: a wider tolerance
         yield (f"ring {lat:+g} deg", ring_mu_worst(lat, 3.0, a), tol,
                lambda mu, lat=lat: fv.lift(ring(lat), BALL, mu, protocol=lift3).success_strict)
     for k in pulls.pull_multiples:
@@ -137,6 +137,8 @@ CASES = list(_cases())
 
 @pytest.mark.parametrize("name, mu_star, tol, holds", CASES, ids=[c[0] for c in CASES])
 def test_simulated_critical_friction_matches_the_closed_form(name, mu_star, tol, holds):
-    """Measured (2 cores, default physics): pinch -1.7 %, rings +0.4 / -0.6 / +10 %, pulls -0.4 / -0.2 /
-    -0.1 %, shake -2.4 % (strict verdict for the raises, standard for pulls and shake)."""
-    assert _critical_mu(holds, mu_star) == pytest.approx(mu_star, rel=tol)
+    """Strict verdict for the raises, standard for pulls and shake; the deviation is printed
+    (``pytest -rP``) because :mod:`firmopt.validate.physics` points here for it."""
+    simulated = _critical_mu(holds, mu_star)
+    print(f"{name}: closed form {mu_star:.4f}, simulated {simulated:.4f} ({simulated / mu_star - 1:+.1%})")
+    assert simulated == pytest.approx(mu_star, rel=tol)

@@ -3,21 +3,16 @@
 A friction validation is only worth something if the simulator holds an object exactly when
 Coulomb's law says it can: a pinch with grip force ``F`` per pad holding weight ``W`` must hold
 for ``mu > W / (2 F)`` and slip below it. With the settings below the simulated critical friction
-of analytic cases is within a few percent of the closed form (``tests/test_validate_physics.py``
-bisects it; for a lift, ``mu*`` is taken at ``g + a_max`` of the raise, or ``g - a_max`` where the
-pads push the object up):
-
-- box pinch, raise (strict verdict): mu* = 0.555, simulated -1.7 %
-- three pads around a sphere: equator 0.370, +0.4 %; 25 deg above 0.875, -0.6 %;
-  25 deg below 0.139, +10 % (``tan 25 - W'/(3 F cos 25)`` is a small difference of large terms,
-  and the pads' own inertia while the hand decelerates adds ~2 % to their push)
-- pinch under a lateral pull of 1 / 3 / 6 x the weight: 0.28 / 0.63 / 1.22, -0.4 / -0.2 / -0.1 %
-- pinch shaken in the contact plane: 0.500, -2.4 %
+of every analytic case (a box pinch, three pads around a sphere on, above and below the equator, a
+pinch under graded lateral pulls, a shaken pinch) matches its closed form within the tolerance
+``tests/test_validate_physics.py::test_simulated_critical_friction_matches_the_closed_form``
+asserts for it; that test bisects each case and prints the deviation (``-rP`` shows it). For a
+lift, ``mu*`` is taken at ``g + a_max`` of the raise, or ``g - a_max`` where the pads push the
+object up.
 
 MuJoCo's defaults (pyramidal cone, ``impratio = 1``, no noslip) are not faithful: the equatorial
-ring drops at 1.25 mu* and a pinch at 1.25 mu* creeps > 5 mm during the raise (tested). The
-planning prototype (DESIGN.md §4) also found a pyramidal cone with noslip +13..+100 % off on
-curved objects and ``condim = 3`` letting a pinched object spin.
+ring drops at 1.25 mu* and a pinch at 1.25 mu* creeps more than 5 mm during the raise
+(``test_mujoco_defaults_are_not_faithful``).
 
 ``cone = "elliptic"``
     The exact (quadratic) Coulomb cone instead of a pyramid, so the friction limit does not
@@ -29,7 +24,7 @@ curved objects and ``condim = 3`` letting a pinched object spin.
     limit before the object moves visibly.
 ``condim = 4``
     Sliding plus torsional friction (a soft-finger patch), with the torsional coefficient
-    ``mu * torsional_radius``: the torque a contact patch of radius ~1 mm resists, so a pinched
+    ``mu * torsional_radius``: the torque a contact patch of radius 1 mm resists, so a pinched
     object does not spin freely about the pinch axis.
 ``solref = (0.01, 1)``
     Contact time constant 10 ms, critically damped (five time steps: stable and stiff).
@@ -43,8 +38,9 @@ Pads
     Small spheres (radius 5 mm, mass 0.05 kg, gravity-compensated) on prismatic joints along the
     inward normal, force controlled, starting exactly on the surface; the retract travel (0.5 mm)
     is much shorter than the advance travel (15 mm): a pad pushed back meets its stop at once
-    (a disturbance along a normal then moves the object by ~1.5 mm, within the strict tolerance),
-    while a pad left behind keeps following the object.
+    (a disturbance along a normal then moves the object less than the strict tolerance,
+    ``test_shake_directions_in_the_contact_plane_are_retained_only_above_their_mu_star``), while
+    a pad left behind keeps following the object.
 
 :class:`Physics` records these values (every trial record carries ``Physics.to_dict()``) and
 :func:`apply_physics` writes them into an ``mujoco.MjSpec``.

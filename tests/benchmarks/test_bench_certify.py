@@ -6,6 +6,12 @@ certificate (eps_nom, eps_beta, l_star, l_star_beta, mu_star, beta_c: ``q_beta_m
 <= 10 ms median on one core. The certificate with the exact Q_beta (adaptive quadrature over the
 prior's tail, one hull per node) is measured for comparison. The grasp is the built-in
 ``cylinder_opposed`` (4 contacts, force-closed at mu = 0.7, certified under both presets).
+
+Per back end: the simplex-distance QP (outside the hull, the certifier's first step), the
+min-weight LP (``l_star``, ``mu_star``'s root finding), and the facet-free LP method of the signed
+radius on a fixed budget of ray-shooting LPs against one qhull call: the numbers behind the
+back-end pairing (:func:`firmopt.solvers.default_lp_solver`) and qhull's retry options
+(:data:`firmopt.inscribed.QHULL_OPTIONS`).
 """
 
 from __future__ import annotations
@@ -18,10 +24,14 @@ from firmopt import friction as F
 from firmopt import metrics as M
 from firmopt.examples import example
 from firmopt.inscribed import signed_radius
+from firmopt.programs import min_weight, simplex_distance
+from firmopt.solvers import available_solvers, lp_solvers
 
 GRASP = example("cylinder_opposed")
 BASIS = GRASP.contacts.basis(8)
 W = BASIS.W(0.7)
+#: sphere_ring_above at the adverse v_0.9: outside the hull (the QP decides, no hull is built)
+W_OUTSIDE = example("sphere_ring_above").contacts.basis(8).W(0.12)
 
 
 def test_bare_qhull(benchmark):
@@ -64,3 +74,25 @@ def test_full_certificate_with_exact_q_beta(benchmark, prior):
     benchmark.group = "certificate 4x8 + exact Q_beta"
     c = benchmark.pedantic(certify, args=(GRASP, F.PRESETS[prior]), rounds=5, iterations=1)
     assert c.q_beta > 0
+
+
+@pytest.mark.parametrize("solver", available_solvers)
+def test_simplex_distance_qp(benchmark, solver):
+    benchmark.group = "simplex-distance QP 3x8 (outside)"
+    d = benchmark(simplex_distance, W_OUTSIDE, solver)
+    assert d.lower > 0.0 and d.gap <= 1e-9
+
+
+@pytest.mark.parametrize("solver", lp_solvers)
+def test_min_weight_lp(benchmark, solver):
+    benchmark.group = "min-weight LP 4x8"
+    r = benchmark(min_weight, W, solver)
+    assert r.status == "optimal" and r.value > 0.0
+
+
+def test_signed_radius_lp_method_200_lps(benchmark):
+    """The facet-free method on a budget of 200 ray-shooting LPs (it does not close the gap
+    within it here), against ``test_signed_radius_of_W``'s single qhull call."""
+    benchmark.group = "eps 4x8"
+    r = benchmark.pedantic(signed_radius, args=(W,), kwargs=dict(method="lp", max_lps=200), rounds=3, iterations=1)
+    assert r.status == "interior" and r.n_lps <= 202

@@ -21,9 +21,10 @@ import pytest
 import firmopt.validate as fv
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: the shared analytic cases
-from _validate_cases import BALL, BOX, allegro_pinch, pinch  # noqa: E402
+from _validate_cases import BALL, BOX, allegro_pinch, pinch, ring  # noqa: E402
 from firmopt.grasp import Grasp  # noqa: E402
 from firmopt.objects import Cylinder, Sphere  # noqa: E402
+from firmopt.solvers import available_solvers  # noqa: E402
 from firmopt.wrench import ContactSet  # noqa: E402
 
 
@@ -43,10 +44,18 @@ def test_hand_lift_trial(benchmark):
     assert r.outcome == "held"
 
 
-def test_grip_forces(benchmark):
-    contacts = ContactSet(np.eye(3) * 0.03, -np.eye(3))  # needs friction: the least-friction QP runs
-    g = benchmark(fv.internal_grip, contacts)
-    assert g.status == "friction"
+#: Grasps that need friction (the first grip QP is infeasible, the least-friction QP runs).
+GRIP_CASES = {"three axes": ContactSet(np.eye(3) * 0.03, -np.eye(3)), "ring 20 deg": ring(20.0)}
+
+
+@pytest.mark.parametrize("case", list(GRIP_CASES))
+@pytest.mark.parametrize("solver", available_solvers)
+def test_grip_forces(benchmark, solver, case):
+    """Both grip QPs on every back end: the measurement behind
+    :data:`firmopt.validate.grip.GRIP_QP_SOLVER`."""
+    benchmark.group = f"grip QPs: {case}"
+    g = benchmark(fv.internal_grip, GRIP_CASES[case], solver=solver)
+    assert g.status == "friction" and g.solver == solver
 
 
 def random_pool(n: int, seed: int = 0) -> tuple[list[Grasp], dict]:
