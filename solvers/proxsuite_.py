@@ -1,9 +1,9 @@
 """ProxSuite back end (ProxQP, dense): the default QP back end of firmopt.
 
 ProxQP is a proximal augmented-Lagrangian solver; we ask for an absolute accuracy
-(``eps_abs = 1e-10, eps_rel = 0``: our problems are small and scaled to O(1)). Posed as an LP (``P = 0``) it tends to stop with a spurious
-"primal infeasible" status; ``primal_infeasibility_solving=True`` makes it return the closest
-primal-feasible point instead, which we accept when its constraint residual is below 1e-8 (the
+(``eps_abs = 1e-10, eps_rel = 0``: our problems are small and scaled to O(1)). Posed as an LP
+(``P = 0``) it tends to stop with a spurious "primal infeasible" status;
+``primal_infeasibility_solving=True`` makes it return the closest primal-feasible point instead, which we accept when its constraint residual is below 1e-8 (the
 caller's exact polishing and certificates then decide the final accuracy).
 """
 

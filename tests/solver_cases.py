@@ -2,7 +2,8 @@
 
 Every case is a primitive wrench matrix ``W`` (6 x m) with its reference signed inscribed radius
 ``eps``, origin-to-hull distance ``dist`` and min-weight value ``l_star``, computed here by
-implementations independent of :mod:`firmopt.solvers`:
+implementations independent of :mod:`firmopt.programs`, :mod:`firmopt.inscribed` and
+:mod:`firmopt.solvers`:
 
 - the interior radius from a bare ``scipy.spatial.ConvexHull`` (no joggle);
 - the outside distance by Wolfe's min-norm-point algorithm (written here, exact and finite),
