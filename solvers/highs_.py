@@ -6,10 +6,10 @@ HiGHS takes CSC matrices: they are converted here, so qpsolvers has nothing to c
 
 qpsolvers passes options to HiGHS one by one and HiGHS only answers an unknown name or a bad value
 with a status, so every option is first tried on a silent instance of our own (:func:`_checker`)
-and a refused one raises ``ValueError``. That instance is created on the first solve, with the C-level
-standard output sent to /dev/null: some HiGHS releases print a copyright banner from C++ when the
-first solver object of a process is created, before any option can switch output off, and it must
-not reach a user's terminal or a CLI table.
+and a refused one raises ``ValueError``. That instance is created on the first solve (not on
+import), with the C-level standard output sent to /dev/null: some HiGHS releases print a copyright
+banner from C++ when the first solver object of a process is created, before any option can switch
+output off, and it must not reach a user's terminal or a CLI table.
 """
 
 from __future__ import annotations
