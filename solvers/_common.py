@@ -57,7 +57,7 @@ def check_problem(problem: Problem) -> None:
         if M.ndim != 2 or M.shape[1] != n or (rows is not None and M.shape[0] != rows):
             raise ValueError(f"{name} must have shape ({rows if rows is not None else 'm'}, {n}) "
                              f"for n = {n} variables, got {M.shape}")
-        if not np.all(np.isfinite(M.data if spa.issparse(M) else np.asarray(M, dtype=float))):
+        if not np.isfinite(M.data if spa.issparse(M) else M).all():
             raise ValueError(f"{name} must be finite")
         return M.shape[0]
 
@@ -65,8 +65,10 @@ def check_problem(problem: Problem) -> None:
         v = np.asarray(v, dtype=float)
         if v.shape != (size,):
             raise ValueError(f"{name} must have shape ({size},), got {v.shape}")
+        if np.isfinite(v).all():  # the usual case, one pass
+            return
         bad = ~np.isfinite(v) & (v != no_bound)
-        if np.any(bad):
+        if bad.any():
             i = int(np.flatnonzero(bad)[0])
             allowed = "finite" if np.isnan(no_bound) else f"finite or {no_bound}"
             raise ValueError(f"{name} must be {allowed}, got {v[i]} at index {i}")
