@@ -2,7 +2,7 @@
 
 All functions take the contacts as a :class:`~firmopt.wrench.ContactSet`, a
 :class:`~firmopt.grasp.Grasp` or a prebuilt :class:`~firmopt.wrench.WrenchBasis` and the wrench
-convention (``n_edges``, ``normalization``, ``torque_scale``; DESIGN.md section 3).
+convention (``n_edges``, ``normalization``, ``torque_scale``; see :mod:`firmopt.wrench`).
 
 Names from the paper:
 
@@ -32,9 +32,10 @@ from typing import Any, Sequence
 import numpy as np
 
 from .friction import Prior, check_beta
-from .solvers import DEFAULT_QP_SOLVER
-from .solvers.inscribed import DEFAULT_TOL, RadiusResult, default_lp_solver, signed_radius
-from .solvers.programs import min_weight
+from .inscribed import DEFAULT_TOL, RadiusResult, signed_radius
+from .programs import min_weight
+from .solvers import DEFAULT_QP_SOLVER, default_lp_solver
+from .validation import check_choice, check_int
 from .wrench import ContactSet, WrenchBasis
 
 __all__ = [
@@ -50,8 +51,11 @@ __all__ = [
     "beta_c",
     "force_closed",
     "MU_MAX",
+    "Q_BETA_METHODS",
 ]
 
+#: How :func:`q_beta` integrates: the exact 1-D quadrature or the paper's Monte Carlo estimator.
+Q_BETA_METHODS = ("exact", "mc")
 #: Largest friction searched for ``mu_star``; beyond it a grasp counts as never force-closed.
 MU_MAX = 1e4
 #: A critical friction found below this is reported as 0: there ``l_star(mu) ~ mu`` is comparable
@@ -81,7 +85,7 @@ def eps_result(
     tol: float = DEFAULT_TOL,
 ) -> RadiusResult:
     """Signed Ferrari-Canny margin at friction ``mu`` with its provenance (method, back ends,
-    certified interval, classification); see :func:`firmopt.solvers.inscribed.signed_radius`."""
+    certified interval, classification); see :func:`firmopt.inscribed.signed_radius`."""
     B = basis_of(contacts, n_edges, normalization, torque_scale)
     return signed_radius(B.W(mu), method=method, qp_solver=qp_solver, lp_solver=lp_solver, tol=tol)
 
@@ -138,6 +142,7 @@ def q_beta(
     ``mu_star_value``, the grasp's critical friction when already known, spares ``"exact"`` its LPs.
     """
     b = check_beta(beta)
+    check_choice(method, "method", Q_BETA_METHODS)
     basis_kw = {k: kwargs.pop(k) for k in ("normalization", "torque_scale") if k in kwargs}
     if "radius_method" in kwargs:  # the inscribed-radius method ("qhull"/"lp") of each eps
         kwargs["method"] = kwargs.pop("radius_method")
@@ -149,16 +154,12 @@ def q_beta(
             ms = float(mu_star_value)
         kinks = [ms] if math.isfinite(ms) else []
         return prior.tail_mean(lambda m: eps_result(B, m, **kwargs).value, b, kinks)
-    if method == "mc":
-        if int(n_samples) < 1:
-            raise ValueError(f"n_samples must be >= 1, got {n_samples!r}")
-        samples = np.sort(prior.sample(int(n_samples), rng))
-        k = int(math.ceil((1.0 - b) * samples.size))
-        # eps is non-decreasing in mu: the worst k margins are those of the k lowest frictions
-        tail, counts = np.unique(samples[:k], return_counts=True)
-        values = np.array([eps_result(B, m, **kwargs).value for m in tail])
-        return float(np.sum(values * counts) / k)
-    raise ValueError(f"method must be 'exact' or 'mc', got {method!r}")
+    samples = np.sort(prior.sample(check_int(n_samples, "n_samples", low=1), rng))
+    k = int(math.ceil((1.0 - b) * samples.size))
+    # eps is non-decreasing in mu: the worst k margins are those of the k lowest frictions
+    tail, counts = np.unique(samples[:k], return_counts=True)
+    values = np.array([eps_result(B, m, **kwargs).value for m in tail])
+    return float(np.sum(values * counts) / k)
 
 
 def l_star(contacts: Any, mu: float, n_edges: int = 8, qp_solver: str = DEFAULT_QP_SOLVER,
@@ -214,7 +215,7 @@ def mu_star(
             # The origin is a strictly positive combination of the normal wrenches. With the
             # symmetric cone edges (sum_j t_ij = 0) the same weights balance W(mu) for every mu,
             # so l_star(mu) > 0 and, rank W(mu) being 6 for mu > 0, the grasp is force-closed for
-            # every mu > 0: mu_star = 0 (e.g. opposed normals; DESIGN.md: l_star saturates).
+            # every mu > 0: mu_star = 0 (e.g. opposed normals; l_star saturates).
             return 0.0
         lo, f_lo, hi = 0.0, f0, 1.0
         f_hi = f(hi)

@@ -123,7 +123,7 @@ def l1_warm_start(problem: GraspSynthesis, x_mw: np.ndarray, axes: np.ndarray) -
     """x0 of the L1 phase from a min-weight answer: for each direction ``d_k``, the ray-shooting
     LP's weights of ``t_k d_k`` mixed with the min-weight weights so that they reach the common
     radius ``r0 = min_k t_k`` (LPs on the ``problem.lp_solver`` back end)."""
-    from firmopt.solvers.programs import min_weight, ray_shoot, simplex_distance
+    from firmopt.programs import min_weight, ray_shoot, simplex_distance
 
     lp, m = problem.lp_solver, problem.m
     W = problem.numeric_W(x_mw, problem.mu_objective, axes)

@@ -47,8 +47,7 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 
 from firmopt.friction import NOMINAL, Prior, check_beta, parse_prior
-from firmopt.solvers import check_solver
-from firmopt.solvers.inscribed import default_lp_solver
+from firmopt.solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
 from firmopt.validation import check_choice, check_int, check_nonnegative, check_number, check_positive
 from firmopt.wrench import Convention, check_mu
 
@@ -124,7 +123,7 @@ class GraspSynthesis(SynthesisProgram):
         (a constraint ``m l <= l_target``; 1 = plain maximization). See :data:`L_TARGET`.
     lp_solver : str, optional
         LP back end of the L1 polish's warm start (``risk_l1``); default the certifier's LP back end
-        for ``qp_solver`` (:func:`firmopt.solvers.inscribed.default_lp_solver`).
+        for ``qp_solver`` (:func:`firmopt.solvers.default_lp_solver`).
 
     Attributes
     ----------
@@ -155,7 +154,7 @@ class GraspSynthesis(SynthesisProgram):
         ipopt_options: dict | None = None,
         sdf_backend: str | None = None,
         accept_l_star: float = 1e-3,
-        qp_solver: str = "proxsuite",
+        qp_solver: str = DEFAULT_QP_SOLVER,
         l_target: float = L_TARGET,
         lp_solver: str | None = None,
     ):

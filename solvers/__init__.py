@@ -1,16 +1,20 @@
-"""Solver back ends behind one interface each.
+"""QP/LP back ends behind one interface each, and the one front door to them.
 
 Modelled on qpsolvers: one module per back end (``<name>_.py``) exposing
 ``<name>_solve_problem(problem, initvals, verbose, **kwargs) -> Solution`` on
 :class:`qpsolvers.Problem`; a registry (:data:`solve_function`, :data:`available_solvers`) filled by
 guarded imports; one :class:`SolverNotFound` error listing what is installed. Each module sets the
-accuracy options our certificates need and handles its back end's quirks (LPs posed with ``P = 0``,
-semi-definite ``P``). :func:`solve_problem` dispatches by name and snaps every answer onto its active
-set (:mod:`.polish`), so back ends agree to round-off whenever they find the right active set; the
-programs in :mod:`.programs` then *certify* each answer (bounds, residuals) instead of trusting it.
+accuracy options our certificates need, gives its back end the matrices it takes (CSC for
+Clarabel, OSQP and HiGHS; arrays for the others) and handles its quirks (LPs posed with ``P = 0``,
+semi-definite ``P``, failure reports). :func:`solve_problem` checks the problem
+(:func:`check_problem`), dispatches by name and snaps every answer onto its active set
+(:mod:`.polish`), so back ends agree to round-off whenever they find the right active set; the
+wrench-space programs built on it (:mod:`firmopt.programs`, :mod:`firmopt.inscribed`) then
+*certify* each answer (bounds, residuals) instead of trusting it.
 
-On top sit the certifier's engine (:mod:`.inscribed`: the signed inscribed radius of a wrench
-polytope) and the NLP back end (:mod:`.ipopt_`: Ipopt through CasADi).
+Status of this layer: qpsolvers' ``Solution.found``, with ``extras["reason"]`` in words when it is
+False. Caller errors (a malformed problem, an unknown back end or setting) raise; a back end's own
+failure (infeasible, stopped short, could not set the problem up) is ``found = False``.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from typing import Callable
 import numpy as np
 from qpsolvers import Problem, Solution
 
-from ._common import is_lp, primal_residual, unsupported
+from ._common import check_problem, is_lp, primal_residual
 from .polish import polish_solution
 
 __all__ = [
@@ -35,6 +39,8 @@ __all__ = [
     "DEFAULT_QP_SOLVER",
     "solve_problem",
     "check_solver",
+    "check_problem",
+    "default_lp_solver",
 ]
 
 #: Back-end name -> ``<name>_solve_problem`` function (filled by guarded imports below).
@@ -109,24 +115,35 @@ def solve_problem(
     Parameters
     ----------
     problem : qpsolvers.Problem
-        ``min 1/2 x'Px + q'x  s.t.  Gx <= h, Ax = b, lb <= x <= ub``.
+        ``min 1/2 x'Px + q'x  s.t.  Gx <= h, Ax = b, lb <= x <= ub`` (dense or scipy sparse
+        matrices: each back end gets the kind it takes).
     solver : str
         Back-end name (see :data:`available_solvers`).
     polish : bool
         Snap the answer onto its active set (exact KKT solve) when that improves it.
+    **kwargs
+        Back-end settings, passed on (see each ``<name>_.py``).
 
     Returns
     -------
     qpsolvers.Solution
-        ``found`` says whether the back end succeeded; ``extras["solver"]`` names it and
-        ``extras["polished"]`` says whether polishing changed the answer. Never raises on a
-        numerical failure of the back end (``found`` is False and ``extras["reason"]`` says why).
+        The layer's status is qpsolvers' ``found``: True when ``x`` is a solution (the back end
+        says so and the constraint residual is at most :data:`FEASIBILITY_TOL`); False otherwise,
+        with ``extras["reason"]`` saying why in words. ``extras["solver"]`` names the back end and
+        ``extras["polished"]`` says whether polishing changed the answer.
+
+    Raises
+    ------
+    SolverNotFound
+        ``solver`` is not an installed back end.
+    ValueError
+        The problem is malformed (shapes, non-finite data; see :func:`check_problem`) or a
+        setting is refused. Caller errors raise; only the back end's own failures become
+        ``found = False``.
     """
     name = check_solver(solver)
-    try:
-        sol = solve_function[name](problem, initvals, verbose, **kwargs)
-    except Exception as exc:  # a back end's own error becomes a status the caller can branch on
-        sol = unsupported(problem, f"{type(exc).__name__}: {exc}")
+    check_problem(problem)
+    sol = solve_function[name](problem, initvals, verbose, **kwargs)
     sol.extras = dict(sol.extras or {}, solver=name, polished=False)
     residual = primal_residual(problem, sol.x)  # inf when there is no finite answer
     if polish and sol.x is not None and np.all(np.isfinite(sol.x)):
@@ -137,4 +154,19 @@ def solve_problem(
     if sol.found and residual > FEASIBILITY_TOL:
         sol.found = False  # a back end that claims success at an infeasible point
         sol.extras["reason"] = "primal residual above the feasibility tolerance"
+    elif not sol.found:
+        sol.extras.setdefault("reason", f"{name} reported no solution")
     return sol
+
+
+def default_lp_solver(qp_solver: str) -> str:
+    """The LP back end paired with a QP back end.
+
+    An exact LP engine (active set / simplex: DAQP, HiGHS) is used as chosen; the others
+    (ProxQP, Clarabel, OSQP, quadprog) are not LP engines (no vertex solutions, slow or inexact on
+    LPs), so their LPs go to DAQP (HiGHS if DAQP is missing). Pass ``lp_solver`` to override.
+    """
+    name = check_solver(qp_solver)
+    if name in exact_solvers:
+        return name
+    return "daqp" if "daqp" in lp_solvers else "highs"

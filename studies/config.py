@@ -15,6 +15,7 @@ from typing import Any
 
 from firmopt.friction import check_beta, parse_prior
 from firmopt.runs import EXECUTORS, Executor, make_executor
+from firmopt.solvers import DEFAULT_QP_SOLVER
 
 __all__ = ["StudyError", "StudyConfig", "Arm", "resolve_objects", "file_name", "QUICK_TIME_LIMIT"]
 
@@ -146,7 +147,7 @@ class StudyConfig:
     mus: tuple[float, ...] = (0.2, 0.3, 0.4, 0.7)
     n_edges: int = 8
     normalization: str = "unit_normal"
-    qp_solver: str = "proxsuite"
+    qp_solver: str = DEFAULT_QP_SOLVER
     objective: str = "min_weight"
     pool_prior: str = "adverse"
     arms: tuple[str, ...] = ("min_weight", "risk_min_weight@nominal", "risk_min_weight@adverse", "risk_l1@adverse")
@@ -306,7 +307,7 @@ class StudyConfig:
 
     def score_settings(self) -> dict:
         """What a score record depends on besides its key (a changed setting is a new key)."""
-        from firmopt.solvers.inscribed import DEFAULT_TOL
+        from firmopt.inscribed import DEFAULT_TOL
 
         return {"mu_nom": self.mu_nom, "n_edges": self.n_edges, "normalization": self.normalization,
                 "qp_solver": self.qp_solver, "tol": DEFAULT_TOL}

@@ -20,7 +20,7 @@ from firmopt.problems.nlp import l1_directions, l1_scale
 from firmopt.problems.result import AttemptRecord, ConstraintValues, SynthesisResult
 from firmopt.problems.samplers import sample_initial
 from firmopt.solvers import SolverNotFound
-from firmopt.solvers.inscribed import default_lp_solver
+from firmopt.solvers import default_lp_solver
 
 PRIOR = fo.friction.ADVERSE
 

@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 import firmopt.robots as robots
-from firmopt.robots import Fingertip, Hand, fingertip_jacobians, forward_kinematics
+from firmopt.robots import Fingertip, fingertip_jacobians, forward_kinematics
 
 HANDS = robots.available_hands()
 
