@@ -17,7 +17,7 @@ import pytest
 import solver_cases as sc
 from firmopt import Certificate, certify
 from firmopt import friction as F
-from firmopt.certify_cli import TABLE_COLUMNS
+from firmopt.cli.certify import TABLE_COLUMNS
 from firmopt.cli import main
 from firmopt.examples import example, example_grasps
 from firmopt.grasp import Grasp, save_grasps

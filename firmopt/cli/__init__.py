@@ -17,7 +17,7 @@ __all__ = ["main", "SUBCOMMANDS"]
 
 #: name -> (module, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
-    "certify": ("firmopt.certify_cli", "certify grasp records against friction priors (table of certificates)"),
+    "certify": ("firmopt.cli.certify", "certify grasp records against friction priors (table of certificates)"),
     "synthesize": ("firmopt.problems.cli", "synthesize grasps for a hand and an object (CasADi + Ipopt)"),
     "validate": ("firmopt.validate.cli", "MuJoCo lift/shake trials of grasp records over a friction sweep"),
     "study": ("firmopt.studies.cli", "run one of the paper's studies for a hand (tables, figures, summary)"),
@@ -36,7 +36,7 @@ def _top_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("command", nargs="?", help="the command to run")
-    from . import __version__
+    from firmopt import __version__
 
     parser.add_argument("--version", action="version", version=f"firmopt {__version__}")
     return parser
@@ -71,7 +71,3 @@ def main(argv: list[str] | None = None) -> int:
         kind = "error" if isinstance(exc, (ValueError, FileNotFoundError, OSError, KeyError)) else type(exc).__name__
         print(f"firmopt {name}: {kind}: {exc}", file=sys.stderr)
         return 1
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

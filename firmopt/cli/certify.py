@@ -13,14 +13,14 @@ import re
 import sys
 from pathlib import Path
 
-from .certificate import Certificate, certify
-from .friction import check_beta, parse_prior
-from .grasp import Grasp, load_grasps
-from .records import markdown_table, write_table
-from .runs import Progress, RunLog, execute, fingerprint
-from .runs.cli import add_executor_arguments, executor_from_args
-from .solvers import DEFAULT_QP_SOLVER, available_solvers, check_solver
-from .wrench import Convention, check_mu
+from ..certificate import Certificate, certify
+from ..friction import check_beta, parse_prior
+from ..grasp import Grasp, load_grasps
+from ..records import markdown_table, write_table
+from ..runs import Progress, RunLog, execute, fingerprint
+from ..runs.cli import add_executor_arguments, executor_from_args
+from ..solvers import DEFAULT_QP_SOLVER, available_solvers, check_solver
+from ..wrench import Convention, check_mu
 
 __all__ = ["add_arguments", "run", "certificate_rows", "split_priors", "TABLE_COLUMNS"]
 
@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
         if not grasps:
             raise ValueError(f"no grasp records in {', '.join(map(str, args.files))}")
     else:
-        from .examples import example_grasps
+        from ..examples import example_grasps
 
         grasps = example_grasps()
     prior_names = split_priors(args.prior)

@@ -1,0 +1,7 @@
+"""``python -m firmopt.cli ...``: the ``firmopt`` command."""
+
+import sys
+
+from . import main
+
+sys.exit(main())
