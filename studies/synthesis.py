@@ -198,7 +198,7 @@ def run(cfg: StudyConfig) -> StudyResult:
                                  r["paper_median_eps_beta"] if np.isfinite(r["paper_median_eps_beta"]) else None,
                                  "tab:synthesis" if paper_arm(r["arm"]) else ""))
         headline.append(Headline(f"{r['arm']}: certified fraction", r["certified_fraction"], None, "",
-                                 "DESIGN.md target for the risk objectives: >= 0.80"))
+                                 "project target for the risk objectives: >= 0.80"))
         headline.append(Headline(f"{r['arm']}: solve s per seed (mean)", r["mean_solve_s_per_seed"],
                                  r["paper_solve_s"] if np.isfinite(r["paper_solve_s"]) else None,
                                  "tab:synthesis (Drake FRoGGeR, other machine)" if paper_arm(r["arm"]) else ""))
