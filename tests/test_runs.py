@@ -275,7 +275,7 @@ def test_workers_exit_when_the_parent_is_killed(tmp_path):
     code = ("import os, time\n"
             "from firmopt.runs import LocalExecutor\n"
             "def nap(x):\n"
-            "    print(os.getpid(), flush=True); time.sleep(120)\n"
+            "    os.write(1, b'%d\\n' % os.getpid()); time.sleep(120)\n"  # one write: lines never interleave
             "if __name__ == '__main__':\n"
             "    list(LocalExecutor(2).map_unordered(nap, range(4)))\n")
     script = tmp_path / "nap.py"
