@@ -1,6 +1,6 @@
 """Contacts, linearized friction cones and the affine wrench basis ``W(mu) = W_n + mu W_t``.
 
-Conventions (DESIGN.md section 3; paper ``def:ctcforce``, ``eq:primwrench``):
+Conventions (firmopt/ARCHITECTURE.md section 1; paper ``def:ctcforce``, ``eq:primwrench``):
 
 - Contact ``i`` has a point ``p_i`` and an **inward** unit normal ``n_i`` in the object frame, and
   orthonormal tangents ``t_x, t_y`` (right-handed: ``t_x x t_y = n``).

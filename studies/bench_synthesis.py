@@ -10,7 +10,7 @@ and collision re-solves, the median eps_nom / eps_beta, the certified fraction (
 under the problem's prior and the build time.
 
     OMP_NUM_THREADS=1 python -m firmopt.studies.bench_synthesis --hands allegro,leap --objects cylinder,sphere --seeds 20
-    OMP_NUM_THREADS=1 python -m firmopt.studies.bench_synthesis --ycb --ycb-root ../shared/assets/ycb  # + YCB meshes
+    OMP_NUM_THREADS=1 python -m firmopt.studies.bench_synthesis --ycb --ycb-root DIR  # + YCB meshes (DIR in the layout fo.objects.ycb reads)
 
 (``OMP_NUM_THREADS`` belongs in the environment: numpy's BLAS reads it when it is imported, before
 this module runs; the benchmark only sets it, for the plugins CasADi loads later, when missing.)

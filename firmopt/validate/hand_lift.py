@@ -1,6 +1,6 @@
 """Full-hand lift: the real hand model at the palm pose, servos closing on the synthesized q, raise and pull.
 
-What users ask ("does this hand pick it up?"), but **not a friction-exact test** (DESIGN.md §4): the
+What users ask ("does this hand pick it up?"), but **not a friction-exact test** (firmopt/ARCHITECTURE.md, decisions): the
 servos squeeze with whatever torque their gains and the closing margin give (often saturating),
 links other than the fingertips may touch the object, and the grip is not the grasp's balanced
 internal force. Use :func:`firmopt.validate.lift` (contact pads) to test a certificate's friction.
