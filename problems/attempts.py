@@ -95,7 +95,8 @@ def check_iterate(problem: GraspSynthesis, x: np.ndarray) -> FeasibilityReport:
     T, q = unpack(x, hand.n_act)
     return check_grasp(hand, problem.obj, np.clip(q, hand.lower, hand.upper), T, d_min=problem.d_min,
                        d_pen=problem.d_pen, self_margin=problem.self_margin, table_height=problem.table_height,
-                       edge_margin=problem.edge_margin, distance=problem.check_distance)
+                       edge_margin=problem.edge_margin, pad_angle=problem.pad_angle,
+                       distance=problem.check_distance)
 
 
 def solve_phase(problem: GraspSynthesis, phase: str, x0: np.ndarray, p: np.ndarray) -> PhaseOutcome:

@@ -15,7 +15,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ["FeasibilityReport", "check_grasp", "object_clearances", "object_distance", "SURFACE_TOL", "LIMIT_TOL"]
+__all__ = ["FeasibilityReport", "check_grasp", "pad_angles", "object_clearances", "object_distance", "SURFACE_TOL",
+           "LIMIT_TOL", "ANGLE_TOL"]
 
 #: How far (m) a fingertip sphere may float above the surface and still count as in contact.
 SURFACE_TOL = 2e-4
@@ -23,6 +24,8 @@ SURFACE_TOL = 2e-4
 LIMIT_TOL = 1e-6
 #: Slack (m) on the clearance and penetration bounds (solver round-off).
 DIST_TOL = 2e-4
+#: Slack (rad) on the pad-cone angle (solver round-off and the SDF's gradient error).
+ANGLE_TOL = 1e-2
 
 
 @dataclass(frozen=True)
@@ -41,6 +44,8 @@ class FeasibilityReport:
         Coal signed distances of the self-collision pairs.
     table_clearance : float
         Lowest hand point above the table (inf without a table).
+    pad_angles : (n_tips,)
+        Angle (rad) of each inward contact normal from its fingertip's pad axis.
     failed : tuple of str
         The violated conditions (empty when feasible).
     placements : firmopt.robots.HandPlacements or None
@@ -53,6 +58,7 @@ class FeasibilityReport:
     shape_distances: np.ndarray
     self_distances: np.ndarray
     table_clearance: float
+    pad_angles: np.ndarray = field(default_factory=lambda: np.zeros(0))
     failed: tuple[str, ...] = field(default=())
     placements: Any = None
 
@@ -66,6 +72,7 @@ class FeasibilityReport:
             "min_shape_distance": float(self.shape_distances.min(initial=np.inf)),
             "min_self_distance": float(self.self_distances.min(initial=np.inf)),
             "table_clearance": self.table_clearance,
+            "pad_angles": self.pad_angles.tolist(),
             "failed": list(self.failed),
         }
 
@@ -76,6 +83,13 @@ def _lowest_point(hand, placements) -> float:
     for k, s in enumerate(hand.collision_shapes):
         low = min(low, s.shape.lowest_z(placements.shape_positions[k], placements.shape_rotations[k]))
     return float(low)
+
+
+def pad_angles(hand, placements, inward_normals: np.ndarray) -> np.ndarray:
+    """Angle (rad) between each fingertip's pad axis (``Fingertip.pad_axis`` placed by the
+    fingertip frames of ``placements``) and its contact's inward normal ((n_tips, 3))."""
+    axes = np.einsum("nij,nj->ni", placements.tip_rotations, np.array([t.pad_axis for t in hand.fingertips]))
+    return np.arccos(np.clip(np.einsum("ni,ni->n", axes, inward_normals), -1.0, 1.0))
 
 
 def object_clearances(hand, shapes: Sequence[int], d_min: float) -> np.ndarray:
@@ -109,6 +123,7 @@ def check_grasp(
     table_height: float | None = None,
     edge_margin: float = 0.0,
     distance: Any = None,
+    pad_angle: float | None = None,
 ) -> FeasibilityReport:
     """Check a hand configuration against the synthesis constraints with independent code.
 
@@ -116,8 +131,9 @@ def check_grasp(
     ``[-d_pen, SURFACE_TOL]``); hand shapes not on a fingertip link at least ``d_min`` from the
     object, shapes on a fingertip link not penetrating; self-collision pairs at least
     ``self_margin`` apart; everything above the table; contacts at least ``edge_margin`` from edges
-    (the point ``edge_margin`` under the contact is ``edge_margin`` deep). Distances get a slack of
-    ``DIST_TOL``. ``distance`` is :func:`object_distance` of the hand and the object (built here
+    (the point ``edge_margin`` under the contact is ``edge_margin`` deep); with ``pad_angle`` (rad),
+    every inward contact normal within that angle of its fingertip's pad axis (:func:`pad_angles`,
+    slack ``ANGLE_TOL``). Distances get a slack of ``DIST_TOL``. ``distance`` is :func:`object_distance` of the hand and the object (built here
     when not given).
     """
     from firmopt.robots import forward_kinematics, pair_distances
@@ -138,6 +154,11 @@ def check_grasp(
         failed.append(f"fingertip off the surface ({', '.join(names)}: {1000 * gaps.max():.2f} mm)")
     if np.any(gaps < -d_pen - DIST_TOL):
         failed.append(f"fingertip penetration ({-1000 * gaps.min():.2f} mm > {1000 * d_pen:.2f} mm)")
+    angles = pad_angles(hand, P, -outward)
+    if pad_angle is not None and np.any(angles > pad_angle + ANGLE_TOL):
+        names = [hand.fingertips[k].name for k in np.flatnonzero(angles > pad_angle + ANGLE_TOL)]
+        failed.append(f"contact off the pad ({', '.join(names)}: {np.degrees(angles.max()):.1f} deg > "
+                      f"{np.degrees(pad_angle):.1f} deg)")
     if edge_margin > 0:
         depth = -obj.signed_distance(points - edge_margin * outward)
         shallow = depth < edge_margin - DIST_TOL
@@ -166,4 +187,4 @@ def check_grasp(
         clearance = _lowest_point(hand, P) - table_height
         if clearance < -DIST_TOL:
             failed.append(f"below the table ({1000 * clearance:.2f} mm)")
-    return FeasibilityReport(points, -outward, gaps, shape_d, self_d, float(clearance), tuple(failed), P)
+    return FeasibilityReport(points, -outward, gaps, shape_d, self_d, float(clearance), angles, tuple(failed), P)

@@ -14,7 +14,8 @@ Phases (:data:`PHASES`):
 
 Every phase shares the hand rows: the unit quaternion, the lifted centres (and SDF values) equal
 to the kinematics, every contact sphere on the object (signed distance of its centre = radius,
-down to ``d_pen`` of penetration), an optional table plane, the smooth collision stand-ins of
+down to ``d_pen`` of penetration), every contact normal within ``pad_angle`` of its fingertip's
+pad axis (:func:`pad_rows`), an optional table plane, the smooth collision stand-ins of
 :mod:`problems.standins` and the user's constraints (last, in the order added). ``slots=True``
 adds the Coal-linearized collision rows of :class:`problems.collision.WitnessSlots` for the
 repair rounds; the first solve goes without them, since every row costs Ipopt time per
@@ -37,7 +38,7 @@ from .ipopt import NLPResult, ipopt_solver, solve_nlp
 from .program import Rows, SynthesisProgram
 from .standins import finger_gap_rows, palm_plane_rows, tip_plane_rows
 
-__all__ = ["CompiledNLP", "compile_phase", "table_rows", "l1_scale", "l1_directions", "PHASES",
+__all__ = ["CompiledNLP", "compile_phase", "table_rows", "pad_rows", "l1_scale", "l1_directions", "PHASES",
            "SYNTHESIS_IPOPT_OPTIONS", "ROUND_MAX_ITER", "L1_MAX_ITER"]
 
 PHASES = ("min_weight", "l1")
@@ -123,6 +124,17 @@ def table_rows(hand, shape_p: ca.SX, shape_R: ca.SX, height: float) -> Rows:
     return Rows(e, np.full(e.shape[0], height), np.full(e.shape[0], np.inf))
 
 
+def pad_rows(program: SynthesisProgram, pad_angle: float) -> Rows:
+    """Each contact's inward normal within the cone of half-angle ``pad_angle`` (rad) about its
+    fingertip's pad axis: ``a_i . n_i >= cos(pad_angle)``, smooth (both are unit vectors: the pad
+    axis by kinematics, the normal by the SDF gradient), so the fingers press with their pads, not
+    their sides or backs. The independent check measures the same angle with Pinocchio's frames
+    and the object's exact normal (:func:`problems.checks.check_grasp`)."""
+    e = ca.sum1(program.pad_axes * program.normals).T
+    n = e.shape[0]
+    return Rows(e, np.full(n, np.cos(pad_angle)), np.full(n, np.inf), "pad cone")
+
+
 def _standin_rows(program: SynthesisProgram, self_margin: float, d_min: float) -> list[Rows]:
     """The smooth collision stand-ins of :mod:`problems.standins` with their clearances."""
     hand, obj = program.hand, program.obj
@@ -156,7 +168,7 @@ def _phase_terms(program: SynthesisProgram, phase: str, l_target: float):
 
 def compile_phase(program: SynthesisProgram, phase: str, *, slots: bool, witness: WitnessSlots, d_pen: float,
                   l_target: float, table_height: float | None, self_margin: float, d_min: float,
-                  ipopt_options: dict, verbose: bool = False) -> CompiledNLP:
+                  ipopt_options: dict, pad_angle: float | None = None, verbose: bool = False) -> CompiledNLP:
     """Assemble and compile the NLP of ``phase`` (see the module docstring).
 
     Parameters
@@ -165,7 +177,7 @@ def compile_phase(program: SynthesisProgram, phase: str, *, slots: bool, witness
     phase : {"min_weight", "l1"}
     slots : bool
         Add ``witness.rows`` (:class:`problems.collision.WitnessSlots`) and its parameters.
-    d_pen, l_target, table_height, self_margin, d_min
+    d_pen, l_target, table_height, self_margin, d_min, pad_angle
         The problem's settings (see :class:`problems.synthesis.GraspSynthesis`).
     ipopt_options : dict
         Ipopt options (iteration caps :data:`ROUND_MAX_ITER`, :data:`L1_MAX_ITER` applied on top).
@@ -183,6 +195,8 @@ def compile_phase(program: SynthesisProgram, phase: str, *, slots: bool, witness
     ]
     extra, phase_rows, objective, extra_lb, extra_ub = _phase_terms(program, phase, l_target)
     rows += phase_rows
+    if pad_angle is not None:
+        rows.append(pad_rows(program, pad_angle))
     if table_height is not None:
         rows.append(table_rows(hand, program.shape_positions, program.shape_rotations, table_height))
     rows += _standin_rows(program, self_margin, d_min)

@@ -116,6 +116,8 @@ class SynthesisProgram:
         fixed per solve).
     tips, palm_rotation : casadi.SX
         Fingertip centres by forward kinematics, the palm's rotation matrix.
+    pad_axes : casadi.SX
+        The fingertips' pad axes (outward unit vectors, 3 x n_tips) by forward kinematics.
     contact_points, normals, W : casadi.SX
         Contact points (3 x n_tips), inward normals, primitive wrenches (6 x m) at ``mu``.
     m : int
@@ -141,8 +143,11 @@ class SynthesisProgram:
         R = quat_to_rot(self.palm_quaternion)
         self.palm_rotation = R
         # forward kinematics in the palm frame (self-collision rows live there), then placed by the palm
-        tips0, _, palm_p, palm_R = casadi_fk(hand)(ca.DM.eye(4), self.q)
+        tips0, tip_R, palm_p, palm_R = casadi_fk(hand)(ca.DM.eye(4), self.q)
         self.tips = ca.mtimes(R, tips0) + ca.repmat(self.palm_position, 1, n_tips)
+        #: each fingertip's pad axis (``Fingertip.pad_axis``) in the object frame (3 x n_tips)
+        self.pad_axes = ca.mtimes(R, ca.horzcat(*[ca.mtimes(tip_R[:, 3 * i:3 * i + 3], ca.DM(t.pad_axis))
+                                                   for i, t in enumerate(hand.fingertips)]))
         #: every collision shape's origin (3 x n) and rotation (3 x 3n) in the object frame, and in the palm frame
         self.shape_positions = ca.mtimes(R, palm_p) + ca.repmat(self.palm_position, 1, palm_p.shape[1])
         self.shape_rotations = ca.mtimes(R, palm_R)

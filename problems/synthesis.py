@@ -59,7 +59,7 @@ from .program import SynthesisProgram
 from .result import STATUSES, AttemptRecord, SynthesisResult
 from .samplers import InitialGuess, SamplerConfig, principal_axes, sampler_for
 
-__all__ = ["GraspSynthesis", "SynthesisResult", "AttemptRecord", "OBJECTIVES", "STATUSES", "L_TARGET",
+__all__ = ["GraspSynthesis", "SynthesisResult", "AttemptRecord", "OBJECTIVES", "STATUSES", "L_TARGET", "DEFAULT_PAD_ANGLE",
            "SYNTHESIS_IPOPT_OPTIONS"]
 
 OBJECTIVES = ("min_weight", "risk_min_weight", "risk_l1")
@@ -69,6 +69,10 @@ OBJECTIVES = ("min_weight", "risk_min_weight", "risk_l1")
 #: weights to one value for little change of the grasp, at many times the iterations
 #: (``studies/bench_synthesis.py``).
 L_TARGET = 0.7
+
+#: Default ``pad_angle`` (rad): contact normals within 60 degrees of the pad axis, i.e. on the pad and
+#: its rounded distal end, never on the side (90 degrees) or the back of a fingertip.
+DEFAULT_PAD_ANGLE = float(np.deg2rad(60.0))
 
 #: Rows (slots) of the Coal-linearized hand-object and self-collision constraints of a repair round.
 OBJECT_SLOTS = 6
@@ -103,6 +107,11 @@ class GraspSynthesis(SynthesisProgram):
         edge contacts. A filter, not a constraint: the min-weight optimum often sits on a rim, and
         imposing the margin inside the NLP (as a constraint or a penalty) stalls Ipopt (the
         condition is only C1 near edges).
+    pad_angle : float or None
+        Half-angle (rad) of the cone about each fingertip's pad axis (``Fingertip.pad_axis``) that
+        its contact normal must lie in, so fingers press with their pads, not their sides or backs
+        (a smooth NLP row, :func:`problems.nlp.pad_rows`, and a condition of the independent
+        check). Default :data:`DEFAULT_PAD_ANGLE`; None allows any contact direction on the sphere.
     self_margin : float
         Clearance (m) of the self-collision pairs.
     table_height : float, optional
@@ -148,6 +157,7 @@ class GraspSynthesis(SynthesisProgram):
         d_min: float = 0.002,
         d_pen: float = 0.002,
         edge_margin: float = 0.0,
+        pad_angle: float | None = DEFAULT_PAD_ANGLE,
         self_margin: float = 0.0,
         table_height: float | None = None,
         sampler: SamplerConfig | None = None,
@@ -176,6 +186,8 @@ class GraspSynthesis(SynthesisProgram):
         self.d_min, self.d_pen = check_nonnegative(d_min, "d_min", "m"), check_nonnegative(d_pen, "d_pen", "m")
         self.edge_margin = check_nonnegative(edge_margin, "edge_margin", "m")
         self.self_margin = check_nonnegative(self_margin, "self_margin", "m")
+        self.pad_angle = None if pad_angle is None else check_number(pad_angle, "pad_angle", low=0.0, high=np.pi,
+                                                                     low_open=True, unit="rad")
         self.table_height = None if table_height is None else check_number(table_height, "table_height", unit="m")
         self.sampler = sampler_for(hand.name) if sampler is None else sampler
         self.ipopt_options = {**SYNTHESIS_IPOPT_OPTIONS, **(ipopt_options or {})}
@@ -218,7 +230,7 @@ class GraspSynthesis(SynthesisProgram):
             self._compiled[key] = compile_phase(
                 self, phase, slots=bool(slots), witness=self.witness, d_pen=self.d_pen, l_target=self.l_target,
                 table_height=self.table_height, self_margin=self.self_margin, d_min=self.d_min,
-                ipopt_options=self.ipopt_options, verbose=self._verbose)
+                ipopt_options=self.ipopt_options, pad_angle=self.pad_angle, verbose=self._verbose)
             self.compilations += 1
         return self._compiled[key]
 

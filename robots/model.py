@@ -51,18 +51,28 @@ class Fingertip:
         Centre of the contact sphere in ``frame`` [m].
     radius : float
         Contact-sphere radius [m].
+    pad_axis : (3,) ndarray
+        Unit outward direction of the fingertip's pad in ``frame`` (the side the finger presses
+        with; normalized here). Default +x, the pad side of the built-in hands' fingertip frames.
+        Synthesis keeps each contact normal within a cone about it (``pad_angle``).
     """
 
     name: str
     frame: str
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     radius: float = 0.01
+    pad_axis: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))
 
     def __post_init__(self):
         offset = np.asarray(self.offset, dtype=float).reshape(-1)
         if offset.shape != (3,) or not np.all(np.isfinite(offset)):
             raise ValueError(f"Fingertip {self.name!r}: offset must be 3 finite numbers, got {self.offset}")
         object.__setattr__(self, "offset", offset)
+        axis = np.asarray(self.pad_axis, dtype=float).reshape(-1)
+        if axis.shape != (3,) or not np.all(np.isfinite(axis)) or not np.linalg.norm(axis) > 1e-9:
+            raise ValueError(f"Fingertip {self.name!r}: pad_axis must be 3 finite numbers, not all zero, "
+                             f"got {self.pad_axis}")
+        object.__setattr__(self, "pad_axis", axis / np.linalg.norm(axis))
         object.__setattr__(self, "radius", check_positive(self.radius, f"Fingertip {self.name!r}: radius", "m"))
 
 
