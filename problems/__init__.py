@@ -11,7 +11,7 @@ from .pool import PoolResult, synthesize_pool
 from .program import palm_pose_guess
 from .samplers import HAND_SAMPLERS, InitialGuess, SamplerConfig, sample_initial, sampler_for
 from .result import STATUSES, AttemptRecord, DebugReport, SynthesisResult
-from .synthesis import OBJECTIVES, GraspSynthesis
+from .synthesis import DEFAULT_PAD_ANGLE, OBJECTIVES, GraspSynthesis
 
 __all__ = [
     "GraspSynthesis",
@@ -22,6 +22,7 @@ __all__ = [
     "DebugReport",
     "palm_pose_guess",
     "OBJECTIVES",
+    "DEFAULT_PAD_ANGLE",
     "STATUSES",
     "FeasibilityReport",
     "check_grasp",

@@ -175,7 +175,7 @@ def run_attempts(problem: GraspSynthesis, seed: int, max_attempts: int, time_lim
             return SynthesisResult("budget_exhausted", None, None, None, attempt, iterations, elapsed, tuple(log),
                                    seed, f"time limit of {time_limit:g} s reached", build_time, certify_time)
         rng = np.random.default_rng([seed, attempt])
-        guess = sample_initial(hand, problem.obj, rng, problem.sampler, problem.approach_axes)
+        guess = sample_initial(hand, problem.obj, rng, problem.sampler, problem.approach_axes, problem.table_height)
         x0, axes = starting_point(problem, guess, initial if attempt == 0 else None)
         p = np.concatenate([[problem.mu_objective], axes.ravel(order="F"), parameters])
         out = solve_phase(problem, "min_weight", x0, p)

@@ -15,7 +15,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ["FeasibilityReport", "check_grasp", "pad_angles", "object_clearances", "object_distance", "SURFACE_TOL",
+__all__ = ["FeasibilityReport", "check_grasp", "pad_angles", "lowest_point", "object_clearances", "object_distance", "SURFACE_TOL",
            "LIMIT_TOL", "ANGLE_TOL"]
 
 #: How far (m) a fingertip sphere may float above the surface and still count as in contact.
@@ -77,8 +77,9 @@ class FeasibilityReport:
         }
 
 
-def _lowest_point(hand, placements) -> float:
-    """Lowest world z of the hand's collision shapes at ``placements``."""
+def lowest_point(hand, placements) -> float:
+    """Lowest world z of the hand's collision shapes at ``placements``
+    (:class:`firmopt.robots.HandPlacements`)."""
     low = np.inf
     for k, s in enumerate(hand.collision_shapes):
         low = min(low, s.shape.lowest_z(placements.shape_positions[k], placements.shape_rotations[k]))
@@ -184,7 +185,7 @@ def check_grasp(
                       f"{1000 * self_d.min():.2f} mm)")
     clearance = np.inf
     if table_height is not None:
-        clearance = _lowest_point(hand, P) - table_height
+        clearance = lowest_point(hand, P) - table_height
         if clearance < -DIST_TOL:
             failed.append(f"below the table ({1000 * clearance:.2f} mm)")
     return FeasibilityReport(points, -outward, gaps, shape_d, self_d, float(clearance), angles, tuple(failed), P)

@@ -14,7 +14,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SamplerConfig", "HAND_SAMPLERS", "InitialGuess", "principal_axes", "sample_initial", "sampler_for"]
+__all__ = ["SamplerConfig", "HAND_SAMPLERS", "InitialGuess", "principal_axes", "sample_initial", "sampler_for",
+           "TABLE_DRAWS", "TABLE_MAX_DESCENT"]
+
+#: Draws of a sample with a table before the one whose hand reaches lowest is kept.
+TABLE_DRAWS = 16
+#: With a table, approach directions (face normals) at most this far below the horizon (rad): the
+#: palm comes from above or the side, never from under the object.
+TABLE_MAX_DESCENT = float(np.deg2rad(30.0))
 
 
 @dataclass(frozen=True)
@@ -84,12 +91,26 @@ def principal_axes(vertices: np.ndarray) -> np.ndarray:
     return np.linalg.svd(vertices - vertices.mean(axis=0), full_matrices=False)[2]
 
 
-def _approach_direction(axes: np.ndarray, rng: np.random.Generator, jitter: float) -> np.ndarray:
+def _approach_direction(axes: np.ndarray, rng: np.random.Generator, jitter: float,
+                        above_table: bool = False) -> np.ndarray:
     """A face normal of the object's oriented bounding box (``axes``: :func:`principal_axes`), each
-    of the six with equal probability, tilted by Gaussian noise of scale ``jitter``."""
-    u = axes[rng.integers(3)] * rng.choice((-1.0, 1.0))
+    of the six with equal probability (with ``above_table``, those at most
+    :data:`TABLE_MAX_DESCENT` below the horizon), tilted by Gaussian noise of scale ``jitter``
+    (kept above that limit)."""
+    low = -np.sin(TABLE_MAX_DESCENT)
+    if above_table:
+        normals = np.concatenate([axes, -axes])
+        normals = normals[normals[:, 2] >= low - 1e-9]
+        u = normals[rng.integers(len(normals))]
+    else:
+        u = axes[rng.integers(3)] * rng.choice((-1.0, 1.0))
     u = u + jitter * rng.normal(size=3)
-    return u / np.linalg.norm(u)
+    u = u / np.linalg.norm(u)
+    if above_table and u[2] < low:  # tilted too far down: back onto the limit, same azimuth
+        flat = np.hypot(u[0], u[1])
+        u = np.array([u[0] / flat * np.cos(TABLE_MAX_DESCENT), u[1] / flat * np.cos(TABLE_MAX_DESCENT), low]) \
+            if flat > 1e-9 else np.array([1.0, 0.0, 0.0])
+    return u
 
 
 def _random_rotation_facing(u: np.ndarray, roll: float) -> np.ndarray:
@@ -104,7 +125,7 @@ def _random_rotation_facing(u: np.ndarray, roll: float) -> np.ndarray:
 
 
 def sample_initial(hand, obj, rng: np.random.Generator, config: SamplerConfig | None = None,
-                   axes: np.ndarray | None = None) -> InitialGuess:
+                   axes: np.ndarray | None = None, table_height: float | None = None) -> InitialGuess:
     """Sample a palm pose facing ``obj`` and a preshape of ``hand``.
 
     Parameters
@@ -117,12 +138,37 @@ def sample_initial(hand, obj, rng: np.random.Generator, config: SamplerConfig | 
     axes : (3, 3) ndarray, optional
         :func:`principal_axes` of ``obj.mesh.vertices``, computed here when not given (an SVD of
         every vertex: pass it when sampling one object many times).
+    table_height : float, optional
+        z (object frame) of a table plane: no approach from below, and the hand's collision shapes
+        above it (:data:`TABLE_DRAWS` draws at most; else the draw whose hand reaches lowest the
+        least).
     """
     from firmopt.robots import forward_kinematics
 
+    from .checks import lowest_point
+
     cfg = sampler_for(hand.name) if config is None else config
     vertices = np.asarray(obj.mesh.vertices, dtype=float)
-    u = _approach_direction(principal_axes(vertices) if axes is None else axes, rng, cfg.approach_jitter)
+    axes = principal_axes(vertices) if axes is None else axes
+    if table_height is None:
+        return _draw(hand, vertices, rng, cfg, axes, False)
+    best, best_low = None, -np.inf
+    for _ in range(TABLE_DRAWS):
+        guess = _draw(hand, vertices, rng, cfg, axes, True)
+        low = lowest_point(hand, forward_kinematics(hand, hand.data(), guess.q, palm_pose=guess.palm_pose))
+        if low >= table_height:
+            return guess
+        if low > best_low:
+            best, best_low = guess, low
+    return best
+
+
+def _draw(hand, vertices: np.ndarray, rng: np.random.Generator, cfg: SamplerConfig, axes: np.ndarray,
+          above_table: bool) -> InitialGuess:
+    """One draw of :func:`sample_initial`."""
+    from firmopt.robots import forward_kinematics
+
+    u = _approach_direction(axes, rng, cfg.approach_jitter, above_table)
     R = _random_rotation_facing(u, rng.uniform(-np.pi, np.pi))
     s = rng.uniform(*cfg.preshape)
     q = hand.q_open + s * (hand.q_closed - hand.q_open)

@@ -15,8 +15,13 @@ under the problem's prior and the build time.
 (``OMP_NUM_THREADS`` belongs in the environment: numpy's BLAS reads it when it is imported, before
 this module runs; the benchmark only sets it, for the plugins CasADi loads later, when missing.)
 
+    OMP_NUM_THREADS=1 python -m firmopt.studies.bench_synthesis --hands allegro --pad-angle none --out no_pads
+
+``--pad-angle`` (rad, ``none`` for no pad cone), ``--edge-margin`` (m) and ``--table-height`` (m,
+object frame) set the synthesis options of those names (:class:`firmopt.problems.GraspSynthesis`).
+
 Records (one per seed) are appended to ``<out>.jsonl`` as they finish, so an interrupted run resumes;
-records of another objective, prior or beta in the same file are kept apart.
+records of another objective, prior, beta or options in the same file are kept apart.
 """
 
 from __future__ import annotations
@@ -43,14 +48,25 @@ COLUMNS = ("hand", "object", "seeds", "accepted", "acceptance", "median_s", "iqr
            "build_s")
 
 
+def _options_key(options: dict | None) -> tuple | None:
+    return None if options is None else tuple(sorted(options.items()))
+
+
 def _key(rec: dict) -> tuple:
-    return rec["hand"], rec["object"], rec["seed"], rec.get("objective"), rec.get("prior"), rec.get("beta")
+    return (rec["hand"], rec["object"], rec["seed"], rec.get("objective"), rec.get("prior"), rec.get("beta"),
+            _options_key(rec.get("options")))
 
 
 def run_benchmark(hands, objects, seeds: int, out: Path, objective: str = "risk_min_weight", prior: str = "adverse",
                   beta: float = 0.9, max_attempts: int = 10, ycb_root: Path | None = None,
-                  progress: bool = True) -> list[dict]:
-    """Solve every (hand, object, seed) not yet in ``out`` (JSONL) and return this run's records."""
+                  progress: bool = True, options: dict | None = None) -> list[dict]:
+    """Solve every (hand, object, seed) not yet in ``out`` (JSONL) and return this run's records.
+
+    ``options`` are further :class:`~firmopt.problems.GraspSynthesis` keywords (``pad_angle``,
+    ``edge_margin``, ``table_height``), recorded with every record."""
+    import firmopt.problems as problems
+
+    options = {"pad_angle": problems.DEFAULT_PAD_ANGLE, **(options or {})}
     import firmopt as fo
     from firmopt.problems.cli import resolve_object
     from firmopt.records import append_jsonl, read_jsonl
@@ -58,7 +74,7 @@ def run_benchmark(hands, objects, seeds: int, out: Path, objective: str = "risk_
     done = {_key(r): r for r in read_jsonl(out)} if out.exists() else {}
 
     def key(hand, name, s):
-        return hand, name, s, objective, prior, beta
+        return hand, name, s, objective, prior, beta, _options_key(options)
 
     total = len(hands) * len(objects) * seeds
     bar = tqdm(total=total, initial=sum(key(h, o, s) in done for h in hands for o in objects for s in range(seeds)),
@@ -74,11 +90,12 @@ def run_benchmark(hands, objects, seeds: int, out: Path, objective: str = "risk_
             todo = [s for s in range(seeds) if key(hand, name, s) not in done]
             if not todo:
                 continue
-            base = {"hand": hand, "object": name, "objective": objective, "prior": prior, "beta": beta}
+            base = {"hand": hand, "object": name, "objective": objective, "prior": prior, "beta": beta,
+                    "options": options}
             try:
                 t0 = time.perf_counter()
                 prob = fo.problems.GraspSynthesis(hand, resolve_object(name, ycb_root), prior=prior, beta=beta,
-                                                  objective=objective)
+                                                  objective=objective, **options)
                 prob.build()
                 build = time.perf_counter() - t0
             except ValueError as exc:  # e.g. an object the hand cannot span: recorded, not fatal
@@ -145,17 +162,25 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ycb-root", type=Path, default=None, help="YCB folder (default FIRMOPT_YCB_DIR)")
     parser.add_argument("--out", type=Path, default=Path("bench_synthesis"), help="output stem (.jsonl, .md, .csv)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--pad-angle", default=None, help="pad-cone half-angle (rad), 'none' for no cone "
+                        "(default: GraspSynthesis's)")
+    parser.add_argument("--edge-margin", type=float, default=None, help="contacts' margin from edges (m)")
+    parser.add_argument("--table-height", type=float, default=None, help="table plane z (m, object frame)")
     args = parser.parse_args(argv)
+    options = {k: v for k, v in (("edge_margin", args.edge_margin), ("table_height", args.table_height))
+               if v is not None}
+    if args.pad_angle is not None:
+        options["pad_angle"] = None if args.pad_angle.lower() == "none" else float(args.pad_angle)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from firmopt.records import write_table
 
     hands = [h for h in args.hands.split(",") if h]
     objects = [o for o in args.objects.split(",") if o] + (list(YCB_OBJECTS) if args.ycb else [])
     records = run_benchmark(hands, objects, args.seeds, args.out.with_suffix(".jsonl"), args.objective, args.prior,
-                            args.beta, args.max_attempts, args.ycb_root, progress=not args.quiet)
+                            args.beta, args.max_attempts, args.ycb_root, progress=not args.quiet, options=options)
     rows = summarize(records)
     title = (f"Synthesis benchmark: {args.objective}, prior {args.prior}, beta {args.beta:g}, {args.seeds} seeds, "
-             f"<= {args.max_attempts} attempts per seed, one core ({platform.processor() or platform.machine()})")
+             f"<= {args.max_attempts} attempts per seed, options {options or 'default'}, one core ({platform.processor() or platform.machine()})")
     md, _ = write_table(args.out, rows, COLUMNS, title=title)
     print(md.read_text())
     return 0
