@@ -101,7 +101,9 @@ def test_minimize_replaces_the_objective(allegro):
     assert r.status == "converged", r.message
     assert r.grasp.provenance["nlp_objective"] == pytest.approx(r.value(reach), abs=1e-12)
     assert r.value(prob.m * prob.l) >= 0.3 - 5e-5
-    assert prob.m * r.certificate.l_star_beta >= 0.3 - 1e-3
+    # the certificate builds its cones with tangents chosen at the final normals, the NLP with the
+    # reference axes fixed at the start of the solve: rotated 8-edge cones move l* by a few percent
+    assert prob.m * r.certificate.l_star_beta >= 0.3 * 0.95
 
 
 def test_minimize_of_builtin_objective_plus_a_term_is_add_cost(allegro):
