@@ -15,7 +15,8 @@ Phases (:data:`PHASES`):
 Every phase shares the hand rows: the unit quaternion, the lifted centres (and SDF values) equal
 to the kinematics, every contact sphere on the object (signed distance of its centre = radius,
 down to ``d_pen`` of penetration), every contact normal within ``pad_angle`` of its fingertip's
-pad axis (:func:`pad_rows`), an optional table plane, the smooth collision stand-ins of
+pad axis (:func:`pad_rows`), an optional table plane, the contacts off the edges and rims of a box
+or cylinder (:func:`problems.edges.edge_rows`, when an edge margin is set), the smooth collision stand-ins of
 :mod:`problems.standins` and the user's constraints (last, in the order added). ``slots=True``
 adds the Coal-linearized collision rows of :class:`problems.collision.WitnessSlots` for the
 repair rounds; the first solve goes without them, since every row costs Ipopt time per
@@ -168,7 +169,8 @@ def _phase_terms(program: SynthesisProgram, phase: str, l_target: float):
 
 def compile_phase(program: SynthesisProgram, phase: str, *, slots: bool, witness: WitnessSlots, d_pen: float,
                   l_target: float, table_height: float | None, self_margin: float, d_min: float,
-                  ipopt_options: dict, pad_angle: float | None = None, verbose: bool = False) -> CompiledNLP:
+                  ipopt_options: dict, pad_angle: float | None = None, edge: ca.SX | None = None,
+                  verbose: bool = False) -> CompiledNLP:
     """Assemble and compile the NLP of ``phase`` (see the module docstring).
 
     Parameters
@@ -179,6 +181,8 @@ def compile_phase(program: SynthesisProgram, phase: str, *, slots: bool, witness
         Add ``witness.rows`` (:class:`problems.collision.WitnessSlots`) and its parameters.
     d_pen, l_target, table_height, self_margin, d_min, pad_angle
         The problem's settings (see :class:`problems.synthesis.GraspSynthesis`).
+    edge : casadi.SX, optional
+        Rows ``>= 0`` keeping the contacts off edges (:func:`problems.edges.edge_rows`).
     ipopt_options : dict
         Ipopt options (iteration caps :data:`ROUND_MAX_ITER`, :data:`L1_MAX_ITER` applied on top).
     verbose : bool
@@ -197,6 +201,8 @@ def compile_phase(program: SynthesisProgram, phase: str, *, slots: bool, witness
     rows += phase_rows
     if pad_angle is not None:
         rows.append(pad_rows(program, pad_angle))
+    if edge is not None and edge.shape[0]:
+        rows.append(Rows(edge, np.zeros(edge.shape[0]), np.full(edge.shape[0], np.inf), "edge margin"))
     if table_height is not None:
         rows.append(table_rows(hand, program.shape_positions, program.shape_rotations, table_height))
     rows += _standin_rows(program, self_margin, d_min)

@@ -54,6 +54,7 @@ from firmopt.wrench import Convention, check_mu
 from .attempts import run_attempts
 from .checks import object_clearances, object_distance
 from .collision import WitnessSlots
+from .edges import edge_rows
 from .nlp import SYNTHESIS_IPOPT_OPTIONS, CompiledNLP, compile_phase
 from .program import SynthesisProgram
 from .result import STATUSES, AttemptRecord, SynthesisResult
@@ -101,12 +102,13 @@ class GraspSynthesis(SynthesisProgram):
     d_pen : float
         Largest fingertip penetration (m) of a contact sphere into the object.
     edge_margin : float
-        Reject grasps (post hoc, then resample) with a contact closer than this (m) to an edge, rim or
-        corner of the object, where the contact normal is ill-defined and a real fingertip slides off
-        (the point ``edge_margin`` under the contact must be ``edge_margin`` deep). 0 (default) accepts
-        edge contacts. A filter, not a constraint: the min-weight optimum often sits on a rim, and
-        imposing the margin inside the NLP (as a constraint or a penalty) stalls Ipopt (the
-        condition is only C1 near edges).
+        Keep every contact at least this far (m) from an edge, rim or corner of the object, where the
+        contact normal is ill-defined and a real fingertip slides off; 0 (default) allows edge
+        contacts. The independent check rejects a grasp whose point ``edge_margin`` under a contact
+        is less than ``edge_margin`` deep (then the attempt resamples). For a box or a cylinder the
+        NLP also has smooth rows for it (:func:`problems.edges.edge_rows`; the interior distance
+        the check uses has kinks on the medial axis, where a row built on it stalls Ipopt); for a
+        mesh the check alone filters.
     pad_angle : float or None
         Half-angle (rad) of the cone about each fingertip's pad axis (``Fingertip.pad_axis``) that
         its contact normal must lie in, so fingers press with their pads, not their sides or backs
@@ -204,6 +206,10 @@ class GraspSynthesis(SynthesisProgram):
                 f"{hand.name!r} can span ({1000 * hand.max_aperture:.0f} mm)"
             )
         super().__init__(hand, obj, convention, sdf_backend)
+        #: the edge-margin rows of the NLP (:func:`problems.edges.edge_rows`; None: the check filters)
+        self.edge_rows = edge_rows(obj, self.tip_positions, self.normals, [t.radius for t in hand.fingertips],
+                                   self.edge_margin) \
+            if self.edge_margin > 0 else None
         #: the sampler's approach axes (the object's principal axes), once per problem
         self.approach_axes = principal_axes(obj.mesh.vertices)
         others = [k for k, s in enumerate(hand.collision_shapes) if not s.is_fingertip]
@@ -230,7 +236,8 @@ class GraspSynthesis(SynthesisProgram):
             self._compiled[key] = compile_phase(
                 self, phase, slots=bool(slots), witness=self.witness, d_pen=self.d_pen, l_target=self.l_target,
                 table_height=self.table_height, self_margin=self.self_margin, d_min=self.d_min,
-                ipopt_options=self.ipopt_options, pad_angle=self.pad_angle, verbose=self._verbose)
+                ipopt_options=self.ipopt_options, pad_angle=self.pad_angle, edge=self.edge_rows,
+                verbose=self._verbose)
             self.compilations += 1
         return self._compiled[key]
 

@@ -151,3 +151,59 @@ def test_table_under_the_object_is_honoured(hand, box):
             accepted += 1
             assert _below_table(hand, r.grasp.q, r.grasp.palm_pose, table) >= -2e-4, seed
     assert accepted >= 2
+
+
+# --------------------------------------------------------------------------------------------- edges
+def _box_edge_distance(half, points, normals) -> np.ndarray:
+    """Closed form: each contact's distance to the nearest edge of its face (the face: the axis
+    of the largest normal component)."""
+    face = np.argmax(np.abs(normals), axis=1)
+    return np.array([min(half[j] - abs(p[j]) for j in range(3) if j != k) for p, k in zip(points, face)])
+
+
+def test_box_contacts_keep_the_edge_margin(hand, box):
+    """With edges disallowed (``edge_margin`` 5 mm) every accepted box grasp's contacts lie on a face,
+    at least 5 mm from its edges (closed form), and come from the NLP's rows, not only the filter
+    (first attempts accepted on most seeds)."""
+    margin = 0.005
+    prob = GraspSynthesis(hand, box, prior=PRIOR, edge_margin=margin)
+    assert prob.edge_rows is not None and prob.edge_rows.shape[0] == 3 * hand.n_tips
+    accepted, first = 0, 0
+    for seed in range(3):
+        r = prob.solve(seed=seed)
+        if r.status != "converged":
+            continue
+        accepted += 1
+        first += r.attempts == 1
+        _, frames = _frames(hand, r.grasp.q, r.grasp.palm_pose)
+        centres = np.array([M.act(t.offset) for t, M in zip(hand.fingertips, frames)])
+        normals, points = _box_inward_normals(box.half_extents, centres)
+        assert np.all(np.abs(normals).max(axis=1) > 1 - 1e-6), (seed, normals)  # on a face, not an edge
+        assert np.all(_box_edge_distance(box.half_extents, points, normals) >= margin - 2e-4), seed
+    assert accepted >= 2 and first >= 2
+
+
+def test_cylinder_contacts_keep_off_the_rims():
+    """A cylinder with its rims disallowed: side contacts at least the margin from the caps, cap
+    contacts at least the margin inside the rim (closed form)."""
+    allegro, cylinder, margin = fo.robots.load("allegro"), fo.objects.get("cylinder"), 0.006
+    prob = GraspSynthesis(allegro, cylinder, prior=PRIOR, edge_margin=margin)
+    accepted = 0
+    for seed in range(3):
+        r = prob.solve(seed=seed)
+        if r.status != "converged":
+            continue
+        accepted += 1
+        for p in r.grasp.contacts.points:
+            rho, z = np.hypot(p[0], p[1]), abs(p[2])
+            on_side = abs(rho - cylinder.radius) < 2e-4
+            assert on_side or abs(z - cylinder.height / 2) < 2e-4, p
+            assert (cylinder.height / 2 - z if on_side else cylinder.radius - rho) >= margin - 2e-4, p
+    assert accepted >= 2
+
+
+def test_edge_margin_bad_input(box):
+    with pytest.raises(ValueError, match="edge_margin"):
+        GraspSynthesis("allegro", box, edge_margin=0.03)  # the box is 40 mm thick
+    with pytest.raises(ValueError, match="edge_margin"):
+        GraspSynthesis("allegro", box, edge_margin=-0.001)
