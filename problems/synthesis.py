@@ -71,9 +71,11 @@ OBJECTIVES = ("min_weight", "risk_min_weight", "risk_l1")
 #: (``studies/bench_synthesis.py``).
 L_TARGET = 0.7
 
-#: Default ``pad_angle`` (rad): contact normals within 60 degrees of the pad axis, i.e. on the pad and
-#: its rounded distal end, never on the side (90 degrees) or the back of a fingertip.
-DEFAULT_PAD_ANGLE = float(np.deg2rad(60.0))
+#: Default ``pad_angle`` (rad): contact normals within 70 degrees of the pad axis, on the pad and the
+#: rounded part of the tip, never on the side (90 degrees) or the back of a fingertip. On Allegro a
+#: 60-degree cone cost certified grasps and Ipopt iterations that 70 degrees does not
+#: (``python -m firmopt.studies.bench_synthesis --pad-angle``).
+DEFAULT_PAD_ANGLE = float(np.deg2rad(70.0))
 
 #: Rows (slots) of the Coal-linearized hand-object and self-collision constraints of a repair round.
 OBJECT_SLOTS = 6
