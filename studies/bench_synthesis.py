@@ -17,8 +17,8 @@ this module runs; the benchmark only sets it, for the plugins CasADi loads later
 
     OMP_NUM_THREADS=1 python -m firmopt.studies.bench_synthesis --hands allegro --pad-angle none --out no_pads
 
-``--pad-angle`` (rad, ``none`` for no pad cone), ``--edge-margin`` (m) and ``--table-height`` (m,
-object frame) set the synthesis options of those names (:class:`firmopt.problems.GraspSynthesis`).
+``--pad-angle`` (rad, ``none`` for no pad cone), ``--edge-margin`` (m), ``--d-pen`` (m) and
+``--table-height`` (m, object frame) set the synthesis options of those names (:class:`firmopt.problems.GraspSynthesis`).
 
 Records (one per seed) are appended to ``<out>.jsonl`` as they finish, so an interrupted run resumes;
 records of another objective, prior, beta or options in the same file are kept apart.
@@ -63,7 +63,7 @@ def run_benchmark(hands, objects, seeds: int, out: Path, objective: str = "risk_
     """Solve every (hand, object, seed) not yet in ``out`` (JSONL) and return this run's records.
 
     ``options`` are further :class:`~firmopt.problems.GraspSynthesis` keywords (``pad_angle``,
-    ``edge_margin``, ``table_height``), recorded with every record."""
+    ``edge_margin``, ``table_height``, ``d_pen``), recorded with every record."""
     import firmopt.problems as problems
 
     options = {"pad_angle": problems.DEFAULT_PAD_ANGLE, **(options or {})}
@@ -166,9 +166,10 @@ def main(argv: list[str] | None = None) -> int:
                         "(default: GraspSynthesis's)")
     parser.add_argument("--edge-margin", type=float, default=None, help="contacts' margin from edges (m)")
     parser.add_argument("--table-height", type=float, default=None, help="table plane z (m, object frame)")
+    parser.add_argument("--d-pen", type=float, default=None, help="largest fingertip penetration (m)")
     args = parser.parse_args(argv)
-    options = {k: v for k, v in (("edge_margin", args.edge_margin), ("table_height", args.table_height))
-               if v is not None}
+    options = {k: v for k, v in (("edge_margin", args.edge_margin), ("table_height", args.table_height),
+                                 ("d_pen", args.d_pen)) if v is not None}
     if args.pad_angle is not None:
         options["pad_angle"] = None if args.pad_angle.lower() == "none" else float(args.pad_angle)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
