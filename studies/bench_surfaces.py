@@ -1,7 +1,8 @@
 """Do synthesis and MuJoCo see the same surfaces? Object surface at the contacts, hand penetration.
 
 For every hand x object x seed a grasp is synthesized (default options; ``--collision`` picks the
-YCB objects' collision pieces), and for every accepted grasp, in MuJoCo (the validation scenes of
+YCB objects' collision pieces, ``--surface`` the surface synthesis puts the contacts on: the scan
+or the union of the collision pieces, ``firmopt.objects.Mesh.contact_surface``), and for every accepted grasp, in MuJoCo (the validation scenes of
 :mod:`firmopt.validate`):
 
 * ``surface_mm``: the largest distance (mm) between a grasp's contact and the object's MuJoCo
@@ -15,7 +16,7 @@ YCB objects' collision pieces), and for every accepted grasp, in MuJoCo (the val
   simulated hand collides with: the same primitives, so the radii agree exactly).
 
     OMP_NUM_THREADS=1 python -m firmopt.studies.bench_surfaces --ycb-root DIR --seeds 10
-    OMP_NUM_THREADS=1 python -m firmopt.studies.bench_surfaces --ycb-root DIR --collision coacd --out surfaces_coacd
+    OMP_NUM_THREADS=1 python -m firmopt.studies.bench_surfaces --ycb-root DIR --surface collision --out surfaces_sim
 
 Records (one per seed) go to ``<out>.jsonl`` (an interrupted run resumes), the table to
 ``<out>.md`` / ``.csv``.
@@ -44,17 +45,15 @@ COLUMNS = ("hand", "object", "seeds", "accepted", "certified", "median_surface_m
            "max_tip_sync_mm")
 
 
-def load_object(name: str, ycb_root: Path | None, collision: str):
-    """A built-in object, or a YCB object whose collision pieces come from ``collision``."""
+def load_object(name: str, ycb_root: Path | None, collision: str, surface: str = "scan"):
+    """A built-in object, or a YCB object whose collision pieces come from ``collision`` and whose
+    contacts go on ``surface`` (``Mesh.contact_surface``)."""
     import firmopt.objects as objects
 
     if name in objects.available():
         return objects.get(name)
-    obj = objects.ycb(name, root=ycb_root)
-    if collision == "coacd" and obj.collision != "coacd":
-        obj = objects.Mesh.from_trimesh(obj.surface.copy(), mass=obj.mass, collision="coacd", name=obj.name,
-                                        id=obj.id, source=obj.source, note=obj.note)
-    return obj
+    return objects.ycb(name, root=ycb_root, collision="coacd" if collision == "coacd" else None,
+                       contact_surface=surface)
 
 
 def measure_grasp(hand, obj, grasp) -> dict:
@@ -84,19 +83,21 @@ def measure_grasp(hand, obj, grasp) -> dict:
             "tip_penetration_mm": 1e3 * max(0.0, -float(np.nanmin(tip_gaps))), "tip_sync_mm": 1e3 * sync}
 
 
-def run(hands, objects, seeds: int, out: Path, ycb_root: Path | None, collision: str) -> list[dict]:
+def run(hands, objects, seeds: int, out: Path, ycb_root: Path | None, collision: str,
+        surface: str = "scan") -> list[dict]:
     import firmopt as fo
     from firmopt.records import append_jsonl, read_jsonl
 
-    done = {(r["hand"], r["object"], r["seed"], r["collision"]): r for r in read_jsonl(out)} if out.exists() else {}
+    done = {(r["hand"], r["object"], r["seed"], r["collision"]): r for r in read_jsonl(out)
+            if r.get("surface", "scan") == surface} if out.exists() else {}
     for name in objects:
-        obj = load_object(name, ycb_root, collision)
+        obj = load_object(name, ycb_root, collision, surface)
         for hand_name in hands:
             todo = [s for s in range(seeds) if (hand_name, name, s, collision) not in done]
             if not todo:
                 continue
             hand = fo.robots.load(hand_name)
-            base = {"hand": hand_name, "object": name, "collision": collision}
+            base = {"hand": hand_name, "object": name, "collision": collision, "surface": surface}
             try:
                 prob = fo.problems.GraspSynthesis(hand, obj, prior="adverse", beta=0.9)
             except ValueError as exc:
@@ -150,6 +151,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--collision", choices=COLLISIONS, default="files",
                         help="YCB collision pieces: the folder's collisions/ files or CoACD on the surface")
+    parser.add_argument("--surface", choices=("scan", "collision"), default="scan",
+                        help="YCB contact surface: the scan, or the union of the collision pieces")
     parser.add_argument("--ycb-root", type=Path, default=None, help="YCB folder (default FIRMOPT_YCB_DIR)")
     parser.add_argument("--out", type=Path, default=Path("bench_surfaces"), help="output stem (.jsonl, .md, .csv)")
     args = parser.parse_args(argv)
@@ -158,8 +161,10 @@ def main(argv: list[str] | None = None) -> int:
 
     hands = [h for h in args.hands.split(",") if h]
     objects = [o for o in args.objects.split(",") if o]
-    records = run(hands, objects, args.seeds, args.out.with_suffix(".jsonl"), args.ycb_root, args.collision)
+    records = run(hands, objects, args.seeds, args.out.with_suffix(".jsonl"), args.ycb_root, args.collision,
+                  args.surface)
     title = (f"Surfaces of synthesis and MuJoCo: {args.seeds} seeds, YCB collision pieces {args.collision!r}, "
+             f"contacts on the {args.surface} surface, "
              f"default synthesis options (risk_min_weight, adverse, beta 0.9)")
     md, _ = write_table(args.out, summarize(records), COLUMNS, title=title)
     print(md.read_text())

@@ -15,9 +15,11 @@ from firmopt.validation import check_positive
 from .base import Object, resolve_mass
 from .sdf import BACKENDS, DEFAULT_BACKEND, MeshDistanceField, bspline_sdf
 
-__all__ = ["Mesh", "MeshError", "SUPPORTED_FORMATS", "REPAIRS"]
+__all__ = ["CONTACT_SURFACES", "Mesh", "MeshError", "SUPPORTED_FORMATS", "REPAIRS"]
 
 SUPPORTED_FORMATS = (".obj", ".stl", ".ply", ".off")
+#: Surfaces a mesh object can put contacts on (:attr:`Mesh.contact_surface`).
+CONTACT_SURFACES = ("scan", "collision")
 #: Explicit fallbacks for a mesh that does not enclose a volume (never applied silently).
 REPAIRS = ("fill", "hull")
 
@@ -101,7 +103,11 @@ class Mesh(Object):
     source file's frame: object frame = source frame translated by ``-com_in_source`` (axes kept).
     ``repair`` records the fallback applied to an open mesh (``"none"``, ``"fill"``, ``"hull"``);
     ``collision`` says where the convex pieces come from (``"coacd"``, ``"hull"`` or source-frame
-    files).
+    files). ``contact_surface`` is the surface synthesis puts the contacts on (the signed distance
+    and normals): ``"scan"`` (the surface itself) or ``"collision"``, the union of the convex
+    pieces, the surface the simulator (MuJoCo, Coal) collides with, so contacts synthesized on it
+    are where the simulated object is (``python -m firmopt.studies.bench_surfaces`` measures both);
+    the mass properties are the scan's either way.
     """
 
     surface: trimesh.Trimesh
@@ -115,6 +121,11 @@ class Mesh(Object):
     collision: str | tuple = "coacd"
     stand_in: bool = False
     note: str = ""
+    contact_surface: str = "scan"
+
+    def __post_init__(self) -> None:
+        if self.contact_surface not in CONTACT_SURFACES:
+            raise ValueError(f"contact_surface must be one of {CONTACT_SURFACES}, got {self.contact_surface!r}")
 
     # -- construction -------------------------------------------------------------------------
     @classmethod
@@ -130,6 +141,7 @@ class Mesh(Object):
         id: str | None = None,
         source: str = "",
         note: str = "",
+        contact_surface: str = "scan",
     ) -> "Mesh":
         """Object from a trimesh surface (any frame, SI units); it is re-centred at its COM.
 
@@ -144,6 +156,8 @@ class Mesh(Object):
         collision : {"coacd", "hull"} or tuple of paths
             Convex pieces: CoACD decomposition (cached), the convex hull, or convex piece files in
             the same frame as ``mesh``.
+        contact_surface : {"scan", "collision"}
+            The surface synthesis puts contacts on (see the class docstring).
         """
         if not isinstance(mesh, trimesh.Trimesh):
             raise ValueError(f"mesh must be a trimesh.Trimesh, got {type(mesh).__name__}")
@@ -168,6 +182,7 @@ class Mesh(Object):
             repair=repair or "none",
             collision=collision,
             note=note,
+            contact_surface=contact_surface,
         )
 
     @classmethod
@@ -181,6 +196,7 @@ class Mesh(Object):
         name: str | None = None,
         id: str | None = None,
         note: str = "",
+        contact_surface: str = "scan",
     ) -> "Mesh":
         """Load an OBJ/STL/PLY/OFF file (metres) as a solid centred at its centre of mass.
 
@@ -216,6 +232,7 @@ class Mesh(Object):
             id=id,
             source=str(path.resolve()),
             note=note,
+            contact_surface=contact_surface,
         )
 
     @classmethod
@@ -230,7 +247,7 @@ class Mesh(Object):
             folder = next((p for p in Path(record["source"]).parents if p.name == record["id"][4:]), None)
             root = folder.parent if folder is not None and folder.parent.is_dir() else None
             return ycb(record["id"][4:], root=root, mass=record.get("mass"), repair=_opt_repair(record.get("repair")),
-                       collision=collision)
+                       collision=collision, contact_surface=record.get("contact_surface", "scan"))
         return cls.load(
             record["source"],
             mass=record.get("mass"),
@@ -239,6 +256,7 @@ class Mesh(Object):
             name=record.get("name"),
             id=record.get("id"),
             note=record.get("note", ""),
+            contact_surface=record.get("contact_surface", "scan"),
         )
 
     # -- record -------------------------------------------------------------------------------
@@ -259,6 +277,7 @@ class Mesh(Object):
             "com_in_source": self.com_in_source.tolist(),
             "stand_in": self.stand_in,
             "note": self.note,
+            "contact_surface": self.contact_surface,
         }
 
     # -- mass properties ----------------------------------------------------------------------
@@ -305,9 +324,20 @@ class Mesh(Object):
 
     # -- signed distance ----------------------------------------------------------------------
     @cached_property
+    def contact_mesh(self) -> trimesh.Trimesh:
+        """The surface contacts are put on: the scan, or the union of the convex collision pieces
+        (``contact_surface="collision"``; manifold3d's boolean union)."""
+        if self.contact_surface == "scan":
+            return self.surface
+        union = trimesh.boolean.union(self.collision_meshes, engine="manifold")
+        if not union.is_watertight:
+            raise MeshError(f"the union of the collision pieces of {self.id!r} is not watertight")
+        return union
+
+    @cached_property
     def field(self) -> MeshDistanceField:
-        """Exact signed-distance field of the surface (Coal BVH + pseudonormal signs)."""
-        return MeshDistanceField(self.surface.vertices, self.surface.faces)
+        """Exact signed-distance field of :attr:`contact_mesh` (Coal BVH + pseudonormal signs)."""
+        return MeshDistanceField(self.contact_mesh.vertices, self.contact_mesh.faces)
 
     def _distance_and_normal(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         q = self.field.query(points)

@@ -76,6 +76,7 @@ def ycb(
     density: float | None = None,
     repair: str | None = None,
     collision: str | tuple | None = None,
+    contact_surface: str = "scan",
 ) -> Mesh:
     """Load YCB object ``name`` as a :class:`Mesh` with id ``"ycb:<id>_<name>"``.
 
@@ -91,6 +92,9 @@ def ycb(
         Fallback for a non-watertight scan (None raises; the ``_clean`` remesh is used when present).
     collision : optional
         Default: the folder's ``collisions/*.obj`` pieces when present, else CoACD.
+    contact_surface : {"scan", "collision"}
+        The surface synthesis puts contacts on: the scan, or the union of the collision pieces
+        (what MuJoCo collides with; :class:`Mesh`).
     """
     root = _root(root)
     folder = _folder(name, root)
@@ -111,4 +115,5 @@ def ycb(
         name=folder.name,
         id=f"ycb:{folder.name}",
         note=f"YCB {folder.name} from {surface_file.relative_to(root)}",
+        contact_surface=contact_surface,
     )
