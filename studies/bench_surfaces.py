@@ -84,12 +84,13 @@ def measure_grasp(hand, obj, grasp) -> dict:
 
 
 def run(hands, objects, seeds: int, out: Path, ycb_root: Path | None, collision: str,
-        surface: str = "scan") -> list[dict]:
+        surface: str = "scan", d_pen: float | None = None) -> list[dict]:
     import firmopt as fo
     from firmopt.records import append_jsonl, read_jsonl
 
     done = {(r["hand"], r["object"], r["seed"], r["collision"]): r for r in read_jsonl(out)
-            if r.get("surface", "scan") == surface} if out.exists() else {}
+            if r.get("surface", "scan") == surface and r.get("d_pen") == d_pen} if out.exists() else {}
+    options = {} if d_pen is None else {"d_pen": d_pen}
     for name in objects:
         obj = load_object(name, ycb_root, collision, surface)
         for hand_name in hands:
@@ -97,9 +98,9 @@ def run(hands, objects, seeds: int, out: Path, ycb_root: Path | None, collision:
             if not todo:
                 continue
             hand = fo.robots.load(hand_name)
-            base = {"hand": hand_name, "object": name, "collision": collision, "surface": surface}
+            base = {"hand": hand_name, "object": name, "collision": collision, "surface": surface, "d_pen": d_pen}
             try:
-                prob = fo.problems.GraspSynthesis(hand, obj, prior="adverse", beta=0.9)
+                prob = fo.problems.GraspSynthesis(hand, obj, prior="adverse", beta=0.9, **options)
             except ValueError as exc:
                 for s in todo:
                     append_jsonl(out, rec := {**base, "seed": s, "status": "error", "message": str(exc)})
@@ -153,6 +154,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="YCB collision pieces: the folder's collisions/ files or CoACD on the surface")
     parser.add_argument("--surface", choices=("scan", "collision"), default="scan",
                         help="YCB contact surface: the scan, or the union of the collision pieces")
+    parser.add_argument("--d-pen", type=float, default=None, help="synthesis d_pen (m; default GraspSynthesis's)")
     parser.add_argument("--ycb-root", type=Path, default=None, help="YCB folder (default FIRMOPT_YCB_DIR)")
     parser.add_argument("--out", type=Path, default=Path("bench_surfaces"), help="output stem (.jsonl, .md, .csv)")
     args = parser.parse_args(argv)
@@ -162,9 +164,9 @@ def main(argv: list[str] | None = None) -> int:
     hands = [h for h in args.hands.split(",") if h]
     objects = [o for o in args.objects.split(",") if o]
     records = run(hands, objects, args.seeds, args.out.with_suffix(".jsonl"), args.ycb_root, args.collision,
-                  args.surface)
+                  args.surface, args.d_pen)
     title = (f"Surfaces of synthesis and MuJoCo: {args.seeds} seeds, YCB collision pieces {args.collision!r}, "
-             f"contacts on the {args.surface} surface, "
+             f"contacts on the {args.surface} surface, d_pen {args.d_pen or 'default'}, "
              f"default synthesis options (risk_min_weight, adverse, beta 0.9)")
     md, _ = write_table(args.out, summarize(records), COLUMNS, title=title)
     print(md.read_text())
