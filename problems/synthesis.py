@@ -102,7 +102,12 @@ class GraspSynthesis(SynthesisProgram):
     d_min : float
         Clearance (m) between the object and hand shapes not on a fingertip link.
     d_pen : float
-        Largest fingertip penetration (m) of a contact sphere into the object.
+        Largest fingertip penetration (m) of a contact sphere into the object: the band that makes
+        the contact rows inequalities. Accepted grasps sit at its bound often, so it is also about
+        how deep the simulated fingertips start inside the object; 0.5 mm (default) costs no
+        acceptance, certified fraction or Ipopt iterations against 2 mm on the built-in hands
+        (``python -m firmopt.studies.bench_synthesis --d-pen``) and keeps the penetration MuJoCo
+        measures on the full hand under 1 mm (``python -m firmopt.studies.bench_surfaces``).
     edge_margin : float
         Keep every contact at least this far (m) from an edge, rim or corner of the object, where the
         contact normal is ill-defined and a real fingertip slides off; 0 (default) allows edge
@@ -159,7 +164,7 @@ class GraspSynthesis(SynthesisProgram):
         n_edges: int = 8,
         mu_nom: float = 0.7,
         d_min: float = 0.002,
-        d_pen: float = 0.002,
+        d_pen: float = 0.0005,
         edge_margin: float = 0.0,
         pad_angle: float | None = DEFAULT_PAD_ANGLE,
         self_margin: float = 0.0,
