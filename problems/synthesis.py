@@ -104,10 +104,11 @@ class GraspSynthesis(SynthesisProgram):
     d_pen : float
         Largest fingertip penetration (m) of a contact sphere into the object: the band that makes
         the contact rows inequalities. Accepted grasps sit at its bound often, so it is also about
-        how deep the simulated fingertips start inside the object; 0.5 mm (default) costs no
-        acceptance, certified fraction or Ipopt iterations against 2 mm on the built-in hands
-        (``python -m firmopt.studies.bench_synthesis --d-pen``) and keeps the penetration MuJoCo
-        measures on the full hand under 1 mm (``python -m firmopt.studies.bench_surfaces``).
+        how deep the simulated fingertips start inside the object. 0.5 mm (default) keeps the
+        penetration MuJoCo measures on the full hand under 1 mm at the median
+        (``python -m firmopt.studies.bench_surfaces``) at the same acceptance and Ipopt iterations
+        as 2 mm, for a few certified grasps fewer on the YCB scans (a tighter band leaves the
+        contacts less room; ``python -m firmopt.studies.bench_synthesis --d-pen``).
     edge_margin : float
         Keep every contact at least this far (m) from an edge, rim or corner of the object, where the
         contact normal is ill-defined and a real fingertip slides off; 0 (default) allows edge
