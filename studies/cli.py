@@ -15,6 +15,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from firmopt.friction import split_prior_specs
 from firmopt.runs.cli import add_executor_arguments, executor_options
 
 __all__ = ["add_arguments", "run"]
@@ -48,7 +49,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="objects: presets (cube, cylinder, ...), YCB names (mustard_bottle) or mesh files")
     parser.add_argument("--n", type=int, default=None, help="synthesis seeds per hand x object")
     parser.add_argument("--priors", default=None,
-                        help="comma-separated priors, reference first, stress last (default nominal,adverse)")
+                        help="comma-separated priors (names, normal:M,S, ..., JSON descriptions), reference first, "
+                             "stress last (default nominal,adverse)")
     parser.add_argument("--beta", type=float, default=None, help="confidence level (default 0.9)")
     parser.add_argument("--beta-grid", type=_floats, default=None, help="confidence levels of the beta sweeps")
     parser.add_argument("--mu-nom", type=float, default=None, help="nominal friction (default 0.7)")
@@ -82,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     executor, workers, address = executor_options(args)
     overrides = dict(
         objects=None if args.objects is None else tuple(args.objects), n=args.n,
-        priors=None if args.priors is None else tuple(p for p in args.priors.split(",") if p.strip()),
+        priors=None if args.priors is None else tuple(split_prior_specs(args.priors)),
         beta=args.beta, beta_grid=args.beta_grid, mu_nom=args.mu_nom, mus=args.mus, objective=args.objective,
         pool_prior=args.pool_prior, arms=None if args.arms is None else tuple(args.arms), max_attempts=args.max_attempts,
         time_limit=args.time_limit, lift_per_object=args.lift_per_object,

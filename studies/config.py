@@ -13,7 +13,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from firmopt.friction import check_beta, parse_prior
+from firmopt.friction import check_beta, parse_prior, split_prior_specs
 from firmopt.runs import EXECUTORS, Executor, make_executor
 from firmopt.solvers import DEFAULT_QP_SOLVER
 
@@ -192,7 +192,9 @@ class StudyConfig:
             raise ValueError(f"n (seeds per object) must be an integer >= 1, got {self.n!r}")
         object.__setattr__(self, "n", int(self.n))
         object.__setattr__(self, "out", Path(self.out))
-        priors = _tuple(self.priors, lambda p: str(p).strip())
+        # one string is a list of specs, split as the CLI splits it
+        specs = split_prior_specs(self.priors) if isinstance(self.priors, str) else self.priors
+        priors = _tuple(specs, lambda p: str(p).strip())
         if not priors:
             raise ValueError("priors must name at least one prior")
         for p in priors:

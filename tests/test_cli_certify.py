@@ -118,6 +118,22 @@ def test_parametric_prior_specs(tmp_path, capsys):
     assert {r["prior"] for r in parse_markdown(out)} == {"uniform:0.2,0.6", "normal:0.7,0.1"}
 
 
+def test_json_mixture_priors_reach_the_table(tmp_path, capsys):
+    """A JSON mixture (commas and braces inside) is one prior, beside names and compact specs, and
+    certifies exactly as the preset it describes."""
+    path, grasps = _pool(tmp_path)
+    mixture = json.dumps(F.ADVERSE.to_dict())
+    code, out, err = run(capsys, path, "--prior", f"adverse,{mixture},point:0.3", *FAST)
+    assert code == 0, err
+    rows = parse_markdown(out)
+    assert [r["prior"] for r in rows[:3]] == ["adverse", mixture, "point:0.3"]
+    for a, b in zip(rows[0::3], rows[1::3]):
+        assert a["eps_beta"] == b["eps_beta"] and a["v_beta"] == b["v_beta"] == "0.12"
+    code, out2, err = run(capsys, path, "--prior", f'[{mixture}, "point:0.3"]', *FAST)
+    assert code == 0, err
+    assert [r["eps_beta"] for r in parse_markdown(out2)] == [r["eps_beta"] for r in rows if r["prior"] != "adverse"]
+
+
 def test_progress_bar_on_long_inputs(tmp_path, capsys):
     path, grasps = _pool(tmp_path, n_random=17)  # 20 grasps: the bar shows from 20 certificates on
     code, out, err = run(capsys, path, "--prior", "adverse", *FAST)
@@ -224,6 +240,9 @@ ZERO_NORMAL = {"schema": "firmopt.grasp/1", "contacts": {"points": [[0, 0, 0]], 
     (["--prior", "point:-0.1"], "value must be a finite number >= 0"),
     (["--prior", "point:nan"], "value must be a finite number >= 0"),
     (["--prior", "uniform:0.5"], "cannot parse prior 'uniform:0.5'"),
+    (["--prior", ","], "--prior must name at least one prior"),
+    (["--prior", '{"type": "normal", "mean": 0.7}'], "prior of type 'normal' is missing the field 'std'"),
+    (["--prior", 'nominal,{"type": "normal"'], "invalid JSON at character"),
     (["--n-edges", "2"], "n_edges must be an integer >= 3"),
     (["--workers", "0"], "--workers must be >= 1"),
     (["missing.jsonl"], "grasp file not found: missing.jsonl"),

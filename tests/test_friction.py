@@ -9,7 +9,9 @@ expectations of the gamma and log-normal, hand-computed empirical tails, bisecti
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -581,3 +583,89 @@ def test_mixture_weights_within_tolerance_are_accepted():
     assert sum(w for w, _ in p.components) == pytest.approx(1.0, abs=1e-15)
     # bisection agrees with the closed form inverse on a simple case
     assert optimize.brentq(lambda x: p.cdf(x) - 0.5, 0, 3) == pytest.approx(p.ppf(0.5), abs=1e-9)
+
+
+# -- one parser for every form: one spec, several specs in one option, records ------------------
+
+ADVERSE_JSON = json.dumps(F.ADVERSE.to_dict())
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("nominal,adverse", [F.NOMINAL, F.ADVERSE]),
+    ("normal:0.7,0.1,adverse", [F.Normal(0.7, 0.1), F.ADVERSE]),
+    ("uniform:0.2, 0.6, normal:0.7,0.1", [F.Uniform(0.2, 0.6), F.Normal(0.7, 0.1)]),
+    ("point:.5,point:-0", [F.PointMass(0.5), F.PointMass(0.0)]),
+    (f"nominal,{ADVERSE_JSON},point:0.3", [F.NOMINAL, F.ADVERSE, F.PointMass(0.3)]),
+    (f"{ADVERSE_JSON}, {ADVERSE_JSON}", [F.ADVERSE, F.ADVERSE]),
+    (f'[{ADVERSE_JSON}, "normal:0.6,0.05"]', [F.ADVERSE, F.Normal(0.6, 0.05)]),
+    ("  adverse , ", [F.ADVERSE]),
+])
+def test_several_priors_in_one_option(text, expected):
+    assert F.parse_priors(text) == expected
+    # each piece is itself a spec, and the pieces are the user's text (names in tables)
+    specs = F.split_prior_specs(text)
+    assert [F.parse_prior(s) for s in specs] == expected
+
+
+def test_a_json_mixture_keeps_its_text_as_its_name():
+    text = '{"type": "mixture", "components": [[0.25, {"type": "point", "value": 0.2}], [0.75, {"type": "uniform", "low": 0.5, "high": 0.9}]]}'
+    (spec,) = F.split_prior_specs(text)
+    assert spec == text
+    p = F.parse_prior(spec)
+    # lower-tail CVaR at beta = 0.8: the worst 20% is the whole atom at 0.2
+    assert p.cvar(0.8) == pytest.approx(0.2, abs=1e-15)
+    assert p.cvar(0.5) == pytest.approx((0.25 * 0.2 + 0.25 * (0.5 + 0.5 + 0.4 / 3) / 2) / 0.5, abs=1e-12)
+
+
+def test_records_and_python_parse_the_same_way():
+    for p in (F.NOMINAL, F.ADVERSE, F.Empirical([0.2, 0.4]), F.PointMass(0.3)):
+        d = p.to_dict()
+        assert F.parse_prior(d) == F.parse_prior(json.dumps(d)) == F.prior_from_dict(d)
+        assert F.parse_priors([d, json.dumps(d)]) == [F.prior_from_dict(d)] * 2
+
+
+@pytest.mark.parametrize("text, message", [
+    ("", "must name at least one prior"),
+    (",", "must name at least one prior"),
+    ('nominal,{"type": "normal", "mean": 0.7', "invalid JSON at character"),
+    ('{"type": "point", "value": 0.3} adverse', "expected ','"),
+    ("[1, 2]", "a JSON list must hold prior specs"),
+    ("normal:0.7,0.1,slippery", "cannot parse prior 'slippery'"),
+])
+def test_parse_priors_rejects(text, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        F.parse_priors(text)
+
+
+@pytest.mark.parametrize("d, field", [
+    ({"type": "normal"}, "'mean'"),
+    ({"type": "normal", "mean": 0.7}, "'std'"),
+    ({"type": "uniform", "high": 0.3}, "'low'"),
+    ({"type": "point"}, "'value'"),
+    ({"type": "empirical"}, "'samples'"),
+    ({"type": "empirical", "samples": "0.3"}, "'samples'"),
+    ({"type": "empirical", "samples": ["a"]}, "'samples'"),
+    ({"type": "mixture"}, "'components'"),
+    ({"type": "mixture", "components": 3}, "'components'"),
+    ({"type": "mixture", "components": [[1.0]]}, "'components'"),
+    ({"type": "mixture", "components": [[1.0, "nominal"]]}, "'type' key"),
+    ({"type": "scipy"}, "'name'"),
+    ({"type": "scipy", "name": "nope"}, "'name'"),
+    ({"type": "scipy", "name": "gamma", "args": [-1.0]}, "scipy.stats.gamma refuses"),
+    ({"type": "scipy", "name": "gamma", "args": 3}, "'args'"),
+    ({"type": "normal", "mean": "a", "std": 0.1}, "mean must be a finite number"),
+    ({"type": "cauchy"}, "unknown prior type 'cauchy'"),
+    ({"mean": 0.7}, "'type' key"),
+    ([1, 2], "'type' key"),
+])
+def test_prior_from_dict_names_the_field(d, field):
+    with pytest.raises(ValueError, match=re.escape(field)):
+        F.prior_from_dict(d)
+    with pytest.raises(ValueError, match=re.escape(field)):
+        F.parse_prior(json.dumps(d))
+
+
+@pytest.mark.parametrize("spec", [None, 0.7, ["nominal"], b"nominal"])
+def test_parse_prior_refuses_other_types(spec):
+    with pytest.raises(ValueError, match="a prior must be a Prior, a dict or a string"):
+        F.parse_prior(spec)

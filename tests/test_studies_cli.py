@@ -76,6 +76,28 @@ def test_bad_options_are_one_line_errors(tmp_path, capsys):
     assert "mus must include mu_nom" in capsys.readouterr().err
 
 
+def test_priors_option_parses_like_every_other_prior_option(tmp_path):
+    """``--priors`` takes parametrized and JSON priors; a Python string is split the same way."""
+    from firmopt.friction import ADVERSE, Normal, parse_prior
+    from firmopt.studies import config_for
+    from firmopt.studies.cli import add_arguments
+
+    import argparse
+
+    mixture = json.dumps(ADVERSE.to_dict())
+    text = f"normal:0.7,0.1,{mixture},adverse"
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    args = parser.parse_args(["aggregate", "--hand", "leap", "--priors", text])
+    from firmopt.studies.cli import split_prior_specs
+
+    assert tuple(split_prior_specs(args.priors)) == ("normal:0.7,0.1", mixture, "adverse")
+    cfg = config_for("aggregate", "leap", priors=text, out=tmp_path)
+    assert cfg.priors == ("normal:0.7,0.1", mixture, "adverse")
+    assert [parse_prior(p) for p in cfg.priors] == [Normal(0.7, 0.1), ADVERSE, ADVERSE]
+    assert cfg.reference_prior == "normal:0.7,0.1" and cfg.stress_prior == "adverse"
+
+
 @pytest.mark.slow
 def test_aggregate_quick_end_to_end_and_resume(tmp_path):
     """The CI run: a --quick aggregate study on RealHand L6 (2 objects x 3 seeds), then grown by a seed."""

@@ -9,12 +9,11 @@ recomputed).
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 from pathlib import Path
 
 from ..certificate import Certificate, certify
-from ..friction import check_beta, parse_prior
+from ..friction import check_beta, parse_prior, parse_priors, split_prior_specs
 from ..grasp import Grasp, load_grasps
 from ..records import markdown_table, write_table
 from ..runs import Progress, RunLog, execute, fingerprint
@@ -22,7 +21,7 @@ from ..runs.cli import add_executor_arguments, executor_from_args
 from ..solvers import DEFAULT_QP_SOLVER, available_solvers, check_solver
 from ..wrench import Convention, check_mu
 
-__all__ = ["add_arguments", "run", "certificate_rows", "split_priors", "TABLE_COLUMNS"]
+__all__ = ["add_arguments", "run", "certificate_rows", "TABLE_COLUMNS"]
 
 TABLE_COLUMNS = (
     "grasp", "object", "hand", "n_c", "prior", "v_beta", "eps_nom", "eps_beta", "q_beta",
@@ -35,7 +34,8 @@ AUTO_Q_BETA_LIMIT = 100
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("files", nargs="*", type=Path, help="grasp record files (default: the built-in examples)")
     parser.add_argument("--prior", default="nominal,adverse",
-                        help="comma-separated priors: nominal, adverse, normal:M,S, uniform:L,H, point:V (default nominal,adverse)")
+                        help="comma-separated priors: nominal, adverse, normal:M,S, uniform:L,H, point:V or JSON "
+                             "descriptions (mixtures), or a JSON list of them (default nominal,adverse)")
     parser.add_argument("--beta", type=float, default=0.9, help="confidence level in (0, 1) (default 0.9)")
     parser.add_argument("--mu-nom", type=float, default=0.7, help="nominal friction (default 0.7)")
     parser.add_argument("--n-edges", type=int, default=8, help="friction-cone edges (default 8)")
@@ -49,12 +49,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--records", type=Path, default=None,
                         help="append every certificate to this JSONL file (resumable)")
     add_executor_arguments(parser)
-
-
-def split_priors(text: str) -> list[str]:
-    """Split a ``--prior`` list at the commas that start a new prior (a name), so that
-    ``"uniform:0.2,0.6,normal:0.7,0.1"`` gives two priors and JSON descriptions stay whole."""
-    return [p.strip() for p in re.split(r",(?=\s*[A-Za-z{])", text) if p.strip()]
 
 
 def _settings_key(prior: dict, kw: dict) -> str:
@@ -111,10 +105,8 @@ def run(args: argparse.Namespace) -> int:
         from ..examples import example_grasps
 
         grasps = example_grasps()
-    prior_names = split_priors(args.prior)
-    if not prior_names:
-        raise ValueError(f"--prior must name at least one prior, got {args.prior!r}")
-    priors = [parse_prior(p) for p in prior_names]
+    prior_names = split_prior_specs(args.prior)
+    priors = parse_priors(prior_names, "--prior")
     q_beta = args.q_beta
     if q_beta == "auto":
         q_beta = "exact" if len(grasps) <= AUTO_Q_BETA_LIMIT else "none"
