@@ -31,7 +31,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from scipy import integrate, special
 
-from .validation import check_int, check_nonnegative, check_number, check_positive
+from .validation import check_int, check_number, check_positive
 
 __all__ = [
     "Prior",
@@ -51,6 +51,7 @@ __all__ = [
     "PRIOR_FIELDS",
     "check_beta",
     "check_friction",
+    "MU_LIMIT",
 ]
 
 
@@ -72,10 +73,16 @@ def _check_unit_interval(u: Any) -> np.ndarray:
     return arr
 
 
+#: Largest friction coefficient (and prior parameter) accepted: the documented range is
+#: ``0 <= mu <= MU_LIMIT``. Real friction is below 10; the limit keeps every wrench matrix far from
+#: overflow (``W'W`` of the distance QP) and the back ends well conditioned.
+MU_LIMIT = 1e4
+
+
 def check_friction(value: Any, name: str) -> float:
-    """Return ``value`` as a float after checking it is a finite friction value ``>= 0`` (friction
-    is non-negative; the error names ``name``)."""
-    return check_nonnegative(value, name)
+    """Return ``value`` as a float after checking it is a finite friction value in
+    ``[0, MU_LIMIT]`` (friction is non-negative; the error names ``name`` and the range)."""
+    return check_number(value, name, low=0.0, high=MU_LIMIT)
 
 
 def _scalar_or_array(x: np.ndarray) -> float | np.ndarray:
@@ -387,8 +394,8 @@ class Empirical(Prior):
         arr = np.asarray(samples, dtype=float).ravel()
         if arr.size == 0:
             raise ValueError("samples must contain at least one value")
-        if np.any(~np.isfinite(arr)) or np.any(arr < 0.0):
-            raise ValueError("samples must be finite and >= 0 (friction is non-negative)")
+        if np.any(~np.isfinite(arr)) or np.any(arr < 0.0) or np.any(arr > MU_LIMIT):
+            raise ValueError(f"samples must be finite and in [0, {MU_LIMIT:g}] (friction is non-negative)")
         srt = np.sort(arr)
         srt.setflags(write=False)
         object.__setattr__(self, "samples", tuple(float(v) for v in arr))

@@ -40,12 +40,16 @@ from scipy.spatial import ConvexHull, QhullError
 
 from .programs import ray_shoot, simplex_distance
 from .solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
-from .validation import check_choice
+from .validation import check_choice, check_positive
 
-__all__ = ["RadiusResult", "signed_radius", "classify", "METHODS", "DEFAULT_TOL", "RADIUS_STATUSES"]
+__all__ = ["RadiusResult", "signed_radius", "classify", "METHODS", "DEFAULT_TOL", "RADIUS_STATUSES", "MAX_GENERATORS"]
 
 METHODS = ("qhull", "lp")
 DEFAULT_TOL = 1e-10
+#: Most primitive wrenches (``n_contacts x n_edges``) a signed radius is computed for: the 6-D hull
+#: grows super-linearly (``studies/bench_limits.py`` times qhull and the LP method against m), so a
+#: larger input is refused up front instead of running for minutes.
+MAX_GENERATORS = 512
 
 #: Classification of a signed radius from its certified interval (:func:`classify`):
 #: ``"interior"`` (the whole interval above ``tol``), ``"exterior"`` (below ``-tol``),
@@ -137,11 +141,15 @@ def signed_radius(
         LP budget of the branch and bound (``method="lp"``).
     """
     check_choice(method, "method", METHODS)
+    tol = check_positive(tol, "tol")
     qp = check_solver(qp_solver)
     lp = default_lp_solver(qp) if lp_solver is None else check_solver(lp_solver)
     W = np.asarray(W, dtype=float)
     if W.ndim != 2 or W.shape[0] != 6 or W.shape[1] < 1:
         raise ValueError(f"W must have shape (6, m) with m >= 1, got {W.shape}")
+    if W.shape[1] > MAX_GENERATORS:
+        raise ValueError(f"W has {W.shape[1]} primitive wrenches (contacts x cone edges); the signed radius is "
+                         f"computed for at most MAX_GENERATORS = {MAX_GENERATORS}: use fewer contacts or n_edges")
     if not np.all(np.isfinite(W)):
         raise ValueError("W must be finite")
     Wu = _unique_columns(W)

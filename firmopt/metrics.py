@@ -27,11 +27,12 @@ Names from the paper:
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any, Sequence
 
 import numpy as np
 
-from .friction import Prior, check_beta
+from .friction import Prior, check_beta, parse_prior
 from .inscribed import DEFAULT_TOL, RadiusResult, signed_radius
 from .programs import min_weight
 from .solvers import DEFAULT_QP_SOLVER, default_lp_solver
@@ -52,7 +53,37 @@ __all__ = [
     "force_closed",
     "MU_MAX",
     "Q_BETA_METHODS",
+    "ON_UNCERTAIN",
+    "UncertainValueWarning",
+    "UncertainValueError",
 ]
+
+#: What the scalar entry points (:func:`eps`, :func:`eps_beta`, :func:`eps_curve`) do with a value
+#: that is not certified to the tolerance (status ``uncertain`` or an interval wider than the
+#: accuracy asked for): warn (default), raise :class:`UncertainValueError`, or stay quiet
+#: (:func:`eps_result` and :func:`firmopt.certify` report the status instead).
+ON_UNCERTAIN = ("warn", "raise", "ignore")
+
+
+class UncertainValueWarning(UserWarning):
+    """A metric's value that the back end could not certify (see :data:`ON_UNCERTAIN`)."""
+
+
+class UncertainValueError(ArithmeticError):
+    """Raised instead of :class:`UncertainValueWarning` with ``on_uncertain="raise"``."""
+
+
+def _checked(r: RadiusResult, on_uncertain: str, what: str) -> float:
+    """``r.value`` after warning or raising (``on_uncertain``) when it is not certified."""
+    if on_uncertain != "ignore" and (r.status == "uncertain" or not r.accurate):
+        why = ("the sign is not certified" if r.status == "uncertain" else
+               f"the value is certified only to {r.upper - r.lower:.2g}")
+        message = (f"{what} = {r.value:.6g} from back end {r.qp_solver}: {why} (interval [{r.lower:.6g}, "
+                   f"{r.upper:.6g}]); use eps_result() for the status, or another qp_solver")
+        if on_uncertain == "raise":
+            raise UncertainValueError(message)
+        warnings.warn(message, UncertainValueWarning, stacklevel=3)
+    return r.value
 
 #: How :func:`q_beta` integrates: the exact 1-D quadrature or the paper's Monte Carlo estimator.
 Q_BETA_METHODS = ("exact", "mc")
@@ -90,20 +121,28 @@ def eps_result(
     return signed_radius(B.W(mu), method=method, qp_solver=qp_solver, lp_solver=lp_solver, tol=tol)
 
 
-def eps(contacts: Any, mu: float, n_edges: int = 8, **kwargs) -> float:
-    """Signed Ferrari-Canny margin ``eps(mu)`` (see :func:`eps_result` for the options)."""
-    return eps_result(contacts, mu, n_edges, **kwargs).value
+def eps(contacts: Any, mu: float, n_edges: int = 8, on_uncertain: str = "warn", **kwargs) -> float:
+    """Signed Ferrari-Canny margin ``eps(mu)`` (see :func:`eps_result` for the options).
+
+    A value the back end could not certify warns (:class:`UncertainValueWarning`), raises or passes
+    quietly, as ``on_uncertain`` says (:data:`ON_UNCERTAIN`).
+    """
+    check_choice(on_uncertain, "on_uncertain", ON_UNCERTAIN)
+    return _checked(eps_result(contacts, mu, n_edges, **kwargs), on_uncertain, f"eps({mu:g})")
 
 
-def eps_curve(contacts: Any, mus: Sequence[float], n_edges: int = 8, **kwargs) -> np.ndarray:
-    """``eps(mu)`` on a grid of frictions (the wrench basis is built once)."""
+def eps_curve(contacts: Any, mus: Sequence[float], n_edges: int = 8, on_uncertain: str = "warn",
+              **kwargs) -> np.ndarray:
+    """``eps(mu)`` on a grid of frictions (the wrench basis is built once; ``on_uncertain`` as in :func:`eps`)."""
+    check_choice(on_uncertain, "on_uncertain", ON_UNCERTAIN)
     B = basis_of(contacts, n_edges, kwargs.pop("normalization", "unit_normal"), kwargs.pop("torque_scale", 1.0))
-    return np.array([eps_result(B, m, **kwargs).value for m in mus], dtype=float)
+    return np.array([_checked(eps_result(B, m, **kwargs), on_uncertain, f"eps({m:g})") for m in mus], dtype=float)
 
 
-def eps_beta(contacts: Any, prior: Prior, beta: float = 0.9, n_edges: int = 8, **kwargs) -> float:
-    """Risk-adjusted margin ``eps_beta = eps(v_beta)``, ``v_beta = prior.cvar(beta)``."""
-    return eps(contacts, prior.cvar(check_beta(beta)), n_edges, **kwargs)
+def eps_beta(contacts: Any, prior: Prior | str, beta: float = 0.9, n_edges: int = 8, **kwargs) -> float:
+    """Risk-adjusted margin ``eps_beta = eps(v_beta)``, ``v_beta = prior.cvar(beta)`` (a prior or
+    any spec of :func:`firmopt.friction.parse_prior`; options as in :func:`eps`)."""
+    return eps(contacts, parse_prior(prior).cvar(check_beta(beta)), n_edges, **kwargs)
 
 
 def force_closed(contacts: Any, mu: float, n_edges: int = 8, qp_solver: str = DEFAULT_QP_SOLVER,
@@ -122,7 +161,7 @@ def _lp(qp_solver: str, lp_solver: str | None) -> str:
 
 def q_beta(
     contacts: Any,
-    prior: Prior,
+    prior: Prior | str,
     beta: float = 0.9,
     method: str = "exact",
     n_edges: int = 8,
@@ -142,6 +181,7 @@ def q_beta(
     ``mu_star_value``, the grasp's critical friction when already known, spares ``"exact"`` its LPs.
     """
     b = check_beta(beta)
+    prior = parse_prior(prior)
     check_choice(method, "method", Q_BETA_METHODS)
     basis_kw = {k: kwargs.pop(k) for k in ("normalization", "torque_scale") if k in kwargs}
     if "radius_method" in kwargs:  # the inscribed-radius method ("qhull"/"lp") of each eps
@@ -173,9 +213,9 @@ def l_star(contacts: Any, mu: float, n_edges: int = 8, qp_solver: str = DEFAULT_
     return min_weight(B.W(mu), _lp(qp_solver, lp_solver)).value
 
 
-def l_star_beta(contacts: Any, prior: Prior, beta: float = 0.9, n_edges: int = 8, **kwargs) -> float:
-    """Risk-adjusted min-weight ``l_star(v_beta)``."""
-    return l_star(contacts, prior.cvar(check_beta(beta)), n_edges, **kwargs)
+def l_star_beta(contacts: Any, prior: Prior | str, beta: float = 0.9, n_edges: int = 8, **kwargs) -> float:
+    """Risk-adjusted min-weight ``l_star(v_beta)`` (``prior`` as in :func:`eps_beta`)."""
+    return l_star(contacts, parse_prior(prior).cvar(check_beta(beta)), n_edges, **kwargs)
 
 
 def mu_star(
@@ -251,7 +291,7 @@ def mu_star(
     return 0.0 if hi <= ZERO_RESOLUTION else float(hi)  # near 0 the LPs' round-off (~1e-10) decides
 
 
-def beta_c(contacts: Any, prior: Prior, n_edges: int = 8, mu_star_value: float | None = None, **kwargs) -> float:
+def beta_c(contacts: Any, prior: Prior | str, n_edges: int = 8, mu_star_value: float | None = None, **kwargs) -> float:
     """Critical confidence: the largest ``beta`` with ``eps_beta > 0``, i.e. ``v_beta > mu_star``.
 
     ``v_beta`` falls continuously from ``E[mu]`` (beta -> 0) to ``ess inf mu`` (beta -> 1), so
@@ -259,7 +299,7 @@ def beta_c(contacts: Any, prior: Prior, n_edges: int = 8, mu_star_value: float |
     infimum and 0.0 when ``mu_star`` is at or above the mean.
     """
     ms = mu_star(contacts, n_edges, **kwargs) if mu_star_value is None else float(mu_star_value)
-    return beta_c_from_mu_star(prior, ms)
+    return beta_c_from_mu_star(parse_prior(prior), ms)
 
 
 def beta_c_from_mu_star(prior: Prior, ms: float) -> float:

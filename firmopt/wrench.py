@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from .friction import check_friction
+from .validation import check_int, check_number
 
 __all__ = [
     "ContactSet",
@@ -33,16 +34,26 @@ __all__ = [
     "reference_axes",
     "tangent_from_reference",
     "NORMALIZATIONS",
+    "LENGTH_LIMIT",
+    "MAX_EDGES",
+    "TORQUE_SCALE_LIMIT",
 ]
 
 NORMALIZATIONS = ("unit_normal", "unit_edge")
+
+#: Documented ranges of the inputs (so that no finite input overflows a wrench matrix or stalls a
+#: back end): contact points and the torque reference within ``LENGTH_LIMIT`` metres of the origin
+#: of the object frame, at most ``MAX_EDGES`` cone edges, ``0 < torque_scale <= TORQUE_SCALE_LIMIT``.
+LENGTH_LIMIT = 1e3
+MAX_EDGES = 64
+TORQUE_SCALE_LIMIT = 1e3
 
 #: Rows already unit (or tangents already orthogonal) to within this are kept as given, so records
 #: round-trip bit-exactly (re-normalizing moves them by an ulp and changes their content hash).
 _UNIT_TOL = 8 * np.finfo(float).eps
 
 
-def _as_points(value: Any, name: str) -> np.ndarray:
+def _as_points(value: Any, name: str, limit: float | None = None) -> np.ndarray:
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
@@ -56,6 +67,10 @@ def _as_points(value: Any, name: str) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         bad = int(np.flatnonzero(~np.all(np.isfinite(arr), axis=1))[0])
         raise ValueError(f"{name} must be finite; row {bad} is {arr[bad].tolist()}")
+    if limit is not None and np.any(np.abs(arr) > limit):
+        bad = int(np.flatnonzero(np.any(np.abs(arr) > limit, axis=1))[0])
+        raise ValueError(f"{name} must lie within {limit:g} m of the object frame's origin (coordinates in m); "
+                         f"row {bad} is {arr[bad].tolist()}")
     return arr
 
 
@@ -147,18 +162,20 @@ class ContactSet:
     ty: np.ndarray = field(repr=False)
 
     def __init__(self, points: Any, normals: Any, center: Any = None, tangents: Any = None):
-        p = _as_points(points, "points")
+        p = _as_points(points, "points", LENGTH_LIMIT)
         n = _as_points(normals, "normals")
         if n.shape != p.shape:
             raise ValueError(f"normals must have the same shape as points {p.shape}, got {n.shape}")
+        big = np.abs(n).max(axis=1, keepdims=True)
+        n = np.where(big > 1e100, n / np.maximum(big, 1.0), n)  # huge rows: scaled first, so the norm is finite
         norms = np.linalg.norm(n, axis=1)
         if np.any(norms < 1e-12):
             bad = int(np.flatnonzero(norms < 1e-12)[0])
             raise ValueError(f"normals must be non-zero vectors; row {bad} has length {norms[bad]:.3g}")
         n = np.where(np.abs(norms - 1.0)[:, None] <= _UNIT_TOL, n, n / norms[:, None])  # keep unit rows bit-exact
         c = np.zeros(3) if center is None else np.array(center, dtype=float).reshape(-1)
-        if c.shape != (3,) or not np.all(np.isfinite(c)):
-            raise ValueError(f"center must be a finite 3-vector, got {center!r}")
+        if c.shape != (3,) or not np.all(np.isfinite(c)) or np.any(np.abs(c) > LENGTH_LIMIT):
+            raise ValueError(f"center must be a finite 3-vector within {LENGTH_LIMIT:g} m of the origin, got {center!r}")
         if tangents is None:
             tx, ty = tangent_frames(n)
         else:
@@ -221,14 +238,10 @@ class Convention:
     torque_scale: float = 1.0
 
     def __post_init__(self):
-        if int(self.n_edges) != self.n_edges or self.n_edges < 3:
-            raise ValueError(f"n_edges must be an integer >= 3, got {self.n_edges!r}")
-        object.__setattr__(self, "n_edges", int(self.n_edges))
+        object.__setattr__(self, "n_edges", check_int(self.n_edges, "n_edges", low=3, high=MAX_EDGES))
         if self.normalization not in NORMALIZATIONS:
             raise ValueError(f"normalization must be one of {NORMALIZATIONS}, got {self.normalization!r}")
-        ts = float(self.torque_scale)
-        if not math.isfinite(ts) or ts <= 0.0:
-            raise ValueError(f"torque_scale must be a finite number > 0, got {self.torque_scale!r}")
+        ts = check_number(self.torque_scale, "torque_scale", low=0.0, high=TORQUE_SCALE_LIMIT, low_open=True)
         object.__setattr__(self, "torque_scale", ts)
 
     def to_dict(self) -> dict:

@@ -10,6 +10,9 @@ and a refused one raises ``ValueError``. That instance is created on the first s
 import), with the C-level standard output sent to /dev/null: some HiGHS releases print a copyright
 banner from C++ when the first solver object of a process is created, before any option can switch
 output off, and it must not reach a user's terminal or a CLI table.
+
+Every solve is bounded (:data:`LIMITS`: wall time and simplex / QP iterations): a solve that hits a
+limit returns ``found = False`` with the reason, never hangs.
 """
 
 from __future__ import annotations
@@ -25,7 +28,11 @@ from qpsolvers.solvers.highs_ import highs_solve_problem as _highs
 
 from ._common import sparse_problem
 
-__all__ = ["highs_solve_problem"]
+__all__ = ["highs_solve_problem", "LIMITS"]
+
+#: Bounds of every HiGHS solve (override per call by keyword). Our LPs/QPs have at most a few
+#: hundred columns and 7 equality rows: they take milliseconds, so these only stop a stalled solve.
+LIMITS = {"time_limit": 5.0, "simplex_iteration_limit": 100_000, "qp_iteration_limit": 100_000}
 
 
 @functools.cache
@@ -61,6 +68,7 @@ def highs_solve_problem(problem: Problem, initvals: np.ndarray | None = None, ve
         "output_flag": bool(verbose),
         "primal_feasibility_tolerance": 1e-10,
         "dual_feasibility_tolerance": 1e-10,
+        **LIMITS,
     }
     _check_options(kwargs)
     settings.update(kwargs)
@@ -68,4 +76,11 @@ def highs_solve_problem(problem: Problem, initvals: np.ndarray | None = None, ve
     sol.problem = problem
     if sol.x is not None and sol.x.size != np.size(problem.q):
         sol.x = None  # HiGHS leaves an empty primal vector when it has no solution
+    if not sol.found:
+        limit = float(settings["time_limit"])
+        hit = sol.solve_time is not None and sol.solve_time >= 0.99 * limit
+        sol.extras = dict(sol.extras or {}, reason=(
+            f"HiGHS stopped at its time limit ({limit:g} s)" if hit else
+            "HiGHS found no optimal answer (infeasible, unbounded, or an iteration limit: "
+            f"simplex {settings['simplex_iteration_limit']}, QP {settings['qp_iteration_limit']})"))
     return sol
