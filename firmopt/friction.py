@@ -52,6 +52,7 @@ __all__ = [
     "check_beta",
     "check_friction",
     "MU_LIMIT",
+    "MAX_SAMPLES",
 ]
 
 
@@ -77,6 +78,8 @@ def _check_unit_interval(u: Any) -> np.ndarray:
 #: ``0 <= mu <= MU_LIMIT``. Real friction is below 10; the limit keeps every wrench matrix far from
 #: overflow (``W'W`` of the distance QP) and the back ends well conditioned.
 MU_LIMIT = 1e4
+#: Most friction samples one call draws (:meth:`Prior.sample`, the Monte Carlo ``Q_beta``).
+MAX_SAMPLES = 100_000_000
 
 
 def check_friction(value: Any, name: str) -> float:
@@ -143,7 +146,7 @@ class Prior:
         rng : numpy.random.Generator or int or None
             Random generator or seed.
         """
-        n = check_int(n, "n", low=0)
+        n = check_int(n, "n", low=0, high=MAX_SAMPLES)
         return np.asarray(self._ppf(np.random.default_rng(rng).random(n)), dtype=float)
 
     def var(self, beta: float) -> float:

@@ -216,6 +216,19 @@ def _npz_bytes(grasps: Sequence[Grasp]) -> bytes:
 
 
 def _load_npz(path: Path) -> list[Grasp]:
+    import zipfile
+
+    try:
+        return _read_npz(path)
+    except GraspFormatError:
+        raise
+    except (ValueError, OSError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        # not a zip, a truncated one, pickled (object) arrays, missing keys: numpy's words name none
+        why = f"missing array {exc}" if isinstance(exc, KeyError) else type(exc).__name__
+        raise GraspFormatError(f"{path}: not a readable firmopt grasp NPZ (as save_grasps writes; {why})") from None
+
+
+def _read_npz(path: Path) -> list[Grasp]:
     with np.load(path, allow_pickle=False) as z:
         if "schema" not in z or str(z["schema"]) != SCHEMA:
             raise GraspFormatError(f"{path}: not a firmopt grasp NPZ (schema {SCHEMA!r} expected)")
@@ -279,7 +292,10 @@ def load_grasps(path: str | os.PathLike) -> list[Grasp]:
         return [_from_record(json.loads(r["record"]), path, k) for k, r in enumerate(rows)]
     if suffix == ".jsonl":
         return _load_jsonl(path)
-    text = path.read_text(encoding="utf-8")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise GraspFormatError(f"{path}: not a text (UTF-8) grasp file: byte {exc.start} is {exc.object[exc.start:exc.start + 1]!r}") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError:

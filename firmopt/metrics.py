@@ -32,11 +32,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .friction import Prior, check_beta, parse_prior
+from .friction import MAX_SAMPLES, Prior, check_beta, check_friction, parse_prior
 from .inscribed import DEFAULT_TOL, RadiusResult, signed_radius
 from .programs import min_weight
 from .solvers import DEFAULT_QP_SOLVER, default_lp_solver
-from .validation import check_choice, check_int
+from .validation import check_choice, check_int, check_number
 from .wrench import ContactSet, WrenchBasis
 
 __all__ = [
@@ -194,7 +194,7 @@ def q_beta(
             ms = float(mu_star_value)
         kinks = [ms] if math.isfinite(ms) else []
         return prior.tail_mean(lambda m: eps_result(B, m, **kwargs).value, b, kinks)
-    samples = np.sort(prior.sample(check_int(n_samples, "n_samples", low=1), rng))
+    samples = np.sort(prior.sample(check_int(n_samples, "n_samples", low=1, high=MAX_SAMPLES), rng))
     k = int(math.ceil((1.0 - b) * samples.size))
     # eps is non-decreasing in mu: the worst k margins are those of the k lowest frictions
     tail, counts = np.unique(samples[:k], return_counts=True)
@@ -234,6 +234,11 @@ def mu_star(
     ``l_star(mu)``, found by a safeguarded regula falsi (Illinois) on LPs to ``xtol`` — no convex
     hulls (unless every LP engine fails at some friction: then its signed radius gives the sign). ``bracket=(lo, hi)`` with ``lo`` not and ``hi`` force-closed skips the bracketing LPs.
     """
+    xtol = check_number(xtol, "xtol", low=0.0, high=1.0, low_open=True)
+    if bracket is not None:
+        if not isinstance(bracket, (tuple, list)) or len(bracket) != 2:
+            raise ValueError(f"bracket must be a pair (lo, hi) of frictions, got {bracket!r}")
+        bracket = (check_friction(bracket[0], "bracket[0]"), check_friction(bracket[1], "bracket[1]"))
     lp = _lp(qp_solver, lp_solver)
     B = basis_of(contacts, n_edges, **basis_kw)
     # rank(W(mu)) is the same for every mu > 0 (the +-t_ij pairs span n_i and t_ij): check once

@@ -154,19 +154,28 @@ def read_jsonl(path: str | os.PathLike, *, tolerate_torn_tail: bool = True,
     so the record was not committed (and the next append drops it).
     """
     path = Path(path)
-    with open(path, encoding="utf-8") as fh:
+    with open(path, "rb") as fh:
         lines = fh.readlines()
-    for k, line in enumerate(lines):
-        if not line.strip():
-            continue
-        if committed_only and k == len(lines) - 1 and not line.endswith("\n"):
+    for k, raw in enumerate(lines):
+        last_torn = k == len(lines) - 1 and not raw.endswith(b"\n")
+        if committed_only and last_torn:
             return
         try:
-            yield json.loads(line)
+            line = raw.decode("utf-8")
+            if not line.strip():
+                continue
+            record = json.loads(line)
+        except UnicodeDecodeError as exc:
+            if tolerate_torn_tail and last_torn:
+                return
+            raise ValueError(f"{path}: line {k + 1} is not UTF-8 text (byte {exc.start} of the line)") from None
         except json.JSONDecodeError as exc:
-            if tolerate_torn_tail and k == len(lines) - 1 and not line.endswith("\n"):
+            if tolerate_torn_tail and last_torn:
                 return
             raise ValueError(f"{path}: line {k + 1} is not valid JSON ({exc.msg})") from None
+        if not isinstance(record, dict):
+            raise ValueError(f"{path}: line {k + 1} is not a JSON object (a record), got {type(record).__name__}")
+        yield record
 
 
 def _fmt(value: Any, floatfmt: str) -> str:

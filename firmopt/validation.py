@@ -14,15 +14,20 @@ from typing import Any
 __all__ = ["check_number", "check_positive", "check_nonnegative", "check_int", "check_choice"]
 
 
+def _num(x: float) -> str:
+    """A bound as written by hand: integers in full (``4294967295``), others as ``%g``."""
+    return str(int(x)) if float(x).is_integer() and abs(x) < 1e16 else f"{x:g}"
+
+
 def _describe(low, high, low_open: bool, high_open: bool) -> str:
     parts = []
     if low is not None and high is not None:
         left, right = ("(" if low_open else "["), (")" if high_open else "]")
-        return f"in {left}{low:g}, {high:g}{right}"
+        return f"in {left}{_num(low)}, {_num(high)}{right}"
     if low is not None:
-        parts.append(f"{'>' if low_open else '>='} {low:g}")
+        parts.append(f"{'>' if low_open else '>='} {_num(low)}")
     if high is not None:
-        parts.append(f"{'<' if high_open else '<='} {high:g}")
+        parts.append(f"{'<' if high_open else '<='} {_num(high)}")
     return " and ".join(parts)
 
 

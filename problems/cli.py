@@ -12,7 +12,17 @@ import re
 import sys
 from pathlib import Path
 
-__all__ = ["add_arguments", "run"]
+__all__ = ["add_arguments", "run", "default_out", "DEFAULT_OUT"]
+
+#: The pool file when ``--out`` is not given (one file per setting; shown as is by ``--help``).
+DEFAULT_OUT = "firmopt_out/<hand>_<object>_<objective>_<prior>_beta<beta>.jsonl"
+
+
+def default_out(hand: str, object_name: str, objective: str, prior: str, beta: float) -> Path:
+    """:data:`DEFAULT_OUT` for these settings (characters other than ``A-Za-z0-9.,-`` of the prior
+    spec become ``_``)."""
+    label = re.sub(r"[^A-Za-z0-9.,-]+", "_", f"{prior}_beta{beta:g}")
+    return Path("firmopt_out") / f"{hand}_{object_name}_{objective}_{label}.jsonl"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -34,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--time-limit", type=float, default=None, help="seconds per seed")
     add_executor_arguments(parser)
     parser.add_argument("--out", type=Path, default=None,
-                        help="pool file (default firmopt_out/<hand>_<object>_<objective>.jsonl)")
+                        help=f"pool file (default {DEFAULT_OUT})")
     parser.add_argument("--render", action="store_true", help="write a PNG picture of each accepted grasp")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -43,11 +53,22 @@ def resolve_object(name: str, ycb_root: Path | None = None):
     """A built-in object, a YCB object or a mesh file, by name."""
     import firmopt.objects as objects
 
+    from firmopt.objects.mesh import SUPPORTED_FORMATS
+
     path = Path(name)
-    if path.suffix.lower() in (".obj", ".stl", ".ply") and path.exists():
+    if path.suffix.lower() in SUPPORTED_FORMATS:
+        if not path.is_file():
+            raise FileNotFoundError(f"--object: mesh file not found: {path}")
         return objects.Mesh.load(path)
     if name in objects.available():
         return objects.get(name)
+    import os
+
+    if ycb_root is None and not os.environ.get("FIRMOPT_YCB_DIR"):
+        raise ValueError(
+            f"--object {name!r} is not a built-in object ({', '.join(objects.available())}) nor a mesh file "
+            f"({', '.join(SUPPORTED_FORMATS)}); for a YCB object set FIRMOPT_YCB_DIR or --ycb-root"
+        )
     return objects.ycb(name, root=ycb_root)
 
 
@@ -58,11 +79,16 @@ def run(args: argparse.Namespace) -> int:
 
     from .pool import runs_path, synthesize_pool
 
+    from firmopt.validation import check_int
+
+    from .pool import MAX_SEED, MAX_SEEDS
+
+    n = check_int(args.n, "-n", low=1, high=MAX_SEEDS)
+    first = check_int(args.seed, "--seed", low=0, high=MAX_SEED - n + 1)
     obj = resolve_object(args.object, args.ycb_root)
     prior = parse_prior(args.prior)
-    label = re.sub(r"[^A-Za-z0-9.,-]+", "_", f"{args.prior}_beta{args.beta:g}")  # one default file per setting
-    out = args.out or Path("firmopt_out") / f"{args.hand}_{obj.name}_{args.objective}_{label}.jsonl"
-    seeds = range(args.seed, args.seed + args.n)
+    out = args.out or default_out(args.hand, obj.name, args.objective, args.prior, args.beta)
+    seeds = range(first, first + n)
     result = synthesize_pool(args.hand, obj, prior=prior, objective=args.objective, executor=executor_from_args(args),
                              out=out, seeds=seeds, max_attempts=args.max_attempts, time_limit=args.time_limit,
                              progress=not args.quiet, beta=args.beta)

@@ -23,8 +23,14 @@ from typing import Any, Iterable, Sequence
 from firmopt.grasp import Grasp
 from firmopt.records import read_jsonl
 from firmopt.runs import Executor, LogView, Progress, RunLog, WorkerSetup, execute, fingerprint, make_executor
+from firmopt.validation import check_int, check_positive
 
-__all__ = ["synthesize_pool", "PoolResult", "runs_path", "read_runs"]
+__all__ = ["synthesize_pool", "PoolResult", "runs_path", "read_runs", "check_seeds", "MAX_SEEDS", "MAX_SEED"]
+
+#: Most seeds one pool call takes (``n`` or ``len(seeds)``): larger pools are run in parts.
+MAX_SEEDS = 1_000_000
+#: Seeds are ``0 <= seed <= MAX_SEED`` (numpy's seed words are unsigned 32-bit integers).
+MAX_SEED = 2**32 - 1
 
 RUNS_SCHEMA = "firmopt.synthesis-run/2"  # /2: the line carries the grasp (the pool file is its view)
 
@@ -52,6 +58,27 @@ class PoolResult:
     @property
     def acceptance(self) -> float:
         return sum(r["status"] == "converged" for r in self.runs) / max(len(self.runs), 1)
+
+
+def check_seeds(n: Any = None, seeds: Iterable[int] | None = None) -> list[int]:
+    """The seeds of a pool: ``0..n-1``, or ``seeds`` (distinct integers in ``[0, MAX_SEED]``), at most
+    :data:`MAX_SEEDS` of them; a ``ValueError`` names ``n`` or ``seeds`` and the limit otherwise."""
+    if seeds is None:
+        return list(range(check_int(n, "n (number of seeds)", low=1, high=MAX_SEEDS)))
+    if isinstance(seeds, (str, bytes)) or not hasattr(seeds, "__iter__"):
+        raise ValueError(f"seeds must be an iterable of integers, got {seeds!r}")
+    if hasattr(seeds, "__len__") and len(seeds) > MAX_SEEDS:
+        raise ValueError(f"seeds must hold at most MAX_SEEDS = {MAX_SEEDS} seeds, got {len(seeds)}")
+    out: list[int] = []
+    for s in seeds:
+        out.append(check_int(s, "seeds", low=0, high=MAX_SEED))
+        if len(out) > MAX_SEEDS:
+            raise ValueError(f"seeds must hold at most MAX_SEEDS = {MAX_SEEDS} seeds")
+    if not out:
+        raise ValueError("seeds must name at least one seed")
+    if len(set(out)) != len(out):
+        raise ValueError("seeds must be distinct")
+    return out
 
 
 def _problem_spec(hand, obj, prior, objective, problem_kw) -> dict:
@@ -161,8 +188,11 @@ def synthesize_pool(
     """
     import firmopt.objects as objects
 
+    seed_list: Sequence[int] = check_seeds(n, seeds)
+    check_int(max_attempts, "max_attempts", low=1)  # the budget, checked before any worker starts
+    if time_limit is not None:  # (values kept as given: they are part of the settings fingerprint)
+        check_positive(time_limit, "time_limit", "s")
     runner = make_executor(executor, workers)
-    seed_list: Sequence[int] = list(range(int(n))) if seeds is None else [int(s) for s in seeds]
     obj_ = objects.get(obj) if isinstance(obj, str) else obj
     spec = _problem_spec(hand, obj_, prior, objective, problem_kw)
     problem = _build(spec)  # validates every option here, before any worker starts

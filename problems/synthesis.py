@@ -274,7 +274,7 @@ class GraspSynthesis(SynthesisProgram):
         max_attempts = check_int(max_attempts, "max_attempts", low=1)
         if time_limit is not None:
             time_limit = check_positive(time_limit, "time_limit", "s")
-        seed = check_int(seed, "seed")
+        seed = check_int(seed, "seed", low=0, high=2**32 - 1)  # numpy's seed words are unsigned 32-bit
         initial = self.initial_values(initial_guess)
         values = self.parameter_vector(parameters)
         self._verbose = bool(verbose)

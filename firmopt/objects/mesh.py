@@ -202,6 +202,9 @@ class Mesh(Object):
         check_positive(density, "density", "kg/m^3")
         try:
             loaded = trimesh.load(path, force="mesh", process=False)
+        except ImportError:  # trimesh reaching for an optional decoder: the file is not a valid mesh
+            raise MeshError(f"could not read mesh file {path}: not a valid {path.suffix.lstrip('.').upper()} "
+                            "file") from None
         except Exception as err:  # trimesh raises many types on malformed files
             raise MeshError(f"could not read mesh file {path}: {err}") from None
         if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:

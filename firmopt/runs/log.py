@@ -162,7 +162,7 @@ class RunLog:
     def _reconcile(self) -> None:
         path = self.view.path
         want = "".join(jsonl_line(v) for v in map(self.view.line, self._done.values()) if v is not None)
-        have = path.read_text(encoding="utf-8") if path.exists() else ""
+        have = path.read_bytes().decode("utf-8", errors="replace") if path.exists() else ""  # garbage differs too
         if have == want:
             return
         if have.strip() and not self.path.exists():
