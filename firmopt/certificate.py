@@ -205,6 +205,7 @@ def certify(
     qb = math.nan
     if q_beta_method is not None:
         qb = metrics.q_beta(B, prior, beta, method=q_beta_method, mu_star_value=ms, qp_solver=qp, lp_solver=lp,
+                            on_uncertain="ignore",  # a certificate reports through its status
                             tol=tol, radius_method=method)
 
     notes = []

@@ -168,6 +168,7 @@ def q_beta(
     n_samples: int = 200_000,
     rng: Any = None,
     mu_star_value: float | None = None,
+    on_uncertain: str = "warn",
     **kwargs,
 ) -> float:
     """CVaR margin ``Q_beta = CVaR_beta(eps(mu))``.
@@ -179,8 +180,10 @@ def q_beta(
     ``n_samples`` friction draws and average the worst ``ceil((1-beta) n)``. Options of each
     ``eps`` evaluation (``radius_method``, ``qp_solver``, ``lp_solver``, ``tol``) pass through.
     ``mu_star_value``, the grasp's critical friction when already known, spares ``"exact"`` its LPs.
+    An ``eps`` value that is not certified warns or raises as ``on_uncertain`` says (:func:`eps`).
     """
     b = check_beta(beta)
+    check_choice(on_uncertain, "on_uncertain", ON_UNCERTAIN)
     prior = parse_prior(prior)
     check_choice(method, "method", Q_BETA_METHODS)
     basis_kw = {k: kwargs.pop(k) for k in ("normalization", "torque_scale") if k in kwargs}
@@ -193,12 +196,12 @@ def q_beta(
         else:
             ms = float(mu_star_value)
         kinks = [ms] if math.isfinite(ms) else []
-        return prior.tail_mean(lambda m: eps_result(B, m, **kwargs).value, b, kinks)
+        return prior.tail_mean(lambda m: _checked(eps_result(B, m, **kwargs), on_uncertain, f"eps({m:g})"), b, kinks)
     samples = np.sort(prior.sample(check_int(n_samples, "n_samples", low=1, high=MAX_SAMPLES), rng))
     k = int(math.ceil((1.0 - b) * samples.size))
     # eps is non-decreasing in mu: the worst k margins are those of the k lowest frictions
     tail, counts = np.unique(samples[:k], return_counts=True)
-    values = np.array([eps_result(B, m, **kwargs).value for m in tail])
+    values = np.array([_checked(eps_result(B, m, **kwargs), on_uncertain, f"eps({m:g})") for m in tail])
     return float(np.sum(values * counts) / k)
 
 

@@ -474,3 +474,58 @@ def test_unknown_back_end():
         M.eps(example("cube_five"), 0.5, qp_solver="cplex")
     with pytest.raises(SolverNotFound, match="installed back ends"):
         M.mu_star(example("cube_five"), lp_solver="cplex")
+
+
+# -- scalar entry points say when a value is not certified --------------------------------------
+
+def _near_boundary():
+    """Frictions just below mu_star of the random grasps: exterior by 1e-7-ish, where the distance
+    QP's separating hyperplane often certifies much less than the value (a wide interval)."""
+    out = []
+    for cs in random_grasps():
+        ms = M.mu_star(cs)
+        if 0.0 < ms < 100.0:
+            out += [(cs, ms * (1 - 1e-6)), (cs, ms * (1 - 1e-4))]
+    return out
+
+
+def test_eps_warns_exactly_when_the_value_is_not_certified():
+    import warnings
+
+    cases = _near_boundary() + [(cs, 1.0) for cs in random_grasps()]
+    flagged = 0
+    for cs, mu in cases:
+        r = M.eps_result(cs, mu)
+        uncertified = r.status == "uncertain" or r.upper - r.lower > 1e-9
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            value = M.eps(cs, mu)
+        ours = [w for w in caught if issubclass(w.category, M.UncertainValueWarning)]
+        assert value == r.value and len(ours) == int(uncertified), (mu, r)
+        if uncertified:
+            flagged += 1
+            assert f"[{r.lower:.6g}, {r.upper:.6g}]" in str(ours[0].message)
+            with pytest.raises(M.UncertainValueError, match="proxsuite"):
+                M.eps(cs, mu, on_uncertain="raise")
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                assert M.eps(cs, mu, on_uncertain="ignore") == r.value
+                assert M.eps_beta(cs, F.PointMass(mu), on_uncertain="ignore") == r.value
+            with pytest.warns(M.UncertainValueWarning):
+                M.eps_curve(cs, [mu])
+        else:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                M.eps(cs, mu, on_uncertain="raise")
+    # the near-boundary cases exercise the warning (at the time of writing: most of them)
+    assert flagged >= 1
+
+
+def test_metrics_take_prior_specs_like_certify():
+    cs = random_grasps()[1]
+    for spec, prior in (("adverse", F.ADVERSE), ("normal:0.7,0.1", F.Normal(0.7, 0.1)),
+                        (F.ADVERSE.to_dict(), F.ADVERSE)):
+        assert M.eps_beta(cs, spec) == M.eps_beta(cs, prior) == M.eps(cs, prior.cvar(0.9))
+        assert M.l_star_beta(cs, spec) == M.l_star(cs, prior.cvar(0.9))
+        assert M.beta_c(cs, spec) == M.beta_c(cs, prior)
+    assert M.q_beta(cs, "point:0.5") == pytest.approx(M.eps(cs, 0.5), abs=1e-12)  # a point mass: eps(mu)

@@ -426,3 +426,34 @@ def test_signed_radius_rejects(W, kwargs, match):
 
 def test_default_tolerance_is_documented():
     assert DEFAULT_TOL == sc.CLASSIFY_TOL == 1e-10
+
+
+# -- every solve is bounded: a limit is a status, never a hang ----------------------------------
+
+def _min_weight_problem(W: np.ndarray) -> Problem:
+    m = W.shape[1]
+    q = np.zeros(m + 1)
+    q[-1] = -1.0
+    A = np.zeros((7, m + 1))
+    A[:6, :m] = W
+    A[6, :m] = 1.0
+    b = np.zeros(7)
+    b[6] = 1.0
+    G = np.hstack([-np.eye(m), np.ones((m, 1))])
+    return Problem(np.zeros((m + 1, m + 1)), q, G, np.zeros(m), A, b, None, None)
+
+
+def test_highs_has_time_and_iteration_limits_and_reports_hitting_them(monkeypatch):
+    from firmopt.solvers import highs_
+
+    assert highs_.LIMITS["time_limit"] > 0 and highs_.LIMITS["simplex_iteration_limit"] > 0
+    problem = _min_weight_problem(sc.random_sphere_grasp(11, n=4).basis(8).W(0.7))
+    assert solve_problem(problem, "highs").found  # within the default limits
+    sol = solve_problem(problem, "highs", time_limit=1e-9)
+    assert not sol.found and "time limit" in sol.extras["reason"]
+    sol = solve_problem(problem, "highs", simplex_iteration_limit=0)
+    assert not sol.found and "iteration limit" in sol.extras["reason"]
+    # the programs above a back end turn the limit into their status (no value, no hang)
+    monkeypatch.setitem(highs_.LIMITS, "simplex_iteration_limit", 0)
+    r = min_weight(sc.random_sphere_grasp(11, n=4).basis(8).W(0.7), "highs")
+    assert r.status == "failed" and math.isnan(r.value)

@@ -25,8 +25,9 @@ from .. import metrics
 from ..friction import ADVERSE, NOMINAL, Prior, check_beta, parse_prior
 from ..grasp import Grasp
 from ..runs import Executor, Progress, RunLog, WorkerSetup, execute, fingerprint, make_executor
-from ..solvers import DEFAULT_QP_SOLVER
-from ..inscribed import DEFAULT_TOL
+from ..inscribed import DEFAULT_TOL, METHODS
+from ..solvers import DEFAULT_QP_SOLVER, check_solver
+from ..validation import check_choice, check_positive
 from ..wrench import Convention, check_mu
 
 __all__ = ["score_pool", "score_grasp", "GraspScore", "PoolScore", "ScoreSettings", "DEFAULT_PRIORS"]
@@ -180,9 +181,11 @@ def _settings(priors, beta, mu_nom, n_edges, normalization, torque_scale, method
         raise ValueError(f"priors must be a non-empty mapping of name -> prior, got {priors!r}")
     parsed = {str(k): parse_prior(v) for k, v in priors.items()}
     conv = Convention(n_edges, normalization, torque_scale)
+    check_solver(qp_solver)  # validated here; recorded as given (the settings fingerprint)
     s = ScoreSettings(priors={k: p.to_dict() for k, p in parsed.items()}, beta=check_beta(beta),
-                      mu_nom=check_mu(mu_nom, "mu_nom"), convention=conv.to_dict(), method=str(method),
-                      qp_solver=str(qp_solver), tol=float(tol))
+                      mu_nom=check_mu(mu_nom, "mu_nom"), convention=conv.to_dict(),
+                      method=check_choice(method, "method", METHODS), qp_solver=str(qp_solver),
+                      tol=check_positive(tol, "tol"))
     return s, parsed
 
 
