@@ -139,8 +139,21 @@ def _drop_torn_tail(fh) -> None:
     else:
         cut = 0
     if cut < size:
+        fh.seek(cut)
+        tail = fh.read(min(size - cut, 65536)).lstrip()
+        # our lines are ASCII JSON objects (json.dumps escapes the rest): anything else is not a
+        # record a kill cut short, and a file that holds it is not one of ours to truncate
+        if tail and (not tail.startswith(b"{") or not tail.isascii()):
+            raise ValueError(f"{getattr(fh, 'name', 'the file')}: line {_count_lines(fh, cut) + 1} is not a "
+                             "JSONL record (nor one cut short by a kill); not a firmopt record file? Move it away "
+                             "or choose another file")
         fh.truncate(cut)
     fh.seek(0, os.SEEK_END)
+
+
+def _count_lines(fh, end: int) -> int:
+    fh.seek(0)
+    return fh.read(end).count(b"\n")
 
 
 def read_jsonl(path: str | os.PathLike, *, tolerate_torn_tail: bool = True,

@@ -16,6 +16,7 @@ from typing import Any
 from firmopt.friction import check_beta, parse_prior, split_prior_specs
 from firmopt.runs import EXECUTORS, Executor, make_executor
 from firmopt.solvers import DEFAULT_QP_SOLVER
+from firmopt.validation import check_int
 
 __all__ = ["StudyError", "StudyConfig", "Arm", "resolve_objects", "file_name", "QUICK_TIME_LIMIT"]
 
@@ -237,8 +238,7 @@ class StudyConfig:
         object.__setattr__(self, "pools", tuple(pools))
         if int(self.n_boot) != self.n_boot or self.n_boot < 1:
             raise ValueError(f"n_boot must be an integer >= 1, got {self.n_boot!r}")
-        if int(self.seed) != self.seed:
-            raise ValueError(f"seed must be an integer, got {self.seed!r}")
+        check_int(self.seed, "seed (bootstrap)", low=0, high=2**32 - 1)  # numpy seeds are unsigned 32-bit
         if self.executor not in EXECUTORS:
             raise ValueError(f"executor must be one of {EXECUTORS}, got {self.executor!r}")
         low = 0 if self.executor == "ray" else 1

@@ -305,7 +305,11 @@ def bad_files(tmp_path_factory) -> Path:
     (d / "badrecord.jsonl").write_text('{"schema": "firmopt.grasp/1", "contacts": {"points": [[0, 0, 0]]}}\n')
     (d / "corrupt.stl").write_bytes(b"solid x\n" + noise)
     (d / "random.obj").write_bytes(noise)
-    (d / "teapot.stl").write_bytes(noise)
+    (d / "random_records.jsonl").write_bytes(noise + b"\n")
+    (d / "garbage_tail.jsonl").write_bytes(noise.replace(b"\n", b""))
+    from firmopt.grasp import save_grasps
+
+    save_grasps(d / "pool.jsonl", example_grasps()[:2])
     return d
 
 
@@ -379,7 +383,27 @@ CLI_CASES = {
     "certify random json": (["certify", "{d}/random.json"], "random.json: not a text (UTF-8) grasp file"),
     "certify number lines": (["certify", "{d}/numbers.jsonl"], "numbers.jsonl: line 1 is not a JSON object"),
     "certify bad line": (["certify", "{d}/badline.jsonl"], "badline.jsonl: line 2 is not valid JSON"),
-    "certify --records random": (["certify", "--records", "{d}/random.jsonl"], "random.jsonl: line 1"),
+    "certify --records random": (["certify", "--records", "{d}/random_records.jsonl"], "random_records.jsonl: line 1"),
+    "certify --records garbage tail": (["certify", "--records", "{d}/garbage_tail.jsonl"],
+                                       "garbage_tail.jsonl: line 1 is not a JSONL record"),
+    # validate: options are checked before MuJoCo runs
+    "validate random jsonl": (["validate", "{d}/random.jsonl"], "random.jsonl: line 1 is not UTF-8 text"),
+    "validate missing": (["validate", "{d}/missing.jsonl"], "grasp file not found"),
+    "validate --mus 1e300": (["validate", "{d}/pool.jsonl", "--mus", "1e300"], "mu must be a finite number in (0, 10000]"),
+    "validate --mus nan": (["validate", "{d}/pool.jsonl", "--mus", "nan"], "mu must be"),
+    "validate --mus a,b": (["validate", "{d}/pool.jsonl", "--mus", "a,b"], "expected comma-separated numbers"),
+    "validate --grip -1": (["validate", "{d}/pool.jsonl", "--grip", "-1"], "grip must be a finite number > 0"),
+    "validate --limit 0": (["validate", "{d}/pool.jsonl", "--limit", "0"], "--limit must be >= 1"),
+    "validate --protocol": (["validate", "{d}/pool.jsonl", "--protocol", "shake2"], "protocols must be among"),
+    "validate --object teapot": (["validate", "{d}/pool.jsonl", "--object", "teapot"], "unknown object id 'teapot'"),
+    # import
+    "import missing root": (["import", "dexgraspnet", "{d}/nowhere", "--out", "{d}/x.jsonl"], "DexGraspNet root not found"),
+    "import --contact-tol": (["import", "dexgraspnet", "{d}", "--out", "{d}/x.jsonl", "--contact-tol", "-1"],
+                             "contact_tol must be"),
+    "import --max-per-object": (["import", "dexgraspnet", "{d}", "--out", "{d}/x.jsonl", "--max-per-object", "0"],
+                                "max_per_object must be"),
+    "hands unknown": (["hands", "robotiq"], "invalid choice: 'robotiq'"),
+    "solvers bogus": (["solvers", "--bogus"], "unrecognized arguments: --bogus"),
     # synthesize: options are refused before any problem is built
     "synthesize -n 0": (["synthesize", "-n", "0"], "-n must be an integer in [1, 1000000], got 0"),
     "synthesize -n -3": (["synthesize", "-n", "-3"], "-n must be an integer in [1, 1000000]"),
@@ -405,6 +429,16 @@ CLI_CASES = {
     "study --n 0": (["study", "aggregate", "--hand", "leap", "--n", "0"], "n (seeds per object) must be"),
     "study --beta": (["study", "aggregate", "--hand", "leap", "--beta", "1.5"], "beta must be"),
     "study --mu-nom": (["study", "aggregate", "--hand", "leap", "--mu-nom", "1e200"], "mu_nom must be"),
+    "study --seed -1": (["study", "aggregate", "--hand", "leap", "--seed", "-1"], "seed (bootstrap) must be an integer in [0,"),
+    "study --beta-grid": (["study", "aggregate", "--hand", "leap", "--beta-grid", "0,2"], "beta_grid must be"),
+    "study --mus": (["study", "aggregate", "--hand", "leap", "--mus", "-1"], "mus must be"),
+    "study --n-boot": (["study", "aggregate", "--hand", "leap", "--n-boot", "-1"], "n_boot must be"),
+    "study --time-limit": (["study", "aggregate", "--hand", "leap", "--time-limit", "nan"], "time_limit must be"),
+    "study --max-attempts": (["study", "aggregate", "--hand", "leap", "--max-attempts", "0"], "max_attempts must be"),
+    "study --objects teapot": (["study", "aggregate", "--hand", "leap", "--objects", "teapot"], "cannot load object 'teapot'"),
+    "study --objects missing": (["study", "aggregate", "--hand", "leap", "--objects", "{d}/missing.obj"], "mesh file not found"),
+    "study --arms": (["study", "aggregate", "--hand", "leap", "--arms", "foo@adverse"], "objective must be one of"),
+    "study --pool-prior": (["study", "aggregate", "--hand", "leap", "--pool-prior", "slippery"], "cannot parse prior"),
     "unknown command": (["teleport"], "unknown command 'teleport'"),
 }
 
@@ -433,6 +467,8 @@ def test_cli_refuses_bad_input_in_one_line(name, bad_files, tmp_path, monkeypatc
     if code == 1:
         assert len(lines) == 1, err  # one line, no solver noise
     assert not list(tmp_path.glob("out*"))  # nothing written
+    for name in ("random_records.jsonl", "garbage_tail.jsonl"):  # a file not ours is never truncated
+        assert (bad_files / name).stat().st_size >= 390
 
 
 def test_help_shows_the_real_default_pool_name(capsys):

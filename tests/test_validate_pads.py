@@ -22,7 +22,7 @@ FAST = fv.LiftProtocol(grip=5.0, pull_multiples=(1.0,), pull_hold=0.3, raise_tim
 # -- bad input ------------------------------------------------------------------------------------
 @pytest.mark.parametrize("mu", [0.0, -0.2, float("nan"), float("inf"), "high"])
 def test_non_positive_or_non_finite_mu_is_a_value_error(mu):
-    with pytest.raises(ValueError, match="mu must be a finite number > 0"):
+    with pytest.raises(ValueError, match=r"mu must be a finite number in \(0, 10000\]"):
         fv.lift(pinch(), BOX, mu)
     with pytest.raises(ValueError, match="mu must be"):
         fv.shake(pinch(), BOX, mu)

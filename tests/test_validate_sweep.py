@@ -123,8 +123,8 @@ def test_cli_restart_and_a_second_writer_wait_for_the_run_writing_the_file(tmp_p
     "argv, message",
     [
         (["missing.jsonl"], "grasp file not found"),
-        (["{pool}", "--mus", "0,0.5"], "mu must be a finite number > 0, got 0.0"),
-        (["{pool}", "--mus", "-1"], "mu must be a finite number > 0, got -1.0"),
+        (["{pool}", "--mus", "0,0.5"], "mu must be a finite number in (0, 10000], got 0.0"),
+        (["{pool}", "--mus", "-1"], "mu must be a finite number in (0, 10000], got -1.0"),
         (["{pool}", "--object", "teapot"], "unknown object id 'teapot'"),
     ],
 )

@@ -21,7 +21,8 @@ import mujoco
 import numpy as np
 
 from ..grasp import Grasp
-from ..validation import check_positive
+from ..friction import MU_LIMIT
+from ..validation import check_number
 from ..wrench import ContactSet
 from .grip import Grip, internal_grip
 from .monitor import Observer, Tracker, contact_stats, fingers_in_contact, run_phase
@@ -34,8 +35,9 @@ __all__ = ["lift", "shake", "check_trial_mu", "contacts_of", "pad_forces", "rais
 
 
 def check_trial_mu(mu: Any) -> float:
-    """``mu`` as a float; a trial needs a finite friction coefficient > 0 (zero friction holds nothing)."""
-    return check_positive(mu, "mu")
+    """``mu`` as a float; a trial needs a finite friction coefficient in ``(0, MU_LIMIT]`` (zero
+    friction holds nothing; :data:`firmopt.friction.MU_LIMIT` bounds every friction)."""
+    return check_number(mu, "mu", low=0.0, high=MU_LIMIT, low_open=True)
 
 
 def contacts_of(grasp: Grasp | ContactSet) -> tuple[ContactSet, str, np.ndarray | None]:
