@@ -49,7 +49,7 @@ DEFAULT_TOL = 1e-10
 #: Most primitive wrenches (``n_contacts x n_edges``) a signed radius is computed for: the 6-D hull
 #: grows super-linearly (``studies/bench_limits.py`` times qhull and the LP method against m), so a
 #: larger input is refused up front instead of running for minutes.
-MAX_GENERATORS = 512
+MAX_GENERATORS = 320
 
 #: Classification of a signed radius from its certified interval (:func:`classify`):
 #: ``"interior"`` (the whole interval above ``tol``), ``"exterior"`` (below ``-tol``),

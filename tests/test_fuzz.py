@@ -109,6 +109,12 @@ def check_answered(call, documented: tuple = ()) -> None:
 
 
 # ---------------------------------------------------------------------------------- API cases
+def _sphere(n: int) -> tuple[np.ndarray, np.ndarray]:
+    p = np.random.default_rng(n).normal(size=(n, 3))
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    return 0.05 * p, -p
+
+
 W = CS.basis(8).W(0.7)
 BIG_W = np.tile(W, (1, 70))  # 2240 primitive wrenches
 MIXTURE = json.dumps(F.ADVERSE.to_dict())
@@ -162,7 +168,9 @@ API_REFUSED = {
     "beta_c prior": (lambda: M.beta_c(CS, "gauss:1,2"), "cannot parse prior 'gauss:1,2'"),
     "signed_radius W shape": (lambda: signed_radius(np.ones((5, 4))), "W must have shape (6, m)"),
     "signed_radius W nan": (lambda: signed_radius(np.full((6, 4), NAN)), "W must be finite"),
-    "signed_radius many generators": (lambda: signed_radius(BIG_W), "at most MAX_GENERATORS = 512"),
+    "signed_radius many generators": (lambda: signed_radius(BIG_W), "at most MAX_GENERATORS = 320"),
+    "eps of 100 contacts": (lambda: M.eps(ContactSet(*_sphere(100)), 0.5), "W has 800 primitive wrenches"),
+    "certify 3000 contacts": (lambda: certify(ContactSet(*_sphere(3000)), "adverse"), "W has 24000 primitive wrenches"),
     "certify prior": (lambda: certify(CS, "slippery"), "cannot parse prior"),
     "certify beta": (lambda: certify(CS, "adverse", beta=1.5), "beta must be"),
     "certify mu_nom": (lambda: certify(CS, "adverse", mu_nom=1e300), "mu_nom must be a finite number in [0, 10000]"),
@@ -276,7 +284,7 @@ API_ANSWERED = {
     "eps of coincident contacts": lambda: M.eps_result(ContactSet([[0, 0, 0.03]] * 4, [[0, 0, -1]] * 4), 0.7),
     "eps with huge normals": lambda: M.eps_result(ContactSet(CS.points, CS.normals * 1e200), 0.7),
     "eps far from the origin": lambda: M.eps_result(ContactSet(CS.points + 999.0, CS.normals, center=[999.0] * 3), 0.7),
-    "eps 512 generators": lambda: signed_radius(np.tile(W, (1, 16))),
+    "eps 320 generators": lambda: signed_radius(np.tile(W, (1, 10))),
     "mu_star of one contact": (lambda: M.mu_star(ContactSet([[0, 0, 0.03]], [[0, 0, -1]])), (math.inf,)),
     "certify one contact": lambda: certify(ContactSet([[0, 0, 0.03]], [[0, 0, -1]]), "adverse", q_beta_method=None),
     "eps with 64 edges": lambda: M.eps_result(CS, 0.7, n_edges=64),
