@@ -42,7 +42,8 @@ from .programs import ray_shoot, simplex_distance
 from .solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
 from .validation import check_choice, check_positive
 
-__all__ = ["RadiusResult", "signed_radius", "classify", "METHODS", "DEFAULT_TOL", "RADIUS_STATUSES", "MAX_GENERATORS"]
+__all__ = ["RadiusResult", "signed_radius", "classify", "METHODS", "DEFAULT_TOL", "RADIUS_STATUSES", "MAX_GENERATORS",
+           "W_LIMIT"]
 
 METHODS = ("qhull", "lp")
 DEFAULT_TOL = 1e-10
@@ -50,6 +51,10 @@ DEFAULT_TOL = 1e-10
 #: grows super-linearly (``studies/bench_limits.py`` times qhull and the LP method against m), so a
 #: larger input is refused up front instead of running for minutes.
 MAX_GENERATORS = 320
+#: Largest magnitude of an entry of ``W`` (the documented ranges of friction, lever arms and
+#: ``torque_scale`` in :mod:`firmopt.wrench` stay below it): beyond it the SVD and ``W'W`` lose
+#: their meaning long before they overflow, so such input is refused.
+W_LIMIT = 1e12
 
 #: Classification of a signed radius from its certified interval (:func:`classify`):
 #: ``"interior"`` (the whole interval above ``tol``), ``"exterior"`` (below ``-tol``),
@@ -152,6 +157,8 @@ def signed_radius(
                          f"computed for at most MAX_GENERATORS = {MAX_GENERATORS}: use fewer contacts or n_edges")
     if not np.all(np.isfinite(W)):
         raise ValueError("W must be finite")
+    if np.max(np.abs(W)) > W_LIMIT:
+        raise ValueError(f"W must have entries of magnitude <= W_LIMIT = {W_LIMIT:g}, got {np.max(np.abs(W)):.3g}")
     Wu = _unique_columns(W)
     sv = np.linalg.svd(Wu, compute_uv=False)
     rank = int(np.sum(sv > tol))

@@ -17,11 +17,15 @@ of :data:`PROGRAM_STATUSES`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .solvers import DEFAULT_QP_SOLVER, Problem, check_solver, solve_problem
+
+#: Largest entry of ``W`` the distance QP is posed on as given (larger ones: scaled by a power of 2).
+SCALE_ABOVE = 1e3
 
 #: |l_star| below which a non-simplex back end's answer is re-solved by HiGHS.
 NEAR_ZERO = 1e-6
@@ -131,7 +135,13 @@ def simplex_distance(W: np.ndarray, solver: str = DEFAULT_QP_SOLVER) -> Distance
         QP back end.
     """
     m = W.shape[1]
-    problem = Problem(W.T @ W, np.zeros(m), None, None, np.ones((1, m)), np.ones(1), np.zeros(m), None)
+    # Large inputs (high friction, long lever arms, big torque scales) are solved as W / 2^k, an
+    # exact scaling (the weights are scale-free), and the distance scaled back: a back end's
+    # absolute tolerances are meant for entries of order 1, and W'W overflows beyond ~1e154.
+    big = float(np.max(np.abs(W))) if W.size else 0.0
+    scale = 2.0 ** math.ceil(math.log2(big)) if big > SCALE_ABOVE and math.isfinite(big) else 1.0
+    Ws = W / scale
+    problem = Problem(Ws.T @ Ws, np.zeros(m), None, None, np.ones((1, m)), np.ones(1), np.zeros(m), None)
     sol = solve_problem(problem, solver)
     if sol.x is None or not np.all(np.isfinite(sol.x)):
         a = np.full(m, 1.0 / m)
@@ -139,12 +149,12 @@ def simplex_distance(W: np.ndarray, solver: str = DEFAULT_QP_SOLVER) -> Distance
     else:
         a = _simplex_projection(sol.x)
         status = "optimal" if sol.found else "failed"
-    y = W @ a
+    y = Ws @ a
     dist = float(np.linalg.norm(y))
     lower = 0.0
     if dist > 0.0:
-        lower = max(0.0, float(np.min((y / dist) @ W)))
-    return DistanceResult(dist, min(lower, dist), a, sol.extras["solver"], status)
+        lower = max(0.0, float(np.min((y / dist) @ Ws)))
+    return DistanceResult(scale * dist, scale * min(lower, dist), a, sol.extras["solver"], status)
 
 
 def _weights_and_scalar(W: np.ndarray, column: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

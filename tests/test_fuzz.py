@@ -39,6 +39,7 @@ from firmopt.cli import main
 from firmopt.examples import example_grasps
 from firmopt.grasp import load_grasps
 from firmopt.inscribed import signed_radius
+from firmopt.programs import simplex_distance
 from firmopt.problems import GraspSynthesis, synthesize_pool
 from firmopt.solvers import available_solvers
 from firmopt.wrench import ContactSet
@@ -168,6 +169,7 @@ API_REFUSED = {
     "beta_c prior": (lambda: M.beta_c(CS, "gauss:1,2"), "cannot parse prior 'gauss:1,2'"),
     "signed_radius W shape": (lambda: signed_radius(np.ones((5, 4))), "W must have shape (6, m)"),
     "signed_radius W nan": (lambda: signed_radius(np.full((6, 4), NAN)), "W must be finite"),
+    "signed_radius W 1e300": (lambda: signed_radius(W * 1e300), "W must have entries of magnitude <= W_LIMIT"),
     "signed_radius many generators": (lambda: signed_radius(BIG_W), "at most MAX_GENERATORS = 320"),
     "eps of 100 contacts": (lambda: M.eps(ContactSet(*_sphere(100)), 0.5), "W has 800 primitive wrenches"),
     "certify 3000 contacts": (lambda: certify(ContactSet(*_sphere(3000)), "adverse"), "W has 24000 primitive wrenches"),
@@ -285,6 +287,10 @@ API_ANSWERED = {
     "eps with huge normals": lambda: M.eps_result(ContactSet(CS.points, CS.normals * 1e200), 0.7),
     "eps far from the origin": lambda: M.eps_result(ContactSet(CS.points + 999.0, CS.normals, center=[999.0] * 3), 0.7),
     "eps 320 generators": lambda: signed_radius(np.tile(W, (1, 10))),
+    "simplex_distance of W * 1e300": lambda: [simplex_distance(W * 1e300).distance / 1e300],
+    "signed_radius of W * 1e-200": lambda: signed_radius(W * 1e-200),
+    "eps at the limits of every range": lambda: M.eps_result(
+        ContactSet(CS.points * (999.0 / np.abs(CS.points).max()), CS.normals), 1e4, torque_scale=1e3),
     "mu_star of one contact": (lambda: M.mu_star(ContactSet([[0, 0, 0.03]], [[0, 0, -1]])), (math.inf,)),
     "certify one contact": lambda: certify(ContactSet([[0, 0, 0.03]], [[0, 0, -1]]), "adverse", q_beta_method=None),
     "eps with 64 edges": lambda: M.eps_result(CS, 0.7, n_edges=64),
