@@ -58,9 +58,9 @@ __all__ = [
     "UncertainValueError",
 ]
 
-#: What the scalar entry points (:func:`eps`, :func:`eps_beta`, :func:`eps_curve`) do with a value
-#: that is not certified to the tolerance (status ``uncertain`` or an interval wider than the
-#: accuracy asked for): warn (default), raise :class:`UncertainValueError`, or stay quiet
+#: What the scalar entry points (:func:`eps`, :func:`eps_beta`, :func:`eps_curve`, :func:`q_beta`) do
+#: with a value that is not certified (status ``uncertain``, or an interval wider than
+#: ``CERTIFIED_WIDTH`` and ``CERTIFIED_RELATIVE`` times the value): warn (default), raise :class:`UncertainValueError`, or stay quiet
 #: (:func:`eps_result` and :func:`firmopt.certify` report the status instead).
 ON_UNCERTAIN = ("warn", "raise", "ignore")
 
@@ -73,9 +73,15 @@ class UncertainValueError(ArithmeticError):
     """Raised instead of :class:`UncertainValueWarning` with ``on_uncertain="raise"``."""
 
 
+#: A value counts as certified when its interval is at most this wide, absolutely or relative to it.
+CERTIFIED_WIDTH, CERTIFIED_RELATIVE = 1e-9, 1e-7
+
+
 def _checked(r: RadiusResult, on_uncertain: str, what: str) -> float:
-    """``r.value`` after warning or raising (``on_uncertain``) when it is not certified."""
-    if on_uncertain != "ignore" and (r.status == "uncertain" or not r.accurate):
+    """``r.value`` after warning or raising (``on_uncertain``) when it is not certified: the sign
+    is uncertain, or the interval is wider than ``CERTIFIED_WIDTH`` and ``CERTIFIED_RELATIVE |value|``."""
+    wide = r.upper - r.lower > max(CERTIFIED_WIDTH, CERTIFIED_RELATIVE * abs(r.value))
+    if on_uncertain != "ignore" and (r.status == "uncertain" or wide):
         why = ("the sign is not certified" if r.status == "uncertain" else
                f"the value is certified only to {r.upper - r.lower:.2g}")
         message = (f"{what} = {r.value:.6g} from back end {r.qp_solver}: {why} (interval [{r.lower:.6g}, "

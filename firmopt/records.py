@@ -187,7 +187,7 @@ def read_jsonl(path: str | os.PathLike, *, tolerate_torn_tail: bool = True,
                 return
             raise ValueError(f"{path}: line {k + 1} is not valid JSON ({exc.msg})") from None
         if not isinstance(record, dict):
-            raise ValueError(f"{path}: line {k + 1} is not a JSON object (a record), got {type(record).__name__}")
+            raise ValueError(f"{path}: line {k + 1} must be a JSON object (a record), got {type(record).__name__}")
         yield record
 
 

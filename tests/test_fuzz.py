@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import firmopt
 import firmopt.objects as objects
@@ -231,7 +233,7 @@ FILE_CASES = {
     "load_grasps pickled npz": ("pickled.npz", load_grasps, "not a readable firmopt grasp NPZ"),
     "load_grasps random jsonl": ("random.jsonl", load_grasps, "random.jsonl: line 1 is not UTF-8 text"),
     "load_grasps random json": ("random.json", load_grasps, "random.json: not a text (UTF-8) grasp file"),
-    "load_grasps number lines": ("numbers.jsonl", load_grasps, "numbers.jsonl: line 1 is not a JSON object"),
+    "load_grasps number lines": ("numbers.jsonl", load_grasps, "numbers.jsonl: line 1 must be a JSON object"),
     "load_grasps bad line": ("badline.jsonl", load_grasps, "badline.jsonl: line 2 is not valid JSON"),
     "load_grasps bad record": ("badrecord.jsonl", load_grasps, "badrecord.jsonl: record 0"),
     "load_grasps missing": ("missing.jsonl", load_grasps, "grasp file not found"),
@@ -298,6 +300,13 @@ API_ANSWERED = {
     "l_star of the example": lambda: M.l_star(CS, 0.7),
     "mu_star of the example": lambda: M.mu_star(CS),
     **{f"eps on {s}": (lambda s=s: M.eps_result(CS, 0.3, qp_solver=s)) for s in available_solvers},
+    # the corners of the documented ranges, on every back end: an answer with a status, fast
+    **{f"eps at the range corners on {s}": (lambda s=s: M.eps_result(
+        ContactSet(CS.points * (999.0 / np.abs(CS.points).max()), CS.normals), 1e4, torque_scale=1e3, qp_solver=s))
+       for s in available_solvers},
+    **{f"eps of a lever-arm corner on {s}": (lambda s=s: M.eps_result(
+        ContactSet(example_grasps()[4].contacts.points * 3e4, example_grasps()[4].contacts.normals), 0.5,
+        torque_scale=1e3, qp_solver=s)) for s in available_solvers},
 }
 
 
@@ -372,6 +381,29 @@ def test_odd_but_valid_input_gets_an_answer_or_a_status(name):
         check_answered(*case) if isinstance(case, tuple) else check_answered(case)
 
 
+FLOATS = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.0, -0.0, 1e-300, 1e4, 1e300]),
+                   st.integers(-10, 10**6), st.text(max_size=3), st.none())
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mu=FLOATS, beta=FLOATS, tol=FLOATS, n_edges=st.one_of(st.integers(-5, 200), FLOATS))
+def test_certify_on_random_options_names_the_bad_one_or_answers(mu, beta, tol, n_edges):
+    """Any mix of values for ``mu_nom``, ``beta``, ``tol`` and ``n_edges``: a named error from our
+    code for the first bad one, or a certificate with a status."""
+    kw = dict(mu_nom=mu, beta=beta, tol=tol, n_edges=n_edges, q_beta_method=None)
+    try:
+        with budget():
+            cert = certify(CS, "adverse", **kw)
+    except Hang as exc:
+        pytest.fail(f"hang: {exc} ({kw})")
+    except ValueError as exc:
+        assert _raised_by_us(exc), "".join(traceback.format_exception(exc))
+        assert any(name in str(exc) for name in ("mu_nom", "beta", "tol", "n_edges")), str(exc)
+        return
+    assert cert.status in ("ok", "uncertain")
+    assert all(math.isfinite(v) or cert.status == "uncertain" for v in (cert.eps_nom, cert.eps_beta))
+
+
 # ---------------------------------------------------------------------------------- CLI cases
 CLI_CASES = {
     # certify
@@ -395,7 +427,7 @@ CLI_CASES = {
     "certify garbage npz": (["certify", "{d}/garbage.npz"], "garbage.npz: not a readable firmopt grasp NPZ"),
     "certify random jsonl": (["certify", "{d}/random.jsonl"], "random.jsonl: line 1 is not UTF-8 text"),
     "certify random json": (["certify", "{d}/random.json"], "random.json: not a text (UTF-8) grasp file"),
-    "certify number lines": (["certify", "{d}/numbers.jsonl"], "numbers.jsonl: line 1 is not a JSON object"),
+    "certify number lines": (["certify", "{d}/numbers.jsonl"], "numbers.jsonl: line 1 must be a JSON object"),
     "certify bad line": (["certify", "{d}/badline.jsonl"], "badline.jsonl: line 2 is not valid JSON"),
     "certify --records random": (["certify", "--records", "{d}/random_records.jsonl"], "random_records.jsonl: line 1"),
     "certify --records garbage tail": (["certify", "--records", "{d}/garbage_tail.jsonl"],

@@ -496,7 +496,7 @@ def test_eps_warns_exactly_when_the_value_is_not_certified():
     flagged = 0
     for cs, mu in cases:
         r = M.eps_result(cs, mu)
-        uncertified = r.status == "uncertain" or r.upper - r.lower > 1e-9
+        uncertified = r.status == "uncertain" or r.upper - r.lower > max(1e-9, 1e-7 * abs(r.value))
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             value = M.eps(cs, mu)
