@@ -186,8 +186,6 @@ def read_jsonl(path: str | os.PathLike, *, tolerate_torn_tail: bool = True,
             if tolerate_torn_tail and last_torn:
                 return
             raise ValueError(f"{path}: line {k + 1} is not valid JSON ({exc.msg})") from None
-        if not isinstance(record, dict):
-            raise ValueError(f"{path}: line {k + 1} must be a JSON object (a record), got {type(record).__name__}")
         yield record
 
 

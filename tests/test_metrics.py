@@ -489,34 +489,46 @@ def _near_boundary():
     return out
 
 
-def test_eps_warns_exactly_when_the_value_is_not_certified():
+def test_eps_warns_exactly_when_the_value_is_not_certified(monkeypatch):
     import warnings
+
+    seen = []  # the real eps_result's answers, as eps received them (near the boundary the QP's
+    real = M.eps_result  # answer is not bit-reproducible from call to call)
+
+    def spy(*args, **kwargs):
+        seen.append(real(*args, **kwargs))
+        return seen[-1]
+
+    monkeypatch.setattr(M, "eps_result", spy)
+
+    def uncertified(r) -> bool:
+        return r.status == "uncertain" or r.upper - r.lower > max(1e-9, 1e-7 * abs(r.value))
 
     cases = _near_boundary() + [(cs, 1.0) for cs in random_grasps()]
     flagged = 0
     for cs, mu in cases:
-        r = M.eps_result(cs, mu)
-        uncertified = r.status == "uncertain" or r.upper - r.lower > max(1e-9, 1e-7 * abs(r.value))
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             value = M.eps(cs, mu)
+        r = seen[-1]
         ours = [w for w in caught if issubclass(w.category, M.UncertainValueWarning)]
-        assert value == r.value and len(ours) == int(uncertified), (mu, r)
-        if uncertified:
+        assert value == r.value and len(ours) == int(uncertified(r)), (mu, r)
+        if ours:
             flagged += 1
             assert f"[{r.lower:.6g}, {r.upper:.6g}]" in str(ours[0].message)
-            with pytest.raises(M.UncertainValueError, match="proxsuite"):
-                M.eps(cs, mu, on_uncertain="raise")
-            with warnings.catch_warnings():
-                warnings.simplefilter("error")
-                assert M.eps(cs, mu, on_uncertain="ignore") == r.value
-                assert M.eps_beta(cs, F.PointMass(mu), on_uncertain="ignore") == r.value
-            with pytest.warns(M.UncertainValueWarning):
-                M.eps_curve(cs, [mu])
-        else:
-            with warnings.catch_warnings():
-                warnings.simplefilter("error")
-                M.eps(cs, mu, on_uncertain="raise")
+        try:
+            M.eps(cs, mu, on_uncertain="raise")
+            assert not uncertified(seen[-1])
+        except M.UncertainValueError as exc:
+            assert uncertified(seen[-1]) and "proxsuite" in str(exc)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            M.eps(cs, mu, on_uncertain="ignore")
+            M.eps_beta(cs, F.PointMass(mu), on_uncertain="ignore")
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            M.eps_curve(cs, [mu])
+        assert len([w for w in caught if issubclass(w.category, M.UncertainValueWarning)]) == int(uncertified(seen[-1]))
     # the near-boundary cases exercise the warning (at the time of writing: most of them)
     assert flagged >= 1
 

@@ -115,6 +115,9 @@ class RunLog:
             if self.path is not None and self.path.exists():
                 repair_torn_tail(self.path)
                 for line, record in enumerate(read_jsonl(self.path, committed_only=True), start=1):
+                    if not isinstance(record, dict):
+                        raise ValueError(f"{self.path}: line {line} must be a JSON object (a record), got "
+                                         f"{type(record).__name__}")
                     self._check(record, line)
                     self._keep(record)
             if self.view is not None and self.path is not None:
