@@ -25,7 +25,8 @@ def clarabel_solve_problem(problem: Problem, initvals: np.ndarray | None = None,
     Keyword arguments override the settings (unknown names raise ``AttributeError``). A problem
     Clarabel cannot set up (it panics, reported by qpsolvers as ``ProblemError``) is not found.
     """
-    settings = {"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11, "max_iter": 200}
+    settings = {"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11, "max_iter": 200,
+                "time_limit": 5.0}  # s: with max_iter, a stalled solve ends with a status
     settings.update(kwargs)
     return run_back_end(_clarabel, problem, sparse_problem(problem), None, verbose, setup_errors=ProblemError,
                         failure_warning="Clarabel.rs terminated with status",

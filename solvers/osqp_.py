@@ -33,7 +33,8 @@ def osqp_solve_problem(problem: Problem, initvals: np.ndarray | None = None, ver
     Keyword arguments override the settings (unknown names raise ``ValueError``). A problem OSQP
     cannot set up (``OSQPException``, e.g. a KKT matrix it cannot factorize) is not found.
     """
-    settings = {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 200000, ("polishing" if OSQP_1 else "polish"): True}
+    settings = {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 200000, ("polishing" if OSQP_1 else "polish"): True,
+                "time_limit": 5.0}  # s: with max_iter, a stalled solve ends with a status
     if OSQP_1:
         settings["raise_error"] = False  # a failure is a status (found = False), not an exception
     settings.update(kwargs)

@@ -453,6 +453,10 @@ def test_highs_has_time_and_iteration_limits_and_reports_hitting_them(monkeypatc
     assert not sol.found and "time limit" in sol.extras["reason"]
     sol = solve_problem(problem, "highs", simplex_iteration_limit=0)
     assert not sol.found and "iteration limit" in sol.extras["reason"]
+    for name, words in (("osqp", "time limit"), ("clarabel", "MaxTime")):  # the other time-limited back ends
+        if name in available_solvers:
+            sol = solve_problem(problem, name, time_limit=1e-9)
+            assert not sol.found and words in sol.extras["reason"]
     # the programs above a back end turn the limit into their status (no value, no hang)
     monkeypatch.setitem(highs_.LIMITS, "simplex_iteration_limit", 0)
     r = min_weight(sc.random_sphere_grasp(11, n=4).basis(8).W(0.7), "highs")
