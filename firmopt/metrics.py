@@ -27,15 +27,16 @@ Names from the paper:
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any, Sequence
 
 import numpy as np
 
-from .friction import Prior, check_beta
+from .friction import MAX_SAMPLES, Prior, check_beta, check_friction, parse_prior
 from .inscribed import DEFAULT_TOL, RadiusResult, signed_radius
 from .programs import min_weight
 from .solvers import DEFAULT_QP_SOLVER, default_lp_solver
-from .validation import check_choice, check_int
+from .validation import check_choice, check_int, check_number
 from .wrench import ContactSet, WrenchBasis
 
 __all__ = [
@@ -52,7 +53,43 @@ __all__ = [
     "force_closed",
     "MU_MAX",
     "Q_BETA_METHODS",
+    "ON_UNCERTAIN",
+    "UncertainValueWarning",
+    "UncertainValueError",
 ]
+
+#: What the scalar entry points (:func:`eps`, :func:`eps_beta`, :func:`eps_curve`, :func:`q_beta`) do
+#: with a value that is not certified (status ``uncertain``, or an interval wider than
+#: ``CERTIFIED_WIDTH`` and ``CERTIFIED_RELATIVE`` times the value): warn (default), raise :class:`UncertainValueError`, or stay quiet
+#: (:func:`eps_result` and :func:`firmopt.certify` report the status instead).
+ON_UNCERTAIN = ("warn", "raise", "ignore")
+
+
+class UncertainValueWarning(UserWarning):
+    """A metric's value that the back end could not certify (see :data:`ON_UNCERTAIN`)."""
+
+
+class UncertainValueError(ArithmeticError):
+    """Raised instead of :class:`UncertainValueWarning` with ``on_uncertain="raise"``."""
+
+
+#: A value counts as certified when its interval is at most this wide, absolutely or relative to it.
+CERTIFIED_WIDTH, CERTIFIED_RELATIVE = 1e-9, 1e-7
+
+
+def _checked(r: RadiusResult, on_uncertain: str, what: str) -> float:
+    """``r.value`` after warning or raising (``on_uncertain``) when it is not certified: the sign
+    is uncertain, or the interval is wider than ``CERTIFIED_WIDTH`` and ``CERTIFIED_RELATIVE |value|``."""
+    wide = r.upper - r.lower > max(CERTIFIED_WIDTH, CERTIFIED_RELATIVE * abs(r.value))
+    if on_uncertain != "ignore" and (r.status == "uncertain" or wide):
+        why = ("the sign is not certified" if r.status == "uncertain" else
+               f"the value is certified only to {r.upper - r.lower:.2g}")
+        message = (f"{what} = {r.value:.6g} from back end {r.qp_solver}: {why} (interval [{r.lower:.6g}, "
+                   f"{r.upper:.6g}]); use eps_result() for the status, or another qp_solver")
+        if on_uncertain == "raise":
+            raise UncertainValueError(message)
+        warnings.warn(message, UncertainValueWarning, stacklevel=3)
+    return r.value
 
 #: How :func:`q_beta` integrates: the exact 1-D quadrature or the paper's Monte Carlo estimator.
 Q_BETA_METHODS = ("exact", "mc")
@@ -90,20 +127,28 @@ def eps_result(
     return signed_radius(B.W(mu), method=method, qp_solver=qp_solver, lp_solver=lp_solver, tol=tol)
 
 
-def eps(contacts: Any, mu: float, n_edges: int = 8, **kwargs) -> float:
-    """Signed Ferrari-Canny margin ``eps(mu)`` (see :func:`eps_result` for the options)."""
-    return eps_result(contacts, mu, n_edges, **kwargs).value
+def eps(contacts: Any, mu: float, n_edges: int = 8, on_uncertain: str = "warn", **kwargs) -> float:
+    """Signed Ferrari-Canny margin ``eps(mu)`` (see :func:`eps_result` for the options).
+
+    A value the back end could not certify warns (:class:`UncertainValueWarning`), raises or passes
+    quietly, as ``on_uncertain`` says (:data:`ON_UNCERTAIN`).
+    """
+    check_choice(on_uncertain, "on_uncertain", ON_UNCERTAIN)
+    return _checked(eps_result(contacts, mu, n_edges, **kwargs), on_uncertain, f"eps({mu:g})")
 
 
-def eps_curve(contacts: Any, mus: Sequence[float], n_edges: int = 8, **kwargs) -> np.ndarray:
-    """``eps(mu)`` on a grid of frictions (the wrench basis is built once)."""
+def eps_curve(contacts: Any, mus: Sequence[float], n_edges: int = 8, on_uncertain: str = "warn",
+              **kwargs) -> np.ndarray:
+    """``eps(mu)`` on a grid of frictions (the wrench basis is built once; ``on_uncertain`` as in :func:`eps`)."""
+    check_choice(on_uncertain, "on_uncertain", ON_UNCERTAIN)
     B = basis_of(contacts, n_edges, kwargs.pop("normalization", "unit_normal"), kwargs.pop("torque_scale", 1.0))
-    return np.array([eps_result(B, m, **kwargs).value for m in mus], dtype=float)
+    return np.array([_checked(eps_result(B, m, **kwargs), on_uncertain, f"eps({m:g})") for m in mus], dtype=float)
 
 
-def eps_beta(contacts: Any, prior: Prior, beta: float = 0.9, n_edges: int = 8, **kwargs) -> float:
-    """Risk-adjusted margin ``eps_beta = eps(v_beta)``, ``v_beta = prior.cvar(beta)``."""
-    return eps(contacts, prior.cvar(check_beta(beta)), n_edges, **kwargs)
+def eps_beta(contacts: Any, prior: Prior | str, beta: float = 0.9, n_edges: int = 8, **kwargs) -> float:
+    """Risk-adjusted margin ``eps_beta = eps(v_beta)``, ``v_beta = prior.cvar(beta)`` (a prior or
+    any spec of :func:`firmopt.friction.parse_prior`; options as in :func:`eps`)."""
+    return eps(contacts, parse_prior(prior).cvar(check_beta(beta)), n_edges, **kwargs)
 
 
 def force_closed(contacts: Any, mu: float, n_edges: int = 8, qp_solver: str = DEFAULT_QP_SOLVER,
@@ -122,13 +167,14 @@ def _lp(qp_solver: str, lp_solver: str | None) -> str:
 
 def q_beta(
     contacts: Any,
-    prior: Prior,
+    prior: Prior | str,
     beta: float = 0.9,
     method: str = "exact",
     n_edges: int = 8,
     n_samples: int = 200_000,
     rng: Any = None,
     mu_star_value: float | None = None,
+    on_uncertain: str = "warn",
     **kwargs,
 ) -> float:
     """CVaR margin ``Q_beta = CVaR_beta(eps(mu))``.
@@ -140,8 +186,11 @@ def q_beta(
     ``n_samples`` friction draws and average the worst ``ceil((1-beta) n)``. Options of each
     ``eps`` evaluation (``radius_method``, ``qp_solver``, ``lp_solver``, ``tol``) pass through.
     ``mu_star_value``, the grasp's critical friction when already known, spares ``"exact"`` its LPs.
+    An ``eps`` value that is not certified warns or raises as ``on_uncertain`` says (:func:`eps`).
     """
     b = check_beta(beta)
+    check_choice(on_uncertain, "on_uncertain", ON_UNCERTAIN)
+    prior = parse_prior(prior)
     check_choice(method, "method", Q_BETA_METHODS)
     basis_kw = {k: kwargs.pop(k) for k in ("normalization", "torque_scale") if k in kwargs}
     if "radius_method" in kwargs:  # the inscribed-radius method ("qhull"/"lp") of each eps
@@ -153,12 +202,12 @@ def q_beta(
         else:
             ms = float(mu_star_value)
         kinks = [ms] if math.isfinite(ms) else []
-        return prior.tail_mean(lambda m: eps_result(B, m, **kwargs).value, b, kinks)
-    samples = np.sort(prior.sample(check_int(n_samples, "n_samples", low=1), rng))
+        return prior.tail_mean(lambda m: _checked(eps_result(B, m, **kwargs), on_uncertain, f"eps({m:g})"), b, kinks)
+    samples = np.sort(prior.sample(check_int(n_samples, "n_samples", low=1, high=MAX_SAMPLES), rng))
     k = int(math.ceil((1.0 - b) * samples.size))
     # eps is non-decreasing in mu: the worst k margins are those of the k lowest frictions
     tail, counts = np.unique(samples[:k], return_counts=True)
-    values = np.array([eps_result(B, m, **kwargs).value for m in tail])
+    values = np.array([_checked(eps_result(B, m, **kwargs), on_uncertain, f"eps({m:g})") for m in tail])
     return float(np.sum(values * counts) / k)
 
 
@@ -173,9 +222,9 @@ def l_star(contacts: Any, mu: float, n_edges: int = 8, qp_solver: str = DEFAULT_
     return min_weight(B.W(mu), _lp(qp_solver, lp_solver)).value
 
 
-def l_star_beta(contacts: Any, prior: Prior, beta: float = 0.9, n_edges: int = 8, **kwargs) -> float:
-    """Risk-adjusted min-weight ``l_star(v_beta)``."""
-    return l_star(contacts, prior.cvar(check_beta(beta)), n_edges, **kwargs)
+def l_star_beta(contacts: Any, prior: Prior | str, beta: float = 0.9, n_edges: int = 8, **kwargs) -> float:
+    """Risk-adjusted min-weight ``l_star(v_beta)`` (``prior`` as in :func:`eps_beta`)."""
+    return l_star(contacts, parse_prior(prior).cvar(check_beta(beta)), n_edges, **kwargs)
 
 
 def mu_star(
@@ -194,6 +243,11 @@ def mu_star(
     ``l_star(mu)``, found by a safeguarded regula falsi (Illinois) on LPs to ``xtol`` — no convex
     hulls (unless every LP engine fails at some friction: then its signed radius gives the sign). ``bracket=(lo, hi)`` with ``lo`` not and ``hi`` force-closed skips the bracketing LPs.
     """
+    xtol = check_number(xtol, "xtol", low=0.0, high=1.0, low_open=True)
+    if bracket is not None:
+        if not isinstance(bracket, (tuple, list)) or len(bracket) != 2:
+            raise ValueError(f"bracket must be a pair (lo, hi) of frictions, got {bracket!r}")
+        bracket = (check_friction(bracket[0], "bracket[0]"), check_friction(bracket[1], "bracket[1]"))
     lp = _lp(qp_solver, lp_solver)
     B = basis_of(contacts, n_edges, **basis_kw)
     # rank(W(mu)) is the same for every mu > 0 (the +-t_ij pairs span n_i and t_ij): check once
@@ -251,7 +305,7 @@ def mu_star(
     return 0.0 if hi <= ZERO_RESOLUTION else float(hi)  # near 0 the LPs' round-off (~1e-10) decides
 
 
-def beta_c(contacts: Any, prior: Prior, n_edges: int = 8, mu_star_value: float | None = None, **kwargs) -> float:
+def beta_c(contacts: Any, prior: Prior | str, n_edges: int = 8, mu_star_value: float | None = None, **kwargs) -> float:
     """Critical confidence: the largest ``beta`` with ``eps_beta > 0``, i.e. ``v_beta > mu_star``.
 
     ``v_beta`` falls continuously from ``E[mu]`` (beta -> 0) to ``ess inf mu`` (beta -> 1), so
@@ -259,7 +313,7 @@ def beta_c(contacts: Any, prior: Prior, n_edges: int = 8, mu_star_value: float |
     infimum and 0.0 when ``mu_star`` is at or above the mean.
     """
     ms = mu_star(contacts, n_edges, **kwargs) if mu_star_value is None else float(mu_star_value)
-    return beta_c_from_mu_star(prior, ms)
+    return beta_c_from_mu_star(parse_prior(prior), ms)
 
 
 def beta_c_from_mu_star(prior: Prior, ms: float) -> float:

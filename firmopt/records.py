@@ -139,8 +139,21 @@ def _drop_torn_tail(fh) -> None:
     else:
         cut = 0
     if cut < size:
+        fh.seek(cut)
+        tail = fh.read(min(size - cut, 65536)).lstrip()
+        # our lines are ASCII JSON objects (json.dumps escapes the rest): anything else is not a
+        # record a kill cut short, and a file that holds it is not one of ours to truncate
+        if tail and (not tail.startswith(b"{") or not tail.isascii()):
+            raise ValueError(f"{getattr(fh, 'name', 'the file')}: line {_count_lines(fh, cut) + 1} is not a "
+                             "JSONL record (nor one cut short by a kill); not a firmopt record file? Move it away "
+                             "or choose another file")
         fh.truncate(cut)
     fh.seek(0, os.SEEK_END)
+
+
+def _count_lines(fh, end: int) -> int:
+    fh.seek(0)
+    return fh.read(end).count(b"\n")
 
 
 def read_jsonl(path: str | os.PathLike, *, tolerate_torn_tail: bool = True,
@@ -154,19 +167,26 @@ def read_jsonl(path: str | os.PathLike, *, tolerate_torn_tail: bool = True,
     so the record was not committed (and the next append drops it).
     """
     path = Path(path)
-    with open(path, encoding="utf-8") as fh:
+    with open(path, "rb") as fh:
         lines = fh.readlines()
-    for k, line in enumerate(lines):
-        if not line.strip():
-            continue
-        if committed_only and k == len(lines) - 1 and not line.endswith("\n"):
+    for k, raw in enumerate(lines):
+        last_torn = k == len(lines) - 1 and not raw.endswith(b"\n")
+        if committed_only and last_torn:
             return
         try:
-            yield json.loads(line)
+            line = raw.decode("utf-8")
+            if not line.strip():
+                continue
+            record = json.loads(line)
+        except UnicodeDecodeError as exc:
+            if tolerate_torn_tail and last_torn:
+                return
+            raise ValueError(f"{path}: line {k + 1} is not UTF-8 text (byte {exc.start} of the line)") from None
         except json.JSONDecodeError as exc:
-            if tolerate_torn_tail and k == len(lines) - 1 and not line.endswith("\n"):
+            if tolerate_torn_tail and last_torn:
                 return
             raise ValueError(f"{path}: line {k + 1} is not valid JSON ({exc.msg})") from None
+        yield record
 
 
 def _fmt(value: Any, floatfmt: str) -> str:

@@ -13,9 +13,10 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from firmopt.friction import check_beta, parse_prior
+from firmopt.friction import check_beta, parse_prior, split_prior_specs
 from firmopt.runs import EXECUTORS, Executor, make_executor
 from firmopt.solvers import DEFAULT_QP_SOLVER
+from firmopt.validation import check_int
 
 __all__ = ["StudyError", "StudyConfig", "Arm", "resolve_objects", "file_name", "QUICK_TIME_LIMIT"]
 
@@ -192,7 +193,9 @@ class StudyConfig:
             raise ValueError(f"n (seeds per object) must be an integer >= 1, got {self.n!r}")
         object.__setattr__(self, "n", int(self.n))
         object.__setattr__(self, "out", Path(self.out))
-        priors = _tuple(self.priors, lambda p: str(p).strip())
+        # one string is a list of specs, split as the CLI splits it
+        specs = split_prior_specs(self.priors) if isinstance(self.priors, str) else self.priors
+        priors = _tuple(specs, lambda p: str(p).strip())
         if not priors:
             raise ValueError("priors must name at least one prior")
         for p in priors:
@@ -235,8 +238,7 @@ class StudyConfig:
         object.__setattr__(self, "pools", tuple(pools))
         if int(self.n_boot) != self.n_boot or self.n_boot < 1:
             raise ValueError(f"n_boot must be an integer >= 1, got {self.n_boot!r}")
-        if int(self.seed) != self.seed:
-            raise ValueError(f"seed must be an integer, got {self.seed!r}")
+        check_int(self.seed, "seed (bootstrap)", low=0, high=2**32 - 1)  # numpy seeds are unsigned 32-bit
         if self.executor not in EXECUTORS:
             raise ValueError(f"executor must be one of {EXECUTORS}, got {self.executor!r}")
         low = 0 if self.executor == "ray" else 1

@@ -115,6 +115,9 @@ class RunLog:
             if self.path is not None and self.path.exists():
                 repair_torn_tail(self.path)
                 for line, record in enumerate(read_jsonl(self.path, committed_only=True), start=1):
+                    if not isinstance(record, dict):
+                        raise ValueError(f"{self.path}: line {line} must be a JSON object (a record), got "
+                                         f"{type(record).__name__}")
                     self._check(record, line)
                     self._keep(record)
             if self.view is not None and self.path is not None:
@@ -162,7 +165,7 @@ class RunLog:
     def _reconcile(self) -> None:
         path = self.view.path
         want = "".join(jsonl_line(v) for v in map(self.view.line, self._done.values()) if v is not None)
-        have = path.read_text(encoding="utf-8") if path.exists() else ""
+        have = path.read_bytes().decode("utf-8", errors="replace") if path.exists() else ""  # garbage differs too
         if have == want:
             return
         if have.strip() and not self.path.exists():
