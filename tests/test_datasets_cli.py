@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from conftest import SHARED_ASSETS
 import argparse
 import json
 
@@ -11,10 +10,7 @@ import pytest
 from firmopt.datasets import cli
 from firmopt.grasp import load_grasps
 
-SAMPLE = SHARED_ASSETS / "dexgraspnet_sample"
-BOTTLE = "sem-Bottle-437678d4bc6be981c8724d5673a063a6"
-
-pytestmark = pytest.mark.skipif(not SAMPLE.is_dir(), reason="DexGraspNet sample not available")
+BOTTLE = "gen-blocks"  # an object of the sample the tests write (conftest.dexgraspnet_sample)
 
 
 def _run(argv):
@@ -23,7 +19,8 @@ def _run(argv):
     return cli.run(parser.parse_args(argv))
 
 
-def test_import_writes_pool_and_report(tmp_path, capsys):
+def test_import_writes_pool_and_report(dexgraspnet_sample, tmp_path, capsys):
+    SAMPLE = dexgraspnet_sample.root
     out = tmp_path / "pool.jsonl"
     rc = _run(["dexgraspnet", str(SAMPLE), "--out", str(out), "--objects", BOTTLE, "--max-per-object", "6",
                "--off-surface", "drop", "--quiet"])
@@ -37,7 +34,8 @@ def test_import_writes_pool_and_report(tmp_path, capsys):
     assert f"wrote {len(grasps)} grasps (6 records" in capsys.readouterr().out
 
 
-def test_summary_is_printed(tmp_path, capsys):
+def test_summary_is_printed(dexgraspnet_sample, tmp_path, capsys):
+    SAMPLE = dexgraspnet_sample.root
     rc = _run(["dexgraspnet", str(SAMPLE), "--out", str(tmp_path / "p.npz"), "--objects", BOTTLE,
                "--max-per-object", "2", "--report", str(tmp_path / "rep.json")])
     assert rc == 0 and (tmp_path / "rep.json").is_file() and len(load_grasps(tmp_path / "p.npz")) == 2
@@ -46,19 +44,21 @@ def test_summary_is_printed(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv,needle", [
     (["dexgraspnet", "/nonexistent/dgn", "--out", "X"], "DexGraspNet root not found: /nonexistent/dgn"),
-    (["dexgraspnet", str(SAMPLE), "--out", "X", "--objects", "nope"], "objects ['nope'] have no grasp file"),
-    (["dexgraspnet", str(SAMPLE), "--out", "X", "--contact-tol", "-1"], "contact_tol must be"),
+    (["dexgraspnet", "SAMPLE", "--out", "X", "--objects", "nope"], "objects ['nope'] have no grasp file"),
+    (["dexgraspnet", "SAMPLE", "--out", "X", "--contact-tol", "-1"], "contact_tol must be"),
 ])
-def test_errors_are_one_line(tmp_path, capsys, argv, needle):
-    argv = [a if a != "X" else str(tmp_path / "p.jsonl") for a in argv]
+def test_errors_are_one_line(dexgraspnet_sample, tmp_path, capsys, argv, needle):
+    fill = {"X": str(tmp_path / "p.jsonl"), "SAMPLE": str(dexgraspnet_sample.root)}
+    argv = [fill.get(a, a) for a in argv]
     assert _run(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("firmopt import dexgraspnet: error:") and needle in err
     assert not (tmp_path / "p.jsonl").exists()
 
 
-def test_dispatcher_import_then_certify(tmp_path, capsys):
+def test_dispatcher_import_then_certify(dexgraspnet_sample, tmp_path, capsys):
     """Through the ``firmopt`` dispatcher: an imported pool is certified as it is."""
+    SAMPLE = dexgraspnet_sample.root
     from firmopt.cli import main
 
     out = tmp_path / "dgn.jsonl"

@@ -1,9 +1,15 @@
-"""DexGraspNet importer: FK against MuJoCo, contacts on the mesh, COM frame, counts, policies, bad input."""
+"""DexGraspNet importer: FK against MuJoCo, contacts on the mesh, COM frame, counts, policies, bad input.
+
+The property tests run on two samples: the one the tests write in DexGraspNet's layout
+(``_dexgraspnet_sample``, always) and the reference sample of ``../shared/assets`` (through the
+``shared_assets`` fixture: skipped, and counted in the run's one asset line, where it is absent).
+The hand-checked bottle grasp and the whole-sample counts of NOTES.md need the reference sample.
+"""
 
 from __future__ import annotations
 
-from conftest import SHARED_ASSETS
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -26,8 +32,6 @@ from firmopt.datasets.dexgraspnet import (
 )
 from firmopt.grasp import load_grasps, save_grasps
 
-SAMPLE = SHARED_ASSETS / "dexgraspnet_sample"
-MJCF = SAMPLE / "mjcf" / "shadow_hand_wrist_free.xml"
 BOTTLE = "sem-Bottle-437678d4bc6be981c8724d5673a063a6"
 MUG = "core-mug-8570d9a8d24cb0acbebd3c0c0c70fb03"
 NOTES_COUNTS = {  # NOTES.md of the sample
@@ -38,16 +42,47 @@ NOTES_COUNTS = {  # NOTES.md of the sample
     "sem-Camera-7bff4fd4dc53de7496dece3f86cb5dd5": 206,
 }
 
-pytestmark = pytest.mark.skipif(not SAMPLE.is_dir(), reason="DexGraspNet sample not available")
+
+@dataclass(frozen=True)
+class Case:
+    """A sample to run the property tests on, and what is known about it independently."""
+
+    root: Path
+    counts: dict  # records per object code
+    skipped: dict | None  # skips by reason (None: not known in advance)
+    fk_cases: tuple  # (code, index) checked against MuJoCo's FK
+    first: str  # the object code of the single-object tests
+    second: str
+
+    @property
+    def mjcf(self) -> Path:
+        return self.root / "mjcf" / "shadow_hand_wrist_free.xml"
+
+    def records(self, code):
+        return np.load(self.root / "data" / "dataset" / f"{code}.npy", allow_pickle=True)
+
+    def mesh_file(self, code) -> Path:
+        return self.root / "data" / "meshdata" / code / "coacd" / "decomposed.obj"
+
+
+@pytest.fixture(scope="module", params=["generated", "reference"])
+def case(request, dexgraspnet_sample):
+    if request.param == "generated":
+        s = dexgraspnet_sample
+        return Case(s.root, s.counts, s.skipped, ((s.codes[0], 0), (s.codes[1], 3)), s.codes[1], s.codes[0])
+    root = request.getfixturevalue("shared_assets") / "dexgraspnet_sample"
+    return Case(root, NOTES_COUNTS, None, ((BOTTLE, 0), (MUG, 7)), BOTTLE, MUG)
 
 
 @pytest.fixture(scope="module")
-def pool():
-    return load_dexgraspnet(SAMPLE)
+def reference(shared_assets):
+    """The reference sample (the hand-checked numbers are about it)."""
+    return Case(shared_assets / "dexgraspnet_sample", NOTES_COUNTS, None, ((BOTTLE, 0), (MUG, 7)), BOTTLE, MUG)
 
 
-def _records(code):
-    return np.load(SAMPLE / "data" / "dataset" / f"{code}.npy", allow_pickle=True)
+@pytest.fixture(scope="module")
+def pool(case):
+    return load_dexgraspnet(case.root)
 
 
 # -- independent references ------------------------------------------------------------------
@@ -75,7 +110,7 @@ def test_euler_rejects_bad_input():
         euler_sxyz([0.0, 1.0])
 
 
-def _mujoco_hand(qpos):
+def _mujoco_hand(mjcf, qpos):
     """MuJoCo model of the same MJCF with the palm mounted at the record's wrist pose.
 
     The XML text is patched only where MuJoCo rejects it (the obsolete ``apirate``, the unused mesh
@@ -85,7 +120,7 @@ def _mujoco_hand(qpos):
     """
     import mujoco
 
-    x = MJCF.read_text()
+    x = Path(mjcf).read_text()
     x = x.replace('apirate="200" ', "")
     x = re.sub(r"<mesh [^>]*/>\s*", "", x)
     x = re.sub(r'<general name="robot0:A_WRJ[^>]*/>\s*', "", x)
@@ -104,12 +139,13 @@ def _mujoco_hand(qpos):
     return m, d
 
 
-@pytest.mark.parametrize("code,index", [(BOTTLE, 0), (MUG, 7)])
-def test_fingertips_match_mujoco_fk(pool, code, index):
+@pytest.mark.parametrize("which", [0, 1])
+def test_fingertips_match_mujoco_fk(case, pool, which):
     """The hand-checked grasps: every fingertip candidate and the palm pose against MuJoCo's FK."""
-    rec = _records(code)[index]
-    m, d = _mujoco_hand(rec["qpos"])
-    hand = DexGraspNetHand.load(MJCF)
+    code, index = case.fk_cases[which]
+    rec = case.records(code)[index]
+    _, d = _mujoco_hand(case.mjcf, rec["qpos"])
+    hand = DexGraspNetHand.load(case.mjcf)
     g = next(g for g in pool if g.id == f"dexgraspnet/{code}/{index}")
     com = np.asarray(g.provenance["conversion"]["com_in_mesh_frame"])
     palm = d.body("robot0:palm")
@@ -131,7 +167,7 @@ def _distance_to_convex(H, x):
     return float(np.linalg.norm(y - x))
 
 
-def test_hand_checked_bottle_grasp(pool):
+def test_hand_checked_bottle_grasp(reference):
     """Bottle grasp 0, checked by hand against MuJoCo FK and exact distances to the convex pieces.
 
     All 50 fingertip candidates (MuJoCo FK) lie outside the object, so their distance to the union
@@ -140,12 +176,13 @@ def test_hand_checked_bottle_grasp(pool):
     is the pieces grown by CRACK_CLOSING (28.5 um at this scale), so its distances are that much
     smaller. The ring finger is 8.4 mm off the surface: kept with a flag (default policy).
     """
+    pool = load_dexgraspnet(reference.root, objects=[BOTTLE], max_per_object=1)
     g = next(g for g in pool if g.id == f"dexgraspnet/{BOTTLE}/0")
     s = g.meta["scale"]
     assert g.contact_names == FINGERTIP_LINKS
     assert g.meta["tip_candidate"] == [2, 9, 9, 8, 1]
     dist = np.asarray(g.meta["tip_distance"])
-    raw = _Pieces(BOTTLE)
+    raw = _Pieces(reference.mesh_file(BOTTLE))
     grow = CRACK_CLOSING * raw.extent
     np.testing.assert_allclose((dist + grow * s) * 1000, [0.597, 0.349, 8.422, 3.282, 1.406], atol=1e-3)
     assert g.meta["off_surface"] == ["robot0:rfdistal"] and g.meta["flags"] == ["fingertip off the surface"]
@@ -153,10 +190,10 @@ def test_hand_checked_bottle_grasp(pool):
     moved = np.asarray(g.meta["tip_points"]) - g.contacts.points
     np.testing.assert_allclose(moved, dist[:, None] * -g.contacts.normals, atol=1e-9)
 
-    rec = _records(BOTTLE)[0]
-    _, d = _mujoco_hand(rec["qpos"])
-    hand = DexGraspNetHand.load(MJCF)
-    grown = _Pieces(BOTTLE, grow)
+    rec = reference.records(BOTTLE)[0]
+    _, d = _mujoco_hand(reference.mjcf, rec["qpos"])
+    hand = DexGraspNetHand.load(reference.mjcf)
+    grown = _Pieces(reference.mesh_file(BOTTLE), grow)
     for f, link in enumerate(FINGERTIP_LINKS):
         b = d.body(link)
         x = (hand.candidates[f] @ b.xmat.reshape(3, 3).T + b.xpos) / s
@@ -175,8 +212,8 @@ class _Pieces:
     ``grow`` pushes every face out by that distance (file units), as the importer does to close cracks.
     """
 
-    def __init__(self, code, grow=0.0):
-        mesh = trimesh.load(SAMPLE / "data" / "meshdata" / code / "coacd" / "decomposed.obj", force="mesh", process=False)
+    def __init__(self, path, grow=0.0):
+        mesh = trimesh.load(path, force="mesh", process=False)
         self.pieces = mesh.split(only_watertight=False)
         self.H = [ConvexHull(p.vertices).equations - [0, 0, 0, grow] for p in self.pieces]
         self.extent = float(np.ptp(mesh.vertices, axis=0).max())
@@ -190,11 +227,15 @@ class _Pieces:
         return (v[:, None] * np.array([p.center_mass for p in self.pieces])).sum(0) / v.sum()
 
 
-@pytest.mark.parametrize("code", sorted(NOTES_COUNTS))
-def test_contacts_lie_on_the_scaled_mesh_with_inward_normals(pool, code):
-    raw = _Pieces(code)
+def test_contacts_lie_on_the_scaled_mesh_with_inward_normals(case, pool):
+    for code in sorted(case.counts):
+        _check_contacts_on_mesh(case, pool, code)
+
+
+def _check_contacts_on_mesh(case, pool, code):
+    raw = _Pieces(case.mesh_file(code))
     grow = CRACK_CLOSING * raw.extent
-    grown = _Pieces(code, grow)
+    grown = _Pieces(case.mesh_file(code), grow)
     grasps = [g for g in pool if g.object == f"dexgraspnet:{code}"]
     assert grasps
     for g in grasps:
@@ -213,13 +254,14 @@ def test_contacts_lie_on_the_scaled_mesh_with_inward_normals(pool, code):
         assert np.all(grown.offsets(x - step * g.contacts.normals).min(axis=1) > 0), g.id
 
 
-@pytest.mark.parametrize("code", [MUG, BOTTLE])
-def test_torques_are_about_the_centre_of_mass(pool, code):
+@pytest.mark.parametrize("which", [0, 1])
+def test_torques_are_about_the_centre_of_mass(case, pool, which):
     """Object frame at the COM of the scaled object: center 0, COM offset = volume-weighted piece COM.
 
     The pieces' own COM (their overlaps are ~1e-5 of the volume) differs from the COM of the
     crack-closed solid by the growth of the pieces (~1e-4 file units)."""
-    pieces = _Pieces(code)
+    code = (case.first, case.second)[which]
+    pieces = _Pieces(case.mesh_file(code))
     com_file = pieces.com()  # overlaps of the pieces are ~1e-5 of the volume
     assert np.linalg.norm(com_file) > 0.05  # the mesh origin is not the COM: the test can fail
     for g in [g for g in pool if g.object == f"dexgraspnet:{code}"][:20]:
@@ -237,16 +279,19 @@ def test_torques_are_about_the_centre_of_mass(pool, code):
 # -- the whole sample ------------------------------------------------------------------------
 
 
-def test_whole_sample_counts(pool):
+def test_whole_sample_counts(case, pool):
     rep = pool.report
-    assert rep.records == 1141 == sum(NOTES_COUNTS.values())
+    assert rep.records == sum(case.counts.values())
     assert rep.imported == len(pool)
     assert rep.imported + len(rep.skips) == rep.records
-    for code, n in NOTES_COUNTS.items():
+    for code, n in case.counts.items():
         e = rep.per_object[f"dexgraspnet:{code}"]
         assert e["records"] == n and e["imported"] + sum(e["skipped"].values()) == n
     assert set(rep.skipped_by_reason()) <= set(SKIP_REASONS)
-    assert len(pool) > 1100  # nearly every grasp has a fingertip on the mesh
+    if case.skipped is None:  # the reference sample (1141 records in NOTES.md)
+        assert rep.records == 1141 and len(pool) > 1100  # nearly every grasp has a fingertip on the mesh
+    else:  # the generated one: every skip made on purpose, for its reason
+        assert rep.skipped_by_reason() == case.skipped
     ids = [g.id for g in pool]
     assert len(set(ids)) == len(ids)
 
@@ -261,7 +306,7 @@ def test_flags_agree_with_distances(pool):
         n_flagged += bool(off.any())
     assert n_flagged == pool.report.flags["fingertip off the surface"] > 0
     for s in pool.report.skips:
-        assert s.reason == "no fingertip on the mesh"
+        assert s.reason in SKIP_REASONS
         assert f"grasp {s.index}" in str(s) and s.file.endswith(".npy")
 
 
@@ -279,11 +324,12 @@ def test_pool_round_trips_through_jsonl(pool, tmp_path):
         assert a.meta["tip_candidate"] == b.meta["tip_candidate"]
 
 
-def test_policies_drop_and_omit(pool):
+def test_policies_drop_and_omit(case, pool):
     flagged = {g.id for g in pool if g.meta["flags"]}
-    drop = load_dexgraspnet(SAMPLE, objects=[BOTTLE], off_surface="drop")
-    omit = load_dexgraspnet(SAMPLE, objects=[BOTTLE], off_surface="omit")
-    bottle = [g for g in pool if g.object == f"dexgraspnet:{BOTTLE}"]
+    drop = load_dexgraspnet(case.root, objects=[case.first], off_surface="drop")
+    omit = load_dexgraspnet(case.root, objects=[case.first], off_surface="omit")
+    bottle = [g for g in pool if g.object == f"dexgraspnet:{case.first}"]
+    assert flagged & {g.id for g in bottle}  # the policies have something to act on
     assert {g.id for g in drop} == {g.id for g in bottle} - flagged
     assert drop.report.skipped_by_reason().get("fingertip off the surface", 0) == len(flagged & {g.id for g in bottle})
     by_id = {g.id: g for g in bottle}
@@ -295,113 +341,114 @@ def test_policies_drop_and_omit(pool):
         np.testing.assert_array_equal(g.contacts.points, full.contacts.points[keep])
 
 
-def test_max_per_object_and_tolerance():
-    small = load_dexgraspnet(SAMPLE, objects=[BOTTLE, MUG], max_per_object=4, contact_tol=0.02)
+def test_max_per_object_and_tolerance(case):
+    small = load_dexgraspnet(case.root, objects=[case.first, case.second], max_per_object=4, contact_tol=0.02)
     assert small.report.records == 8
-    assert [g.id for g in small][:4] == [f"dexgraspnet/{BOTTLE}/{k}" for k in range(4)]
+    assert [g.id for g in small][:4] == [f"dexgraspnet/{case.first}/{k}" for k in range(4)]
     assert all(np.all(np.abs(g.meta["tip_distance"]) <= 0.02) for g in small if not g.meta["flags"])
 
 
 # -- bad input -------------------------------------------------------------------------------
 
 
-def _fake_root(tmp_path, records, code=BOTTLE, mesh: Path | None = None):
+def _fake_root(sample, tmp_path, records, code=None, mesh: Path | None = None):
     """A DexGraspNet root with our own grasp file and the sample's hand (and mesh, unless given)."""
+    code = code or sample.codes[0]
     root = tmp_path / "dgn"
     (root / "data" / "dataset").mkdir(parents=True)
     np.save(root / "data" / "dataset" / f"{code}.npy", np.array(records, dtype=object), allow_pickle=True)
     mdir = root / "data" / "meshdata" / code / "coacd"
     mdir.mkdir(parents=True)
     if mesh is None:
-        (mdir / "decomposed.obj").symlink_to(SAMPLE / "data" / "meshdata" / code / "coacd" / "decomposed.obj")
+        (mdir / "decomposed.obj").symlink_to(sample.mesh_file(code))
     elif mesh.exists():
         (mdir / "decomposed.obj").symlink_to(mesh)
-    (root / "mjcf").symlink_to(SAMPLE / "mjcf")
+    (root / "mjcf").symlink_to(sample.root / "mjcf")
     return root
 
 
-def _good(k=0):
-    rec = _records(BOTTLE)[k]
+def _good(sample, k=0):
+    rec = sample.records(sample.codes[0])[k]
     return {"qpos": dict(rec["qpos"]), "scale": rec["scale"]}
 
 
-def test_missing_files_name_the_path(tmp_path):
+def test_missing_files_name_the_path(dexgraspnet_sample, tmp_path):
     with pytest.raises(FileNotFoundError, match="nowhere"):
         load_dexgraspnet(tmp_path / "nowhere")
-    root = _fake_root(tmp_path, [_good()], mesh=tmp_path / "missing.obj")
+    root = _fake_root(dexgraspnet_sample, tmp_path, [_good(dexgraspnet_sample)], mesh=tmp_path / "missing.obj")
     with pytest.raises(FileNotFoundError, match=r"decomposed\.obj") as exc:
         load_dexgraspnet(root)
-    assert f"{BOTTLE}.npy" in str(exc.value)
+    assert f"{dexgraspnet_sample.codes[0]}.npy" in str(exc.value)
     (root / "mjcf").unlink()
     with pytest.raises(FileNotFoundError, match=r"hand model not found.*shadow_hand_wrist_free\.xml"):
         load_dexgraspnet(root)
 
 
-def test_unknown_and_missing_qpos_keys_raise_with_file_and_index(tmp_path):
-    bad = _good(1)
+def test_unknown_and_missing_qpos_keys_raise_with_file_and_index(dexgraspnet_sample, tmp_path):
+    bad = _good(dexgraspnet_sample, 1)
     bad["qpos"]["robot0:WRJ1"] = 0.0
-    root = _fake_root(tmp_path, [_good(0), bad])
+    root = _fake_root(dexgraspnet_sample, tmp_path, [_good(dexgraspnet_sample, 0), bad])
     with pytest.raises(DexGraspNetError, match=r"grasp 1: qpos keys .* unknown \['robot0:WRJ1'\]") as exc:
         load_dexgraspnet(root)
-    assert f"{BOTTLE}.npy" in str(exc.value)
-    missing = _good(2)
+    assert f"{dexgraspnet_sample.codes[0]}.npy" in str(exc.value)
+    missing = _good(dexgraspnet_sample, 2)
     del missing["qpos"]["WRJRz"]
-    root2 = _fake_root(tmp_path / "b", [missing])
+    root2 = _fake_root(dexgraspnet_sample, tmp_path / "b", [missing])
     with pytest.raises(DexGraspNetError, match=r"grasp 0: .*missing \['WRJRz'\]"):
         load_dexgraspnet(root2)
 
 
-def test_malformed_records_raise(tmp_path):
-    root = _fake_root(tmp_path, [_good(), {"pose": [1, 2, 3]}])
+def test_malformed_records_raise(dexgraspnet_sample, tmp_path):
+    root = _fake_root(dexgraspnet_sample, tmp_path, [_good(dexgraspnet_sample), {"pose": [1, 2, 3]}])
     with pytest.raises(DexGraspNetError, match=r"grasp 1: expected a dict with 'qpos' and 'scale'"):
         load_dexgraspnet(root)
     root2 = tmp_path / "c"
-    _fake_root(root2, [_good()])
-    (root2 / "dgn" / "data" / "dataset" / f"{BOTTLE}.npy").write_bytes(b"not numpy")
+    _fake_root(dexgraspnet_sample, root2, [_good(dexgraspnet_sample)])
+    (root2 / "dgn" / "data" / "dataset" / f"{dexgraspnet_sample.codes[0]}.npy").write_bytes(b"not numpy")
     with pytest.raises(DexGraspNetError, match="not a readable numpy file"):
         load_dexgraspnet(root2 / "dgn")
 
 
-def test_nan_and_bad_scale_are_counted_skips(tmp_path):
-    nan = _good(1)
+def test_nan_and_bad_scale_are_counted_skips(dexgraspnet_sample, tmp_path):
+    nan = _good(dexgraspnet_sample, 1)
     nan["qpos"]["robot0:FFJ2"] = float("nan")
-    neg = _good(2)
+    neg = _good(dexgraspnet_sample, 2)
     neg["scale"] = -0.1
-    root = _fake_root(tmp_path, [_good(0), nan, neg, _good(3)])
+    root = _fake_root(dexgraspnet_sample, tmp_path, [_good(dexgraspnet_sample, 0), nan, neg, _good(dexgraspnet_sample, 3)])
     out = load_dexgraspnet(root)
-    assert [g.id for g in out] == [f"dexgraspnet/{BOTTLE}/0", f"dexgraspnet/{BOTTLE}/3"]
+    assert [g.id for g in out] == [f"dexgraspnet/{dexgraspnet_sample.codes[0]}/0", f"dexgraspnet/{dexgraspnet_sample.codes[0]}/3"]
     skips = {s.index: s for s in out.report.skips}
     assert skips[1].reason == "non-finite qpos or scale" and "robot0:FFJ2" in skips[1].detail
     assert skips[2].reason == "scale not positive"
     assert out.report.records == 4
 
 
-def test_mesh_that_does_not_match_the_records(tmp_path):
+def test_mesh_that_does_not_match_the_records(dexgraspnet_sample, tmp_path):
     """A mesh the hand never touches: every grasp is a counted skip, none is imported."""
     far = trimesh.creation.box(extents=[0.2, 0.2, 0.2])
     far.apply_translation([5.0, 0.0, 0.0])
     path = tmp_path / "far.obj"
     far.export(path)
-    root = _fake_root(tmp_path, [_good(k) for k in range(5)], mesh=path)
+    root = _fake_root(dexgraspnet_sample, tmp_path, [_good(dexgraspnet_sample, k) for k in range(5)], mesh=path)
     out = load_dexgraspnet(root)
     assert len(out) == 0
     assert out.report.skipped_by_reason() == {"no fingertip on the mesh": 5}
 
 
-def test_invalid_arguments(tmp_path):
+def test_invalid_arguments(dexgraspnet_sample, tmp_path):
     with pytest.raises(ValueError, match="off_surface"):
-        load_dexgraspnet(SAMPLE, off_surface="keep")
+        load_dexgraspnet(dexgraspnet_sample.root, off_surface="keep")
     with pytest.raises(ValueError, match="contact_tol"):
-        load_dexgraspnet(SAMPLE, contact_tol=-1.0)
+        load_dexgraspnet(dexgraspnet_sample.root, contact_tol=-1.0)
     with pytest.raises(ValueError, match="max_per_object"):
-        load_dexgraspnet(SAMPLE, max_per_object=0)
+        load_dexgraspnet(dexgraspnet_sample.root, max_per_object=0)
     with pytest.raises(ValueError, match="no grasp file.*available"):
-        load_dexgraspnet(SAMPLE, objects=["sem-Nothing"])
+        load_dexgraspnet(dexgraspnet_sample.root, objects=["sem-Nothing"])
 
 
-def test_unreadable_mesh_names_the_file(tmp_path):
+def test_unreadable_mesh_names_the_file(dexgraspnet_sample, tmp_path):
     bad = tmp_path / "garbage.obj"
     bad.write_text("this is not a mesh\n")
-    root = _fake_root(tmp_path, [_good()], mesh=bad)
+    root = _fake_root(dexgraspnet_sample, tmp_path, [_good(dexgraspnet_sample)], mesh=bad)
     with pytest.raises(DexGraspNetError, match=r"decomposed\.obj: (the mesh has no faces|cannot read the mesh)"):
         load_dexgraspnet(root)

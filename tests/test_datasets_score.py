@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from conftest import SHARED_ASSETS
 import json
 
 import numpy as np
@@ -16,16 +15,10 @@ from firmopt.grasp import Grasp, load_grasps, save_grasps
 from firmopt.records import read_jsonl
 from firmopt.wrench import ContactSet
 
-SAMPLE = SHARED_ASSETS / "dexgraspnet_sample"
-BOTTLE = "sem-Bottle-437678d4bc6be981c8724d5673a063a6"
-MUG = "core-mug-8570d9a8d24cb0acbebd3c0c0c70fb03"
-
-needs_sample = pytest.mark.skipif(not SAMPLE.is_dir(), reason="DexGraspNet sample not available")
-
-
 @pytest.fixture(scope="module")
-def small_pool():
-    return load_dexgraspnet(SAMPLE, objects=[BOTTLE, MUG], max_per_object=12)
+def small_pool(dexgraspnet_sample):
+    """Imported grasps of the sample the tests write (conftest.dexgraspnet_sample)."""
+    return load_dexgraspnet(dexgraspnet_sample.root, max_per_object=12)
 
 
 def _cube_grasp(mu_needed_id="cube"):
@@ -34,7 +27,6 @@ def _cube_grasp(mu_needed_id="cube"):
     return Grasp(ContactSet(p, -p / 0.05), object="cube", id=mu_needed_id)
 
 
-@needs_sample
 def test_scores_agree_with_certify(small_pool):
     grasps = small_pool[:4] + small_pool[-4:]
     sc = score_pool(grasps)
@@ -50,7 +42,6 @@ def test_scores_agree_with_certify(small_pool):
         assert r.id == g.id and r.object == g.object and r.flags == tuple(g.meta["flags"])
 
 
-@needs_sample
 def test_certified_under_adverse_implies_nominal(small_pool):
     """v_beta(adverse) = 0.12 < v_beta(nominal) = 0.5245 < mu_nom and eps is non-decreasing in mu."""
     sc = score_pool(small_pool)
@@ -90,7 +81,6 @@ def test_cube_is_certified_under_any_positive_friction():
     assert r.eps_beta["slippery"] < r.eps_beta["adverse"] < r.eps_nom
 
 
-@needs_sample
 def test_resume_reuses_records_and_rejects_other_settings(small_pool, tmp_path):
     out = tmp_path / "scores.jsonl"
     first = score_pool(small_pool[:5], out=out)
@@ -107,7 +97,6 @@ def test_resume_reuses_records_and_rejects_other_settings(small_pool, tmp_path):
         score_pool(small_pool[:8], beta=0.95, out=out)
 
 
-@needs_sample
 def test_parallel_and_reloaded_pools_score_the_same(small_pool, tmp_path):
     grasps = small_pool[:6]
     serial = score_pool(grasps)

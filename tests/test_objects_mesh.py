@@ -16,7 +16,7 @@ from firmopt.objects.mesh import MeshError
 from firmopt.objects.sdf import MeshDistanceField, _barycentric, _project_onto_triangles
 
 YCB = SHARED_ASSETS / "ycb"
-needs_ycb = pytest.mark.skipif(not YCB.is_dir(), reason="shared YCB assets not available")
+needs_ycb = pytest.mark.usefixtures("shared_assets")  # skipped (and counted) where the assets are absent
 
 
 @pytest.fixture(autouse=True)

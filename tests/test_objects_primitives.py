@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from conftest import SHARED_ASSETS
 import math
 
 import casadi as ca
@@ -15,8 +14,6 @@ from hypothesis import strategies as st
 
 import firmopt.objects as fo_obj
 from firmopt.objects import Box, Capsule, Cylinder, Sphere
-
-YCB = SHARED_ASSETS / "ycb"
 
 
 # -- independent reference formulas (plain numpy, written differently from the CasADi ones) ----
@@ -224,9 +221,9 @@ def test_presets_and_records_round_trip():
         ("potted_meat_can", "010_potted_meat_can/010_potted_meat_can_clean.obj"),
     ],
 )
-def test_stand_in_dimensions_are_the_measured_scan_extents(preset, ycb_file):
-    path = YCB / ycb_file
-    assert path.exists(), f"reference YCB asset {path} missing (set FIRMOPT_SHARED_ASSETS)"
+def test_stand_in_dimensions_are_the_measured_scan_extents(shared_assets, preset, ycb_file):
+    path = shared_assets / "ycb" / ycb_file
+    assert path.exists(), f"reference YCB asset {path} missing"
     extents = trimesh.load(path, force="mesh").extents
     np.testing.assert_allclose(fo_obj.get(preset).extents, extents, atol=6e-4)  # m; scans are not perfect
 

@@ -18,7 +18,6 @@ import pytest
 import trimesh
 
 import firmopt as fo
-from conftest import SHARED_ASSETS
 from firmopt.problems import GraspSynthesis, synthesize_pool
 
 PRIOR = fo.friction.ADVERSE
@@ -223,9 +222,9 @@ def test_every_hand_synthesizes_a_feasible_force_closed_grasp(hand_name, cylinde
     assert_feasible_by_independent_code(r.grasp, hand, cylinder)
 
 
-def test_synthesis_on_a_ycb_mesh(allegro):
+def test_synthesis_on_a_ycb_mesh(allegro, shared_assets):
     """The real tennis-ball scan (B-spline SDF in the NLP, exact mesh distances in the checks)."""
-    obj = fo.objects.ycb("056_tennis_ball", root=SHARED_ASSETS / "ycb")
+    obj = fo.objects.ycb("056_tennis_ball", root=shared_assets / "ycb")
     r = GraspSynthesis(allegro, obj, prior=PRIOR).solve(seed=0)
     assert r.status == "converged", r.message
     assert_feasible_by_independent_code(r.grasp, allegro, obj, mesh_tol=2e-4)
@@ -235,10 +234,10 @@ def test_synthesis_on_a_ycb_mesh(allegro):
 @pytest.mark.parametrize("hand_name, ycb_name", [("allegro", "006_mustard_bottle"), ("leap", "002_master_chef_can"),
                                                  ("realhand_l6", "010_potted_meat_can"),
                                                  ("shadow", "005_tomato_soup_can")])
-def test_every_hand_grasps_a_ycb_mesh(hand_name, ycb_name):
+def test_every_hand_grasps_a_ycb_mesh(shared_assets, hand_name, ycb_name):
     """The other four paper meshes, one per hand (the mustard bottle is the non-watertight scan)."""
     hand = fo.robots.load(hand_name)
-    obj = fo.objects.ycb(ycb_name, root=SHARED_ASSETS / "ycb")
+    obj = fo.objects.ycb(ycb_name, root=shared_assets / "ycb")
     r = GraspSynthesis(hand, obj, prior=PRIOR).solve(seed=0)
     assert r.status == "converged", r.message
     assert_feasible_by_independent_code(r.grasp, hand, obj, mesh_tol=2e-4)

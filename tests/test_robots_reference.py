@@ -21,7 +21,7 @@ import trimesh
 import firmopt.robots as robots
 
 ASSETS = SHARED_ASSETS / "hands"
-pytestmark = pytest.mark.skipif(not ASSETS.is_dir(), reason=f"reference hand assets not found at {ASSETS}")
+pytestmark = pytest.mark.usefixtures("shared_assets")  # skipped (and counted) where the assets are absent
 
 N_CONFIGS = 50
 TOL = 1e-6

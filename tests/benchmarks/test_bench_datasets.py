@@ -15,7 +15,7 @@ import pytest
 from firmopt.datasets import load_dexgraspnet, score_pool
 
 SAMPLE = SHARED_ASSETS / "dexgraspnet_sample"
-pytestmark = pytest.mark.skipif(not SAMPLE.is_dir(), reason="DexGraspNet sample not available")
+pytestmark = pytest.mark.usefixtures("shared_assets")
 
 
 @pytest.fixture(scope="module")

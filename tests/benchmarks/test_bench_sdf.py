@@ -23,7 +23,7 @@ from firmopt.experimental import exact_mesh_sdf, hand_object_distance_function
 from firmopt.objects import HandObjectDistance
 
 YCB = SHARED_ASSETS / "ycb"
-pytestmark = pytest.mark.skipif(not YCB.is_dir(), reason="shared YCB assets not available")
+pytestmark = pytest.mark.usefixtures("shared_assets")
 N_POINTS = 500
 TIP_RADIUS = 0.01  # m, a fingertip contact sphere
 

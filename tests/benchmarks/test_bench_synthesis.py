@@ -66,12 +66,10 @@ def test_independent_check_and_slot_assignment(benchmark, problem):
     assert benchmark(run).values.shape == (problem.witness.n_params,)
 
 
-def test_constraint_jacobian_on_a_mesh(benchmark):
+def test_constraint_jacobian_on_a_mesh(benchmark, shared_assets):
     """Ipopt's constraint Jacobian of a mesh program (the B-spline SDF's values and gradients at
     the fingertips lifted to variables, so each call node is differentiated once per direction)."""
-    from conftest import SHARED_ASSETS
-
-    obj = fo.objects.ycb("056_tennis_ball", root=SHARED_ASSETS / "ycb")
+    obj = fo.objects.ycb("056_tennis_ball", root=shared_assets / "ycb")
     prob = GraspSynthesis("allegro", obj, prior=fo.friction.ADVERSE)
     jac_g = prob.compiled("min_weight").solver.get_function("nlp_jac_g")
     x0, p = _starts(prob, n=1)[0]
