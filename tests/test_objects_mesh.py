@@ -22,6 +22,7 @@ needs_ycb = pytest.mark.usefixtures("shared_assets")  # skipped (and counted) wh
 @pytest.fixture(autouse=True)
 def _private_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("FIRMOPT_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("FIRMOPT_DATA_DIR", str(tmp_path / "data"))  # no default YCB folder
 
 
 def write(mesh: trimesh.Trimesh, path: Path) -> Path:
@@ -344,8 +345,10 @@ def test_ycb_official_layout_and_env_root(tmp_path, monkeypatch):
     assert ball.id == "ycb:057_racquetball" and ball.density == 500.0
     assert fo_obj.from_id(ball.id).volume == pytest.approx(ball.volume)
     monkeypatch.delenv("FIRMOPT_YCB_DIR")
-    with pytest.raises(ValueError, match="FIRMOPT_YCB_DIR"):
+    with pytest.raises(ValueError, match="run 'firmopt data fetch ycb'.*FIRMOPT_YCB_DIR"):
         fo_obj.ycb("rubiks_cube")
+    monkeypatch.setenv("FIRMOPT_DATA_DIR", str(tmp_path))  # the default folder: <data dir>/ycb
+    assert fo_obj.default_ycb_dir() == root and fo_obj.ycb("rubiks_cube", collision="hull").id == "ycb:077_rubiks_cube"
     with pytest.raises(FileNotFoundError, match="not found"):
         fo_obj.ycb("rubiks_cube", root=tmp_path / "nowhere")
 

@@ -23,6 +23,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "study": ("firmopt.studies.cli", "run one of the paper's studies for a hand (tables, figures, summary)"),
     "import": ("firmopt.datasets.cli", "import external grasp pools (DexGraspNet) as firmopt records"),
     "hands": ("firmopt.robots.cli", "list the built-in hands or render one"),
+    "data": ("firmopt.fetch.cli", "download the data the paper uses: 'firmopt data fetch ycb' (YCB scans)"),
     "solvers": ("firmopt.solvers.cli", "list the QP/LP back ends installed"),
 }
 

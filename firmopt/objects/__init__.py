@@ -5,7 +5,7 @@
 >>> obj = fo.objects.Cylinder(0.034, 0.102, mass=0.35)
 >>> d = obj.signed_distance([[0.05, 0.0, 0.0]])    # > 0 outside, metres
 >>> sdf = obj.casadi_sdf()                         # casadi.Function p[3] -> signed distance
->>> mustard = fo.objects.ycb("006_mustard_bottle")  # root= or $FIRMOPT_YCB_DIR; never downloads
+>>> mustard = fo.objects.ycb("006_mustard_bottle")  # after `firmopt data fetch ycb`; root= or $FIRMOPT_YCB_DIR
 
 Conventions: SI units, object frame at the centre of mass, outward normals = SDF gradients
 (grasp contacts use the inward normal ``-normal``). An object's geometry is made of
@@ -20,7 +20,7 @@ from .presets import YCB_MASSES, available, get
 from .primitives import Box, Capsule, Cylinder, Primitive, Sphere
 from .registry import from_dict, from_id
 from .union import ConvexUnion
-from .ycb import available_ycb, ycb, ycb_surface_file
+from .ycb import YCBDataMissing, available_ycb, default_ycb_dir, ycb, ycb_surface_file
 
 __all__ = [
     "Object",
@@ -35,6 +35,8 @@ __all__ = [
     "ycb",
     "ycb_surface_file",
     "available_ycb",
+    "default_ycb_dir",
+    "YCBDataMissing",
     "HandObjectDistance",
     "DistanceQuery",
     "get",

@@ -1,4 +1,4 @@
-"""YCB objects from a local directory (never downloads).
+"""YCB objects from a local directory (this module never downloads: ``firmopt data fetch ycb`` does).
 
 Two layouts are recognised under a root directory, per object folder ``<id>_<name>``:
 
@@ -8,8 +8,11 @@ Two layouts are recognised under a root directory, per object folder ``<id>_<nam
 - official YCB: ``google_16k/textured.obj`` (or ``nontextured.ply|stl``), else ``poisson/...``,
   else ``tsdf/...``.
 
-The root is the ``root`` argument or the ``FIRMOPT_YCB_DIR`` environment variable. A scan that is
-not watertight is never used silently: pass ``repair="fill"`` or ``repair="hull"``.
+The root is the ``root`` argument, else the ``FIRMOPT_YCB_DIR`` environment variable, else the
+default data folder :func:`default_ycb_dir` (``$FIRMOPT_DATA_DIR/ycb``, by default
+``$XDG_DATA_HOME/firmopt/ycb`` or ``~/.local/share/firmopt/ycb``), where ``firmopt data fetch ycb``
+puts the scans. A scan that is not watertight is never used silently: the fetcher writes the
+``_clean`` remesh beside it, or pass ``repair="fill"`` or ``repair="hull"``.
 """
 
 from __future__ import annotations
@@ -21,7 +24,10 @@ from pathlib import Path
 from .mesh import Mesh
 from .presets import YCB_MASSES
 
-__all__ = ["ycb", "ycb_surface_file", "available_ycb"]
+__all__ = ["ycb", "ycb_surface_file", "available_ycb", "default_ycb_dir", "data_dir", "YCBDataMissing"]
+
+#: The command that puts the paper's YCB scans into the default folder.
+FETCH_COMMAND = "firmopt data fetch ycb"
 
 _OFFICIAL = [
     f"{kind}/{file}"
@@ -31,11 +37,32 @@ _OFFICIAL = [
 _FOLDER = re.compile(r"^(?P<number>\d{3})(-[a-z])?_(?P<name>.+)$")
 
 
+class YCBDataMissing(FileNotFoundError, ValueError):
+    """No YCB folder where one was looked for (the message names the fetch command)."""
+
+
+def data_dir() -> Path:
+    """firmopt's data folder: ``$FIRMOPT_DATA_DIR``, else ``$XDG_DATA_HOME/firmopt`` or ``~/.local/share/firmopt``."""
+    if os.environ.get("FIRMOPT_DATA_DIR"):
+        return Path(os.environ["FIRMOPT_DATA_DIR"]).expanduser()
+    base = os.environ.get("XDG_DATA_HOME") or Path.home() / ".local" / "share"
+    return Path(base).expanduser() / "firmopt"
+
+
+def default_ycb_dir() -> Path:
+    """Where :func:`ycb` looks without ``root``: ``$FIRMOPT_YCB_DIR``, else ``data_dir() / "ycb"``."""
+    env = os.environ.get("FIRMOPT_YCB_DIR")
+    return Path(env).expanduser() if env else data_dir() / "ycb"
+
+
 def _root(root) -> Path:
     if root is None:
-        root = os.environ.get("FIRMOPT_YCB_DIR")
-        if not root:
-            raise ValueError("no YCB directory: pass root=... or set the FIRMOPT_YCB_DIR environment variable")
+        path = default_ycb_dir()
+        if not path.is_dir():
+            raise YCBDataMissing(
+                f"no YCB data at {path}: run '{FETCH_COMMAND}' to download the paper's scans there, "
+                "or set FIRMOPT_YCB_DIR (or pass root=...) to a folder that has them")
+        return path
     path = Path(root).expanduser()
     if not path.is_dir():
         raise FileNotFoundError(f"YCB directory not found: {path}")
@@ -84,7 +111,7 @@ def ycb(
     name : str
         Folder name (``"006_mustard_bottle"``), short name (``"mustard_bottle"``) or number (``"006"``).
     root : path, optional
-        YCB directory; default ``$FIRMOPT_YCB_DIR``.
+        YCB directory; default :func:`default_ycb_dir` (``$FIRMOPT_YCB_DIR`` or the data folder).
     mass, density : float, optional
         Default: the YCB-listed mass (:data:`firmopt.objects.YCB_MASSES`) when known, else 1000 kg/m^3.
     repair : {None, "fill", "hull"}
