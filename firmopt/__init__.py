@@ -9,7 +9,8 @@
 
 The core (friction priors, wrench spaces, metrics, certificates, grasp records, and the QP/LP
 back ends of ``solvers`` that the metrics run on) is imported eagerly; the heavier layers
-(``robots``, ``objects``, ``problems``, ``validate``, ``datasets``, ``studies``) load on first access.
+(``robots``, ``objects``, ``problems``, ``validate``, ``datasets``, ``studies``) load on first access,
+as does ``view`` (:func:`firmopt.viewer.view`: a plotly figure of a grasp or a pool).
 """
 
 from __future__ import annotations
@@ -41,12 +42,15 @@ __all__ = [
     "datasets",
     "solvers",
     "studies",
+    "view",
 ]
 
 _LAZY = {"robots", "objects", "problems", "validate", "datasets", "solvers", "studies"}
 
 
 def __getattr__(name: str) -> Any:
+    if name == "view":  # the function (firmopt.viewer.view); the package is firmopt.viewer
+        return importlib.import_module(f"{__name__}.viewer").view
     if name in _LAZY:
         module = importlib.import_module(f"{__name__}.{name}")
         globals()[name] = module

@@ -22,6 +22,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "validate": ("firmopt.validate.cli", "MuJoCo lift/shake trials of grasp records over a friction sweep"),
     "study": ("firmopt.studies.cli", "run one of the paper's studies for a hand (tables, figures, summary)"),
     "import": ("firmopt.datasets.cli", "import external grasp pools (DexGraspNet) as firmopt records"),
+    "view": ("firmopt.viewer.cli", "grasps in 3-D with their certificates and eps(mu) curves (one HTML file)"),
     "hands": ("firmopt.robots.cli", "list the built-in hands or render one"),
     "data": ("firmopt.fetch.cli", "download the data the paper uses: 'firmopt data fetch ycb' (YCB scans)"),
     "solvers": ("firmopt.solvers.cli", "list the QP/LP back ends installed"),
