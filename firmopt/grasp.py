@@ -242,14 +242,14 @@ def _from_record(d: Any, path: Path, index: int, where: str = "") -> Grasp:
     try:
         return Grasp.from_dict(d)
     except GraspFormatError as exc:
-        raise GraspFormatError(f"{path}: record {index}{where}: {exc}") from None
+        raise GraspFormatError(f"{path}: record {index}: {exc}{where}") from None
 
 
 def _load_jsonl(path: Path) -> list[Grasp]:
     with open(path, encoding="utf-8") as fh:  # record k is the k-th non-blank line (read_jsonl skips blanks)
         lines = [n + 1 for n, text in enumerate(fh) if text.strip()]
     try:
-        return [_from_record(d, path, k, f" (line {lines[k]})") for k, d in enumerate(read_jsonl(path))]
+        return [_from_record(d, path, k, f" (line {lines[k]} of the file)") for k, d in enumerate(read_jsonl(path))]
     except GraspFormatError:
         raise
     except ValueError as exc:  # a malformed line (read_jsonl names the file and the line)

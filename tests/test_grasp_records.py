@@ -161,7 +161,7 @@ def test_bad_records_name_the_file_and_index(tmp_path, record, match):
     path.write_text(GRASPS[0].to_json() + "\n" + GRASPS[1].to_json() + "\n" + json.dumps(record) + "\n")
     with pytest.raises(GraspFormatError, match=match) as err:
         load_grasps(path)
-    assert str(err.value).startswith(f"{path}: record 2: ")
+    assert str(err.value).startswith(f"{path}: record 2: ") and str(err.value).endswith("(line 3 of the file)")
     assert isinstance(err.value, ValueError)
 
 
