@@ -21,6 +21,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     show.add_argument("--height", type=int, default=480)
     show.add_argument("--backend", choices=("auto", "mujoco", "matplotlib"), default="auto",
                       help="auto: MuJoCo offscreen if a GL backend works, else a matplotlib drawing")
+    show.add_argument("--primitives", action="store_true",
+                      help="draw the collision primitives even where the description has visual meshes")
 
 
 def _parse_q(hand, text: str) -> np.ndarray:
@@ -53,7 +55,7 @@ def _show(args: argparse.Namespace) -> int:
 
     hand = load(args.name)
     result = render(hand, _parse_q(hand, args.q), args.out, width=args.width, height=args.height,
-                    backend=args.backend)
+                    backend=args.backend, visual=not args.primitives)
     if result.note:
         print(result.note, file=sys.stderr)
     print(f"wrote {result.path} ({hand.name}, q={args.q}, {result.backend})")

@@ -25,7 +25,7 @@ from .frames import body_names, joint_axis
 if TYPE_CHECKING:  # pragma: no cover
     from .model import Hand
 
-__all__ = ["BASES", "MjNames", "mj_names", "to_mjspec"]
+__all__ = ["BASES", "MjNames", "mj_names", "to_mjspec", "add_mesh_geom"]
 
 BASES = ("free", "slide", "fixed")
 MIN_MASS = 1e-4  # kg; MuJoCo rejects massless moving bodies
@@ -212,3 +212,16 @@ def to_mjspec(
         for body in bodies:
             body.gravcomp = 1.0
     return spec
+
+
+def add_mesh_geom(spec: mujoco.MjSpec, body: mujoco.MjsBody, name: str, vertices, faces, **geom) -> mujoco.MjsGeom:
+    """A mesh geom ``name`` of ``body`` with its mesh asset ``<name>_mesh`` (MuJoCo draws the
+    triangles and collides with their convex hull); ``geom`` keyword arguments (``contype``,
+    ``rgba`` ...) are passed to ``MjsBody.add_geom``."""
+    g = body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, **geom)
+    mesh = spec.add_mesh(name=f"{name}_mesh")
+    mesh.uservert = np.asarray(vertices, dtype=float).ravel().tolist()
+    mesh.userface = np.asarray(faces, dtype=np.int64).ravel().tolist()
+    mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL  # geometry only; masses are explicit
+    g.meshname = mesh.name
+    return g

@@ -39,7 +39,7 @@ def _view(hand: "Hand", q_act, palm_pose):
     return P, centre, max(extent, 0.05)
 
 
-def _mujoco(hand, q_act, palm_pose, path, width, height) -> str:
+def _mujoco(hand, q_act, palm_pose, path, width, height, visual=True) -> str:
     """Render with MuJoCo in a child process; returns "" on success, else why it failed.
 
     The child (``python -m firmopt.robots.render scene.xml view.json``) starts with ``MUJOCO_GL=egl``
@@ -51,8 +51,11 @@ def _mujoco(hand, q_act, palm_pose, path, width, height) -> str:
     except (ImportError, RuntimeError) as exc:  # e.g. an invalid MUJOCO_GL in this process
         return f"cannot import mujoco: {exc}"
     from .mjcf import mj_names, to_mjspec  # imports mujoco: only once that is known to work
+    from .visuals import add_visual_geoms
 
     spec = to_mjspec(hand, base="fixed", palm_pose=palm_pose)
+    if visual:
+        add_visual_geoms(spec, hand, q_act, palm_pose)
     for pos, direction in (([0, 0, 1.5], [0, 0, -1]), ([1, -1, 1], [-1, 1, -1])):
         spec.worldbody.add_light(pos=pos, dir=direction, type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     spec.visual.global_.offwidth = max(width, 640)
@@ -136,11 +139,15 @@ def render(
     width: int = 640,
     height: int = 480,
     backend: str = "auto",
+    visual: bool = True,
 ) -> RenderResult:
     """Render the hand at ``q_act`` (default ``hand.q_open``) to a PNG file.
 
     Parameters
     ----------
+    visual : bool
+        MuJoCo pictures show the hand's visual meshes where its description has them (the Allegro's
+        from example-robot-data), else its collision primitives; ``False`` always shows the primitives.
     backend : {"auto", "mujoco", "matplotlib"}
         ``"auto"`` tries MuJoCo offscreen rendering (in a child process, ``MUJOCO_GL=egl`` unless
         set) and falls back to a matplotlib drawing of the collision primitives, saying why in
@@ -157,7 +164,7 @@ def render(
     path.parent.mkdir(parents=True, exist_ok=True)
     note = ""
     if backend in ("auto", "mujoco"):
-        reason = _mujoco(hand, q, palm_pose, path, width, height)
+        reason = _mujoco(hand, q, palm_pose, path, width, height, visual)
         if not reason:
             return RenderResult(path, "mujoco")
         if backend == "mujoco":

@@ -23,7 +23,13 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from .model import Hand
 
-__all__ = ["visual_meshes", "collision_meshes", "has_visual_meshes", "q_full_of"]
+__all__ = ["visual_meshes", "collision_meshes", "has_visual_meshes", "q_full_of", "add_visual_geoms", "HAND_RGBA",
+           "HIDDEN_GROUP"]
+
+#: Colour of a hand's visual meshes in pictures (the primitives' colour, see ``to_mjspec``).
+HAND_RGBA = (0.35, 0.4, 0.5, 1.0)
+#: MuJoCo geom group of the primitives a picture does not draw (MuJoCo's scene shows groups 0-2).
+HIDDEN_GROUP = 3
 
 
 def _package_dirs(source: Path) -> list[str]:
@@ -101,3 +107,24 @@ def collision_meshes(hand: "Hand", q, palm_pose=None, detail: str = "coarse") ->
         T[:3, :3], T[:3, 3] = P.shape_rotations[k], P.shape_positions[k]
         out.append(mesh.apply_transform(T))
     return out
+
+
+def add_visual_geoms(spec, hand: "Hand", q, palm_pose=None) -> int:
+    """Draw a hand's visual meshes in a MuJoCo picture spec instead of its primitives.
+
+    Call it right after ``to_mjspec(hand, ...)``: every geom already in ``spec`` (the hand's
+    primitives) moves to :data:`HIDDEN_GROUP` (kept for the kinematics, not drawn), and the visual
+    meshes, placed at ``q`` and ``palm_pose``, are added to the world body (no collisions). Returns
+    the number of meshes added; 0 (and ``spec`` unchanged) when the description has none.
+    """
+    from .mjcf import add_mesh_geom
+
+    meshes = visual_meshes(hand, q, palm_pose)
+    if not meshes:
+        return 0
+    for geom in spec.geoms:
+        geom.group = HIDDEN_GROUP
+    for k, mesh in enumerate(meshes):
+        add_mesh_geom(spec, spec.worldbody, f"hand_visual_{k}", mesh.vertices, mesh.faces, contype=0, conaffinity=0,
+                      rgba=list(HAND_RGBA), group=0)
+    return len(meshes)

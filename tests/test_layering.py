@@ -24,7 +24,6 @@ LONG_MODULES = {
     "firmopt.geometry.shapes": "the primitive shapes and every method the layers need of them",
     "firmopt.datasets.dexgraspnet": "the DexGraspNet importer (layout, records, projection onto the union)",
     "firmopt.problems.program": "the synthesis program: its symbols and the terms a user adds",
-    "firmopt.validate.render": "pictures of grasps and trials (MuJoCo offscreen, matplotlib fallback)",
 }
 
 

@@ -74,6 +74,35 @@ def test_grasp_scene_puts_the_hand_at_q_and_the_palm_pose_and_an_arrow_at_every_
     assert model.geom_size[ball][0] == HALF and np.allclose(data.geom_xpos[ball], 0.0)
 
 
+def test_hands_with_visual_meshes_are_drawn_with_them(allegro):
+    """Allegro's description ships meshes: the picture draws them where the kinematics put the links,
+    and keeps the primitives (hidden) in the model; visual=False draws the primitives."""
+    import mujoco
+
+    from firmopt.robots.visuals import HIDDEN_GROUP, visual_meshes
+
+    hand, grasp = allegro
+    model, qpos, _ = grasp_scene(grasp, BALL, hand)
+    names = [model.geom(g).name for g in range(model.ngeom)]
+    visual = [g for g, n in enumerate(names) if n.startswith("hand_visual_")]
+    assert len(visual) == len(visual_meshes(hand, grasp.q, grasp.palm_pose)) > 10
+    assert set(model.geom_group[visual]) == {0}
+    tip_geoms = [model.geom(n).id for n in mj_names(hand, base="fixed").fingertip_geoms]
+    assert set(model.geom_group[tip_geoms]) == {HIDDEN_GROUP}
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos
+    mujoco.mj_forward(model, data)
+    world = np.vstack([model.mesh_vert[model.mesh_vertadr[model.geom_dataid[g]]:][:model.mesh_vertnum[model.geom_dataid[g]]]
+                       @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g] for g in visual])
+    tips = forward_kinematics(hand, hand.data(), grasp.q, grasp.palm_pose).tips
+    radius = [s.shape.radius for s in hand.collision_shapes if s.is_fingertip]
+    for tip, r in zip(tips, radius):  # a visual fingertip mesh around every contact sphere
+        assert np.linalg.norm(world - tip, axis=1).min() < r + 2e-3
+    prims, _, _ = grasp_scene(grasp, BALL, hand, visual=False)
+    assert not any(prims.geom(g).name.startswith("hand_visual_") for g in range(prims.ngeom))
+    assert HIDDEN_GROUP not in set(prims.geom_group)
+
+
 def test_a_record_without_a_hand_draws_object_and_contacts_only(allegro):
     hand, grasp = allegro
     model, _, note = grasp_scene(pinch(), BOX)

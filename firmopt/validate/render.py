@@ -1,11 +1,7 @@
 """Pictures: a grasp (hand, object, contacts) and the frames of a trial, MuJoCo offscreen or matplotlib.
 
-Offscreen MuJoCo rendering needs an OpenGL backend. On a machine without a display use EGL
-(``MUJOCO_GL=egl``, Debian packages ``libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri``); when no
-backend was chosen and Linux has no display, the first MuJoCo picture selects EGL itself
-(:func:`_select_headless_gl`: it sets ``MUJOCO_GL=egl`` for this process and its children).
-Without any GL backend the same compiled scene is drawn with matplotlib instead (every
-visible geom as a shaded triangle mesh, the same camera) and the result says why.
+How a compiled scene becomes pixels (MuJoCo offscreen with EGL on a headless Linux, else matplotlib
+with the same camera, saying why) is :mod:`firmopt.validate.draw`.
 
 >>> picture = render_grasp(grasp, obj, "grasp.png")      # RenderResult(path, backend, note)
 >>> result = render_trial(grasp, obj, mu=0.3, trial="lift", out="frames/")
@@ -14,11 +10,7 @@ visible geom as a shaded triangle mesh, the same camera) and the result says why
 
 from __future__ import annotations
 
-import functools
-import importlib
 import io
-import os
-import sys
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -30,7 +22,9 @@ from ..grasp import Grasp
 from ..records import atomic_write_bytes
 from ..robots.mjcf import mj_names, to_mjspec
 from ..robots.render import BACKENDS, RenderResult
+from ..robots.visuals import add_visual_geoms
 from ..wrench import ContactSet
+from .draw import View, frame_scene, scene_images, write_png
 from .hand_lift import hand_lift
 from .pads import contacts_of, lift, shake
 from .protocol import LiftProtocol, ShakeProtocol
@@ -40,19 +34,6 @@ from .scene import OBJECT_RGBA, add_mesh_geom, add_shape_geom, sim_object
 __all__ = ["render_grasp", "grasp_scene", "render_trial", "RenderResult", "TrialRender", "Frame", "View"]
 
 CONTACT_RGBA = (0.85, 0.1, 0.1, 1.0)
-_FIT = 1.1  # camera distance per unit of the scene's bounding-box diagonal
-_NO_GL = (mujoco.FatalError, ImportError, RuntimeError, OSError, AttributeError)  # what a missing GL backend raises
-
-
-@dataclass(frozen=True)
-class View:
-    """A camera looking at ``lookat`` from ``distance`` (m) at ``azimuth`` / ``elevation`` (degrees, MuJoCo's
-    convention: elevation < 0 looks down)."""
-
-    lookat: np.ndarray
-    distance: float
-    azimuth: float = 135.0
-    elevation: float = -25.0
 
 
 @dataclass(frozen=True)
@@ -74,158 +55,6 @@ class TrialRender:
     sheet: Path
     backend: str  # "mujoco" or "matplotlib"
     note: str = ""
-
-
-# -- drawing a compiled scene -------------------------------------------------------------------------------
-def _png(image: np.ndarray, path: Path) -> Path:
-    import matplotlib.image as mpimg
-
-    buf = io.BytesIO()
-    mpimg.imsave(buf, image, format="png")
-    return atomic_write_bytes(path, buf.getvalue())
-
-
-@functools.cache
-def _select_headless_gl() -> None:
-    """EGL for MuJoCo's offscreen rendering on a headless Linux where the user chose no backend.
-
-    MuJoCo reads ``MUJOCO_GL`` when it is imported (GLFW by default, which needs a display) and
-    its renderer asks its GL-context module for the context class at each construction; so on the
-    first picture this sets ``MUJOCO_GL=egl`` and reloads that module. It runs once per process,
-    before any GL context exists; a missing EGL library leaves the default (the picture then falls
-    back to matplotlib with a note).
-    """
-    headless = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    if not sys.platform.startswith("linux") or "MUJOCO_GL" in os.environ or not headless:
-        return
-    os.environ["MUJOCO_GL"] = "egl"
-    gl_context = getattr(sys.modules[mujoco.Renderer.__module__], "gl_context", None)
-    if gl_context is not None:
-        try:
-            importlib.reload(gl_context)
-        except ImportError:
-            pass
-
-
-def _mujoco_images(model: mujoco.MjModel, states: list[tuple[np.ndarray, View]], width: int,
-                   height: int) -> list[np.ndarray]:
-    _select_headless_gl()
-    renderer = mujoco.Renderer(model, height, width)
-    try:
-        data = mujoco.MjData(model)
-        camera = mujoco.MjvCamera()
-        images = []
-        for qpos, view in states:
-            data.qpos[:] = qpos
-            mujoco.mj_forward(model, data)
-            camera.lookat[:] = view.lookat
-            camera.distance, camera.azimuth, camera.elevation = view.distance, view.azimuth, view.elevation
-            renderer.update_scene(data, camera)
-            images.append(renderer.render().copy())
-        return images
-    finally:
-        renderer.close()
-
-
-def _geom_triangles(model: mujoco.MjModel, g: int) -> tuple[np.ndarray, np.ndarray] | None:
-    """Vertices (geom frame) and faces of geom ``g``; ``None`` for kinds not drawn (planes, height fields)."""
-    import trimesh.creation as tc
-
-    G = mujoco.mjtGeom
-    kind, size = G(int(model.geom_type[g])), model.geom_size[g]
-    if kind == G.mjGEOM_MESH:
-        m = model.geom_dataid[g]
-        v0, nv, f0, nf = model.mesh_vertadr[m], model.mesh_vertnum[m], model.mesh_faceadr[m], model.mesh_facenum[m]
-        return model.mesh_vert[v0:v0 + nv], model.mesh_face[f0:f0 + nf]
-    shapes = {
-        G.mjGEOM_SPHERE: lambda: tc.icosphere(subdivisions=2, radius=size[0]),
-        G.mjGEOM_ELLIPSOID: lambda: tc.icosphere(subdivisions=2).apply_scale(size),
-        G.mjGEOM_CAPSULE: lambda: tc.capsule(height=2 * size[1], radius=size[0], count=[12, 12]),
-        G.mjGEOM_CYLINDER: lambda: tc.cylinder(radius=size[0], height=2 * size[1], sections=24),
-        G.mjGEOM_BOX: lambda: tc.box(extents=2 * size),
-    }
-    if kind not in shapes:
-        return None
-    mesh = shapes[kind]()
-    return mesh.vertices, mesh.faces
-
-
-def _rgba(model: mujoco.MjModel, g: int) -> np.ndarray:
-    mat = model.geom_matid[g]
-    return model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[g]
-
-
-def _visible(model: mujoco.MjModel) -> list[int]:
-    """Geoms MuJoCo's default scene shows: groups 0-2, not fully transparent."""
-    return [g for g in range(model.ngeom) if model.geom_group[g] <= 2 and _rgba(model, g)[3] > 0]
-
-
-def _matplotlib_images(model: mujoco.MjModel, states: list[tuple[np.ndarray, View]], width: int,
-                       height: int) -> list[np.ndarray]:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-
-    data = mujoco.MjData(model)
-    triangles = {g: t for g in _visible(model) if (t := _geom_triangles(model, g)) is not None}
-    images = []
-    for qpos, view in states:
-        data.qpos[:] = qpos
-        mujoco.mj_forward(model, data)
-        fig = plt.figure(figsize=(width / 100, height / 100), dpi=100)
-        ax = fig.add_axes((0, 0, 1, 1), projection="3d")
-        for g, (v, f) in triangles.items():
-            world = v @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
-            ax.add_collection3d(Poly3DCollection(world[f], facecolors=tuple(_rgba(model, g)), shade=True,
-                                                 linewidths=0))
-        half = 0.32 * view.distance / _FIT  # about MuJoCo's framing: the scene's box diagonal is distance / _FIT
-        for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), view.lookat):
-            setter(c - half, c + half)
-        ax.set_box_aspect((1, 1, 1), zoom=1.25)
-        ax.view_init(elev=-view.elevation, azim=view.azimuth + 180.0)  # camera position vs viewing direction
-        ax.set_axis_off()
-        fig.canvas.draw()
-        images.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
-        plt.close(fig)
-    return images
-
-
-def _images(model: mujoco.MjModel, states: list[tuple[np.ndarray, View]], width: int, height: int,
-            backend: str) -> tuple[list[np.ndarray], str, str]:
-    """Images of the states, the backend used and why it fell back to matplotlib ('' if it did not)."""
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-    if int(width) != width or int(height) != height or width < 16 or height < 16:
-        raise ValueError(f"width and height must be whole numbers of pixels >= 16, got {width}x{height}")
-    width, height = int(width), int(height)
-    note = ""
-    if backend in ("auto", "mujoco"):
-        model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
-        model.vis.global_.offheight = max(model.vis.global_.offheight, height)
-        try:
-            return _mujoco_images(model, states, width, height), "mujoco", ""
-        except _NO_GL as exc:
-            reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            if backend == "mujoco":
-                raise RuntimeError(f"MuJoCo offscreen rendering is unavailable ({reason}); try MUJOCO_GL=egl") from None
-            note = f"no OpenGL backend for MuJoCo ({reason}); drew the scene with matplotlib (set MUJOCO_GL=egl)"
-    return _matplotlib_images(model, states, width, height), "matplotlib", note
-
-
-def _frame_scene(model: mujoco.MjModel, qpos: np.ndarray, azimuth: float, elevation: float) -> View:
-    """A view of every visible geom: aimed at their bounding box, far enough for its diagonal to fit."""
-    data = mujoco.MjData(model)
-    data.qpos[:] = qpos
-    mujoco.mj_forward(model, data)
-    geoms = _visible(model)
-    r = model.geom_rbound[geoms][:, None]
-    lo, hi = (data.geom_xpos[geoms] - r).min(axis=0), (data.geom_xpos[geoms] + r).max(axis=0)
-    extent = max(float(np.linalg.norm(hi - lo)), 0.02)
-    # the box's bounding sphere (diameter `extent`, a generous bound) fits MuJoCo's default 45-degree
-    # field of view from 1.31 x extent; the scene itself fills it from about 1.1 x
-    return View(0.5 * (lo + hi), _FIT * extent, float(azimuth), float(elevation))
 
 
 # -- a grasp ---------------------------------------------------------------------------------------------------
@@ -255,11 +84,14 @@ def _drawn_hand(grasp: Grasp | ContactSet, hand: Any) -> tuple[Any, str]:
     return hand, ""
 
 
-def grasp_scene(grasp: Grasp | ContactSet, obj: Any, hand: Any = None) -> tuple[mujoco.MjModel, np.ndarray, str]:
+def grasp_scene(grasp: Grasp | ContactSet, obj: Any, hand: Any = None,
+                visual: bool = True) -> tuple[mujoco.MjModel, np.ndarray, str]:
     """A MuJoCo model of a grasp for pictures: the object, the hand at ``q`` and the palm pose, the contacts.
 
     World frame = the object frame. The hand (``robots.to_mjspec(hand, base="fixed", palm_pose=...)``) is
-    drawn when the record has a hand, ``q`` and ``palm_pose``; each contact is a red sphere at
+    drawn when the record has a hand, ``q`` and ``palm_pose``: with its visual meshes where its
+    description has them and ``visual`` is true (:func:`firmopt.robots.visuals.add_visual_geoms`; the
+    primitives stay in the model, in a hidden group), else with its collision primitives; each contact is a red sphere at
     ``p_i`` with a shaft from it along its inward normal ``n_i`` into the object (length half the
     contacts' spread about the centre, 1 to 6 cm). The object is translucent so the shafts and
     the contacts behind it show. Nothing collides (``contype = conaffinity = 0``).
@@ -275,6 +107,8 @@ def grasp_scene(grasp: Grasp | ContactSet, obj: Any, hand: Any = None) -> tuple[
     contacts = contacts_of(grasp)[0]
     hand, note = _drawn_hand(grasp, hand)
     spec = to_mjspec(hand, base="fixed", palm_pose=grasp.palm_pose) if hand is not None else mujoco.MjSpec()
+    if hand is not None and visual:
+        add_visual_geoms(spec, hand, grasp.q, grasp.palm_pose)
     spec.modelname = "firmopt_grasp"
     spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
                      rgb1=[0.95, 0.95, 0.97], rgb2=[0.6, 0.65, 0.75], width=64, height=64)
@@ -304,7 +138,7 @@ def grasp_scene(grasp: Grasp | ContactSet, obj: Any, hand: Any = None) -> tuple[
 
 def render_grasp(grasp: Grasp | ContactSet, obj: Any, path: str | Path = "grasp.png", *, width: int = 640,
                  height: int = 480, backend: str = "auto", hand: Any = None, azimuth: float = 135.0,
-                 elevation: float = -25.0) -> RenderResult:
+                 elevation: float = -25.0, visual: bool = True) -> RenderResult:
     """Write a PNG of a grasp: the hand at the grasp's ``q`` and palm pose, the object, the contacts.
 
     Parameters
@@ -324,6 +158,8 @@ def render_grasp(grasp: Grasp | ContactSet, obj: Any, path: str | Path = "grasp.
         Default: ``firmopt.robots.load(grasp.hand)``.
     azimuth, elevation : float
         Camera angles (degrees); the camera frames the whole scene.
+    visual : bool
+        Draw the hand's visual meshes where its description has them (else its collision primitives).
 
     Returns
     -------
@@ -334,10 +170,10 @@ def render_grasp(grasp: Grasp | ContactSet, obj: Any, path: str | Path = "grasp.
     path = Path(path)
     if path.suffix.lower() != ".png":
         raise ValueError(f"path must be a .png file, got {path}")
-    model, qpos, note = grasp_scene(grasp, obj, hand)
-    view = _frame_scene(model, qpos, azimuth, elevation)
-    images, used, why = _images(model, [(qpos, view)], width, height, backend)
-    _png(images[0], path)
+    model, qpos, note = grasp_scene(grasp, obj, hand, visual)
+    view = frame_scene(model, qpos, azimuth, elevation)
+    images, used, why = scene_images(model, [(qpos, view)], width, height, backend)
+    write_png(images[0], path)
     return RenderResult(path, used, "; ".join(s for s in (why, note) if s))
 
 
@@ -417,9 +253,9 @@ def render_trial(grasp: Any, obj: Any, mu: float, trial: str | LiftProtocol | Sh
     model = recorder.model
     distance = max(0.2, 1.5 * float(model.stat.extent))
     states = [(f.qpos, View(f.object_pos, distance, 135.0, -20.0)) for f in recorder.frames]
-    images, used, note = _images(model, states, width, height, backend)
+    images, used, note = scene_images(model, states, width, height, backend)
     out = Path(out)
     stem = f"{record.grasp_id}_{trial}_mu{mu:g}".replace("/", "_")
-    paths = tuple(_png(img, out / f"{stem}_{k}.png") for k, img in enumerate(images))
+    paths = tuple(write_png(img, out / f"{stem}_{k}.png") for k, img in enumerate(images))
     sheet = _sheet(images, recorder.frames, record.summary(), out / f"{stem}_sheet.png")
     return TrialRender(record, paths, sheet, used, note)

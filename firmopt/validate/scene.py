@@ -22,6 +22,7 @@ import mujoco
 import numpy as np
 
 from ..geometry import ConvexMesh, Shape
+from ..robots.mjcf import add_mesh_geom
 from ..wrench import ContactSet
 from .physics import Physics, apply_physics, geom_friction
 from .protocol import GRAVITY
@@ -168,18 +169,6 @@ def new_spec(physics: Physics, gravity: float) -> mujoco.MjSpec:
     apply_physics(spec, physics, gravity)
     spec.worldbody.add_light(pos=[0.0, 0.0, 1.0], dir=[0.0, 0.0, -1.0], diffuse=[0.8, 0.8, 0.8])
     return spec
-
-
-def add_mesh_geom(spec: mujoco.MjSpec, body: mujoco.MjsBody, name: str, vertices, faces, **geom) -> mujoco.MjsGeom:
-    """A mesh geom ``name`` of ``body`` with its mesh asset ``<name>_mesh`` (MuJoCo draws the
-    triangles and collides with their convex hull); ``geom`` as in :func:`add_shape_geom`."""
-    g = body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, **geom)
-    mesh = spec.add_mesh(name=f"{name}_mesh")
-    mesh.uservert = np.asarray(vertices, dtype=float).ravel().tolist()
-    mesh.userface = np.asarray(faces, dtype=np.int64).ravel().tolist()
-    mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL  # geometry only; masses are explicit
-    g.meshname = mesh.name
-    return g
 
 
 def add_shape_geom(spec: mujoco.MjSpec, body: mujoco.MjsBody, name: str, shape: Shape, **geom) -> mujoco.MjsGeom:
