@@ -7,8 +7,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import shutil
-import subprocess
 
 import numpy as np
 import pytest
@@ -18,9 +16,10 @@ from firmopt.cli import main
 from firmopt.examples import example_grasps
 from firmopt.grasp import Grasp, save_grasps
 from firmopt.viewer import CONE_COLORS, grasp_figure
+from firmopt.viewer.browser import dump_dom, find_chromium, screenshot
 
-CHROMIUM = next((shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome") if shutil.which(n)), None)
-needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="the browser test needs Chromium (Debian: apt-get install chromium)")
+needs_chromium = pytest.mark.skipif(find_chromium() is None,
+                                    reason="the browser test needs Chromium (Debian: apt-get install chromium)")
 
 
 @pytest.fixture(scope="module")
@@ -170,12 +169,6 @@ window.addEventListener('load', () => setTimeout(() => {
 </script>"""
 
 
-def _chromium(*args, timeout=180):
-    flags = ["--headless=new", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
-             "--hide-scrollbars", "--window-size=1400,850", "--virtual-time-budget=20000"]
-    return subprocess.run([CHROMIUM, *flags, *args], capture_output=True, text=True, timeout=timeout)
-
-
 @needs_chromium
 @pytest.mark.slow
 def test_the_html_opens_in_headless_chromium(tmp_path, grasps, record_property):
@@ -184,14 +177,13 @@ def test_the_html_opens_in_headless_chromium(tmp_path, grasps, record_property):
     page = fo.viewer.write_html(fo.view(grasps), tmp_path / "grasps.html")
     probe = tmp_path / "probe.html"  # the same page with an error listener in front of every script
     probe.write_text(page.read_text().replace("<head>", "<head>" + _PROBE, 1))
-    dom = _chromium("--dump-dom", probe.as_uri()).stdout
+    dom = dump_dom(probe)
     found = re.search(r'data-probe="([^"]*)"', dom)
     assert found, "the page never finished loading"
     state = json.loads(found.group(1).replace("&quot;", '"'))
     assert state["errors"] == [] and state["plotted"] and state["canvases"] >= 1, state
 
-    shot = tmp_path / "viewer.png"
-    _chromium(f"--screenshot={shot}", page.as_uri())
+    shot = screenshot(page, tmp_path / "viewer.png", width=1400, height=850)
     record_property("screenshot", str(shot))
     print(f"screenshot: {shot}")
     pixels = np.asarray(Image.open(shot).convert("RGB"), dtype=int)

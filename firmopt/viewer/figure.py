@@ -203,7 +203,6 @@ def grasp_figure(
     n_points : int
         Frictions on the ``eps(mu)`` curve.
     """
-    import plotly.graph_objects as go
     from plotly.subplots import make_subplots
 
     grasps = [grasps] if isinstance(grasps, Grasp) else list(grasps)
