@@ -164,11 +164,11 @@ def _curve(grasp: Grasp, cert, prior: Prior, mu_nom: float, n_edges: int, n_poin
     ends = [mu_nom, cert.v_beta, float(prior.ppf(0.999))] + ([cert.mu_star] if math.isfinite(cert.mu_star) else [])
     mus = np.linspace(0.0, 1.15 * max(ends), n_points)
     eps = eps_curve(grasp.contacts, mus, n_edges=n_edges)
-    cdf = np.asarray(prior.cdf(mus), dtype=float)
-    density = np.gradient(cdf, mus)
+    fine = np.linspace(0.0, mus[-1], 20 * n_points)  # the density on a finer grid than the LPs
+    density = np.gradient(np.asarray(prior.cdf(fine), dtype=float), fine)
     top = float(np.nanmax(np.abs(eps))) or 1.0
     traces = [go.Scatter(x=mus, y=eps, mode="lines", name="eps(mu)", line={"color": "#1f77b4", "width": 3}),
-              go.Scatter(x=mus, y=density, mode="lines", name="prior density", fill="tozeroy",
+              go.Scatter(x=fine, y=density, mode="lines", name="prior density", fill="tozeroy",
                          line={"color": "#aaaaaa"}, opacity=0.5, yaxis="y2")]
     marks = [("v_beta", cert.v_beta, CONE_COLORS["v_beta"]), ("mu_nom", mu_nom, CONE_COLORS["mu_nom"])]
     if math.isfinite(cert.mu_star):
@@ -238,9 +238,9 @@ def grasp_figure(
     fig.update_scenes(aspectmode="data", xaxis_title="x [m]", yaxis_title="y [m]", zaxis_title="z [m]")
     fig.update_xaxes(title_text="friction coefficient mu", row=2, col=2)
     fig.update_yaxes(title_text="eps(mu)", row=2, col=2, secondary_y=False)
-    fig.update_yaxes(title_text="prior density", row=2, col=2, secondary_y=True, showgrid=False)
+    fig.update_yaxes(title_text="prior density", row=2, col=2, secondary_y=True, showgrid=False, rangemode="tozero")
     fig.update_layout(title={"text": f"{len(grasps)} grasp{'s' if len(grasps) > 1 else ''}, prior {prior}, "
                              f"beta = {beta:g}", "x": 0.2 if len(grasps) > 1 else 0.02},
-                      height=850, margin={"l": 10, "r": 10, "t": 70, "b": 10},
-                      legend={"orientation": "h", "x": 0.0, "y": -0.02, "yanchor": "top"})
+                      height=850, margin={"l": 10, "r": 10, "t": 70, "b": 70},
+                      legend={"orientation": "h", "x": 0.0, "y": -0.07, "yanchor": "top"})
     return fig
