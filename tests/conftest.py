@@ -38,12 +38,25 @@ def shared_assets() -> Path:
     return SHARED_ASSETS
 
 
+#: Where the folded skip line points: the fixture (0-based, as pytest's report locations are).
+_SKIP_LINE = next(k for k, line in enumerate(Path(__file__).read_text().splitlines()) if line.startswith("def shared_assets"))
+
+
 @pytest.fixture(scope="session")
 def dexgraspnet_sample(tmp_path_factory):
     """A small DexGraspNet sample in DexGraspNet's own layout, written by the tests (``_dexgraspnet_sample``)."""
     from _dexgraspnet_sample import write_sample
 
     return write_sample(tmp_path_factory.mktemp("dexgraspnet_sample"))
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """Every asset skip reported at the fixture, so ``-ra`` folds them all into one line."""
+    outcome = yield
+    report = outcome.get_result()
+    if report.skipped and ASSETS_MISSING in _skip_reason(report) and isinstance(report.longrepr, tuple):
+        report.longrepr = (__file__, _SKIP_LINE, report.longrepr[2])
 
 
 def _skip_reason(report) -> str:
