@@ -100,7 +100,14 @@ def test_resume_reuses_records_and_rejects_other_settings(small_pool, tmp_path):
 def test_parallel_and_reloaded_pools_score_the_same(small_pool, tmp_path):
     grasps = small_pool[:6]
     serial = score_pool(grasps)
-    assert score_pool(grasps, workers=2).records == serial.records
+    parallel = score_pool(grasps, workers=2).records
+    # same records; a distance QP solved in another process may differ in the last bit (an exterior
+    # eps of -0.1179664576736022[45] on the generated sample), never in a sign or a certificate
+    for a, b in zip(parallel, serial.records, strict=True):
+        assert (a.id, a.object, a.n_contacts, a.flags, a.certified, a.status, a.v_beta) == \
+            (b.id, b.object, b.n_contacts, b.flags, b.certified, b.status, b.v_beta)
+        assert a.eps_nom == pytest.approx(b.eps_nom, rel=1e-12, abs=1e-15)
+        assert a.eps_beta == pytest.approx(b.eps_beta, rel=1e-12, abs=1e-15)
     reloaded = load_grasps(save_grasps(tmp_path / "p.jsonl", grasps))
     for a, b in zip(score_pool(reloaded).records, serial.records):
         assert a.certified == b.certified
