@@ -6,14 +6,19 @@ the canonical palm pose in the object frame, the object id and the provenance (w
 file, index and conversion produced it). Records round-trip through JSON/JSONL and NPZ with a
 schema version, so pools from any synthesizer can be scored without re-running anything.
 
-Pool file format (``schema = "firmopt.grasp/1"``), one JSON object per grasp (JSONL)::
+Pool file format (``schema = "firmopt.grasp/2"``), one JSON object per grasp (JSONL)::
 
-    {"schema": "firmopt.grasp/1", "id": "allegro/cylinder/seed-3",
+    {"schema": "firmopt.grasp/2", "id": "allegro/cylinder/seed-3",
      "contacts": {"points": [[x, y, z], ...], "normals": [[nx, ny, nz], ...], "center": [0, 0, 0]},
      "hand": "allegro", "q": [...], "palm_pose": [[4x4]], "object": "cylinder",
-     "contact_names": ["index", ...], "provenance": {...}, "meta": {...}}
+     "contact_names": ["index", ...], "targets": {"pregrasp_qpos": [...], "grasp_qpos": [...],
+     "squeeze_qpos": [...], "tau": [...], ...}, "provenance": {...}, "meta": {...}}
 
-Only ``schema`` and ``contacts`` are required; units are SI (metres).
+Only ``schema`` and ``contacts`` are required; units are SI (metres). Version 2 added ``targets``
+(:class:`firmopt.targets.ExecutionTargets`); version 1 records load with ``targets=None``, and
+the layers that execute a grasp (``firmopt.validate.hand_lift``, ``hand_shake``, the export)
+compute missing targets from ``q``, ``palm_pose``, the hand and the object
+(:func:`firmopt.robots.execution_targets`): the record alone does not know the object's mass.
 """
 
 from __future__ import annotations
@@ -27,12 +32,15 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from .targets import ExecutionTargets
 from .records import append_jsonl, atomic_write_bytes, atomic_write_text, read_jsonl, to_jsonable
 from .wrench import ContactSet
 
-__all__ = ["Grasp", "SCHEMA", "load_grasps", "save_grasps", "GraspFormatError"]
+__all__ = ["Grasp", "SCHEMA", "READABLE_SCHEMAS", "load_grasps", "save_grasps", "GraspFormatError"]
 
-SCHEMA = "firmopt.grasp/1"
+SCHEMA = "firmopt.grasp/2"
+#: Every schema this firmopt reads (older versions load with the fields they lack left empty).
+READABLE_SCHEMAS = ("firmopt.grasp/1", SCHEMA)
 
 
 class GraspFormatError(ValueError):
@@ -73,6 +81,8 @@ class Grasp:
         Where the record came from (synthesizer, seed, source file, index, conversion ...).
     meta : dict
         Free-form extra data (flags, scores from the source, ...).
+    targets : ExecutionTargets, optional
+        Joint targets for the hand's position servos (pregrasp, grasp, squeeze) and the torques.
     id : str, optional
         Stable identifier; by default a content hash.
     """
@@ -86,6 +96,7 @@ class Grasp:
     provenance: dict = field(default_factory=dict)
     meta: dict = field(default_factory=dict)
     id: str = ""
+    targets: ExecutionTargets | None = None
 
     def __post_init__(self):
         if not isinstance(self.contacts, ContactSet):
@@ -97,6 +108,11 @@ class Grasp:
             if len(names) != self.contacts.n:
                 raise ValueError(f"contact_names must name all {self.contacts.n} contacts, got {len(names)}")
             object.__setattr__(self, "contact_names", names)
+        if self.targets is not None:
+            if not isinstance(self.targets, ExecutionTargets):
+                raise ValueError(f"targets must be ExecutionTargets, got {type(self.targets).__name__}")
+            if self.q is not None and self.targets.grasp_qpos.shape != self.q.shape:
+                raise ValueError(f"targets are for {self.targets.grasp_qpos.size} joints, q has {self.q.size}")
         if not self.id:
             object.__setattr__(self, "id", self._content_hash())
 
@@ -127,7 +143,7 @@ class Grasp:
 
     # -- serialization -----------------------------------------------------------------------
     def to_dict(self) -> dict:
-        """JSON-ready dict (schema ``firmopt.grasp/1``)."""
+        """JSON-ready dict (schema ``firmopt.grasp/2``)."""
         c = self.contacts
         d: dict[str, Any] = {
             "schema": SCHEMA,
@@ -140,6 +156,7 @@ class Grasp:
             "contact_names": list(self.contact_names) if self.contact_names is not None else None,
             "provenance": self.provenance,
             "meta": self.meta,
+            "targets": self.targets.to_dict() if self.targets is not None else None,
         }
         return to_jsonable(d)
 
@@ -151,14 +168,16 @@ class Grasp:
         schema = d.get("schema", SCHEMA)
         if not str(schema).startswith("firmopt.grasp/"):
             raise GraspFormatError(f"unknown record schema {schema!r}; expected {SCHEMA!r}")
-        if str(schema) != SCHEMA:
-            raise GraspFormatError(f"unsupported schema version {schema!r}; this firmopt reads {SCHEMA!r}")
+        if str(schema) not in READABLE_SCHEMAS:
+            raise GraspFormatError(f"unsupported schema version {schema!r}; this firmopt reads {', '.join(READABLE_SCHEMAS)}")
         if "contacts" not in d:
             raise GraspFormatError("grasp record has no 'contacts'")
         c = d["contacts"]
         try:
             contacts = ContactSet(c["points"], c["normals"], c.get("center"), c.get("tangents"))
+            targets = d.get("targets")
             return cls(
+                targets=ExecutionTargets.from_dict(targets) if targets is not None else None,
                 contacts=contacts,
                 hand=d.get("hand"),
                 q=d.get("q"),
@@ -208,7 +227,7 @@ def _npz_bytes(grasps: Sequence[Grasp]) -> bytes:
             arrays[f"g{k}_q"] = g.q
         if g.palm_pose is not None:
             arrays[f"g{k}_palm_pose"] = g.palm_pose
-        rest = {key: d[key] for key in ("id", "hand", "object", "contact_names", "provenance", "meta")}
+        rest = {key: d[key] for key in ("id", "hand", "object", "contact_names", "provenance", "meta", "targets")}
         arrays[f"g{k}_json"] = np.array(json.dumps(rest))
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)
@@ -217,7 +236,7 @@ def _npz_bytes(grasps: Sequence[Grasp]) -> bytes:
 
 def _load_npz(path: Path) -> list[Grasp]:
     with np.load(path, allow_pickle=False) as z:
-        if "schema" not in z or str(z["schema"]) != SCHEMA:
+        if "schema" not in z or str(z["schema"]) not in READABLE_SCHEMAS:
             raise GraspFormatError(f"{path}: not a firmopt grasp NPZ (schema {SCHEMA!r} expected)")
         out = []
         for k in range(int(z["count"])):

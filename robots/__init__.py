@@ -12,7 +12,10 @@
   all through the validating assembler (:mod:`.assemble`);
 - exporters that only read the model: :func:`casadi_fk` (:mod:`.symbolic`), :func:`to_mjspec`
   and :func:`mj_names` (:mod:`.mjcf`);
-- self-collision: :func:`pair_distances`, :class:`SelfDistance` (:mod:`.collision`).
+- self-collision: :func:`pair_distances`, :class:`SelfDistance` (:mod:`.collision`);
+- actuation (effort limits, servo gains: :func:`actuation_of`, :mod:`.actuation`) and the
+  execution targets of a grasp (:func:`execution_targets`, :func:`contact_jacobians`,
+  :func:`joint_torques`: :mod:`.execution`).
 
 The project's own descriptions live in ``robots/<name>/`` (URDF kinematics + ``hand.toml`` with
 fingertips, palm frame, preshapes and primitive collision shapes); the Allegro URDF comes from the
@@ -24,7 +27,9 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
+from .actuation import Actuation, actuation_of
 from .collision import PairQuery, SelfDistance, pair_distances
+from .execution import contact_jacobians, execution_targets, joint_torques
 from .kinematics import HandPlacements, fingertip_jacobians, forward_kinematics, forward_kinematics_full
 from .mjcf_builder import from_mjcf
 from .model import Attachments, AttachmentTable, CollisionShape, Fingertip, Hand
@@ -32,6 +37,7 @@ from .symbolic import casadi_fk
 from .urdf import from_urdf
 
 __all__ = [
+    "Actuation",
     "AttachmentTable",
     "Attachments",
     "CollisionShape",
@@ -40,13 +46,17 @@ __all__ = [
     "HandPlacements",
     "PairQuery",
     "SelfDistance",
+    "actuation_of",
     "available_hands",
     "casadi_fk",
+    "contact_jacobians",
+    "execution_targets",
     "fingertip_jacobians",
     "forward_kinematics",
     "forward_kinematics_full",
     "from_mjcf",
     "from_urdf",
+    "joint_torques",
     "load",
     "mj_names",
     "pair_distances",

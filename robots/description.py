@@ -1,12 +1,14 @@
 """Builder: the built-in hands' ``hand.toml`` descriptions (format documented in ``robots/README.md``).
 
 A ``hand.toml`` names a URDF (a file beside it, or one installed by a PyPI package) and adds the
-fingertips, the palm frame, the preshapes, the collision primitives and the excluded pairs;
+fingertips, the palm frame, the preshapes, the collision primitives, the excluded pairs and the
+actuation (effort limits, servo gains: :mod:`firmopt.robots.actuation`);
 :func:`load_description` reads it and builds the Hand with :func:`firmopt.robots.from_urdf`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from importlib import metadata
 from pathlib import Path
@@ -14,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .actuation import parse_actuation
 from .model import Hand
 from .urdf import from_urdf
 
@@ -58,7 +61,7 @@ def load_description(path: Path) -> Hand:
         urdf = package_file(spec["urdf_package"], spec["urdf_package_path"])
     palm = spec["palm"]
     shapes = spec.get("collision")
-    return from_urdf(
+    hand = from_urdf(
         urdf,
         fingertips=spec["fingertips"],
         palm_frame=palm_from_axes(palm["origin"], palm["x_axis"], palm["z_axis"]),
@@ -69,3 +72,4 @@ def load_description(path: Path) -> Hand:
         collision_shapes=shapes,
         exclude_pairs=[tuple(p) for p in spec.get("exclude_pairs", [])],
     )
+    return dataclasses.replace(hand, actuation=parse_actuation(hand, spec.get("actuation")))

@@ -20,6 +20,7 @@ import pinocchio as pin
 
 from firmopt.validation import check_choice
 
+from .actuation import actuation_of
 from .frames import body_names, joint_axis
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -86,8 +87,8 @@ def to_mjspec(
     base: str = "free",
     palm_pose=None,
     *,
-    kp: float | np.ndarray = 3.0,
-    kv: float | np.ndarray = 0.05,
+    kp: float | np.ndarray | None = None,
+    kv: float | np.ndarray | None = None,
     damping: float = 0.02,
     armature: float = 1e-3,
     friction: tuple[float, float, float] = (1.0, 0.005, 0.0001),
@@ -103,11 +104,12 @@ def to_mjspec(
         Mount of the root body (see the module docstring); slides are world-aligned.
     palm_pose : (4, 4) array or pinocchio.SE3, optional
         Pose of the canonical palm frame in the world at ``qpos = 0`` of the base (identity).
-    kp : float or (n_act,) array
-        Position-servo stiffness of the actuated joints (N m/rad), ``q_act`` order. The actuators'
-        force range is the description's effort limit when it has one.
-    kv : float or (n_act,) array
-        Servo damping (N m s/rad).
+    kp : float or (n_act,) array, optional
+        Position-servo stiffness of the actuated joints (N m/rad), ``q_act`` order (default: the
+        hand's :func:`~firmopt.robots.actuation_of` gains). The actuators' force range is the
+        hand's effort limit (:mod:`firmopt.robots.actuation`).
+    kv : float or (n_act,) array, optional
+        Servo damping (N m s/rad), default the hand's.
     damping, armature : float
         Joint damping (N m s/rad) and armature (kg m^2) of every hand joint; the URDF's
         damping/friction values are not used (they are tuned for other simulators).
@@ -128,7 +130,9 @@ def to_mjspec(
     """
     names = mj_names(hand, prefix, base)
     model = hand.model
-    kp, kv = (np.broadcast_to(np.asarray(v, dtype=float), (hand.n_act,)) for v in (kp, kv))
+    actuation = actuation_of(hand)
+    kp, kv = (np.broadcast_to(np.asarray(default if v is None else v, dtype=float), (hand.n_act,))
+              for v, default in ((kp, actuation.kp), (kv, actuation.kv)))
     if np.any(kp <= 0) or np.any(kv < 0):
         raise ValueError(f"kp must be > 0 and kv >= 0 (N m/rad, N m s/rad), got kp={kp}, kv={kv}")
     spec = mujoco.MjSpec()
@@ -189,16 +193,14 @@ def to_mjspec(
             data[:2] = hand.coupling_offset[j], hand.coupling[j, k]
             eq.data = data
 
-    effort = np.asarray(model.effortLimit)
+    effort = actuation.effort
     for k, joint in enumerate(hand.actuated_joint_names):
-        iq = hand.joint_names.index(joint)
         act = spec.add_actuator(name=names.actuators[k], target=prefix + joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_position(kp=kp[k], kv=kv[k])
         act.ctrlrange = [hand.lower[k], hand.upper[k]]
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        if 0 < effort[iq] < np.inf:
-            act.forcerange = [-effort[iq], effort[iq]]
-            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.forcerange = [-effort[k], effort[k]]
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
 
     joints_of_shape = shapes.joints.tolist()
     checked = {frozenset((joints_of_shape[i], joints_of_shape[j])) for i, j in hand.self_collision_pairs}

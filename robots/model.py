@@ -34,6 +34,8 @@ from .frames import as_se3, attach
 if TYPE_CHECKING:  # pragma: no cover
     import coal
 
+    from .actuation import Actuation
+
 __all__ = ["Attachments", "AttachmentTable", "CollisionShape", "Fingertip", "Hand"]
 
 
@@ -170,6 +172,9 @@ class Hand:
         preshapes and random configurations; use it to reject hopeless objects early.
     source : str
         Where the description came from (a path).
+    actuation : Actuation or None
+        Effort limits and servo gains from the description (``[actuation]`` of a ``hand.toml``);
+        :func:`firmopt.robots.actuation_of` derives them when None.
     """
 
     name: str
@@ -187,6 +192,7 @@ class Hand:
     self_collision_pairs: tuple[tuple[int, int], ...]
     max_aperture: float
     source: str = ""
+    actuation: "Actuation | None" = None
 
     def __post_init__(self):
         for name in ("coupling", "coupling_offset", "lower", "upper", "q_open", "q_closed"):

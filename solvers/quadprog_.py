@@ -6,7 +6,7 @@ simplex-distance QP has ``P = W'W`` of rank 6) or linear: a ``P`` that is singul
 to ``P``'s scale, or absolute for LPs) and the answer is marked as regularized; the caller's exact
 polishing recovers the unregularized optimum when the active set is right and otherwise reports
 the back end as not accurate enough. A clearly positive-definite ``P`` (the grip QPs of
-:mod:`firmopt.validate.grip`) is solved as given. If quadprog still finds ``P`` not positive
+:mod:`firmopt.grip`) is solved as given. If quadprog still finds ``P`` not positive
 definite (qpsolvers' ``ProblemError``) the answer is not found.
 """
 

@@ -56,7 +56,7 @@ GRASPS = [full_grasp()] + example_grasps()
 @pytest.mark.parametrize("g", GRASPS, ids=lambda g: g.id)
 def test_json_round_trip(g):
     text = g.to_json()
-    assert json.loads(text)["schema"] == SCHEMA == "firmopt.grasp/1"
+    assert json.loads(text)["schema"] == SCHEMA == "firmopt.grasp/2"
     assert_same_grasp(Grasp.from_json(text), g)
 
 
@@ -146,7 +146,7 @@ def test_malformed_middle_line_is_a_grasp_format_error(tmp_path):
     ({"schema": SCHEMA, "contacts": {"points": [[0, 0, 0]], "normals": [[0, 0, 0]]}}, "normals must be non-zero"),
     ({"schema": SCHEMA, "contacts": {"points": [[0, 0, 0]]}}, "invalid grasp record"),
     ({"schema": SCHEMA}, "no 'contacts'"),
-    ({"schema": "firmopt.grasp/2", "contacts": {}}, "unsupported schema version 'firmopt.grasp/2'"),
+    ({"schema": "firmopt.grasp/9", "contacts": {}}, "unsupported schema version 'firmopt.grasp/9'"),
     ({"schema": "dexgraspnet/1", "contacts": {}}, "unknown record schema"),
     ({"schema": SCHEMA, "contacts": {"points": [[0, 0, 0]], "normals": [[0, 0, 1]]}, "palm_pose": [[1, 0], [0, 1]]},
      "palm_pose must have shape"),

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from _validate_cases import pinch, ring
-from firmopt.validate.grip import internal_grip
+from firmopt.grip import internal_grip
 from firmopt.wrench import ContactSet
 
 

@@ -1,6 +1,6 @@
 """Imported grasp pools: the grasps an importer produced plus an account of what it left out.
 
-The neutral pool format itself is :mod:`firmopt.grasp` (schema ``firmopt.grasp/1``, JSONL, JSON,
+The neutral pool format itself is :mod:`firmopt.grasp` (schema ``firmopt.grasp/2``, JSONL, JSON,
 NPZ or Parquet through :func:`firmopt.grasp.save_grasps` / :func:`firmopt.grasp.load_grasps`; see
 the README section "Grasp pools"). This module adds what an *importer* must return besides the records: an
 :class:`ImportReport` that counts every source record, every skipped record with its reason, and

@@ -13,7 +13,7 @@ the OpenGL backend of the pictures is chosen when the first picture is drawn
 (:mod:`firmopt.validate.render`), not on import.
 """
 
-from .grip import Grip, internal_grip
+from ..grip import Grip, internal_grip
 from .hand_lift import hand_lift
 from .pads import lift, shake
 from .physics import DEFAULT_PHYSICS, Physics

@@ -1,7 +1,7 @@
 """Contact-pad protocols: ``lift`` (gravity-on, graded lateral pull) and ``shake`` (gravity-off, six axes).
 
 A small force-controlled pad sits at every certified contact of a grasp record and presses along
-the inward normal with the grasp's balanced internal force (:mod:`firmopt.validate.grip`), so
+the inward normal with the grasp's balanced internal force (:mod:`firmopt.grip`), so
 Coulomb friction alone retains the object: the trial tests the contacts and their friction, not a
 hand's kinematics or servo gains (paper ``apx:drkexec``, ``sssec:gagraspsimtest``).
 
@@ -23,7 +23,7 @@ import numpy as np
 from ..grasp import Grasp
 from ..validation import check_positive
 from ..wrench import ContactSet
-from .grip import Grip, internal_grip
+from ..grip import Grip, internal_grip
 from .monitor import Observer, Tracker, contact_stats, fingers_in_contact, run_phase
 from .physics import DEFAULT_PHYSICS, Physics
 from .protocol import GRAVITY, SHAKE_DIRECTIONS, LiftProtocol, Protocol, ShakeProtocol, min_jerk

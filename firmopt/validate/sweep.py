@@ -22,7 +22,7 @@ from typing import Any, Iterable, Mapping, Sequence
 from ..grasp import Grasp
 from ..records import to_jsonable
 from ..runs import Executor, Progress, RunLog, WorkerSetup, execute, fingerprint, make_executor
-from .grip import internal_grip
+from ..grip import internal_grip
 from .hand_lift import hand_lift
 from .pads import check_trial_mu, lift, shake
 from .physics import DEFAULT_PHYSICS, Physics

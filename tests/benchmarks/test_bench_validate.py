@@ -52,7 +52,7 @@ GRIP_CASES = {"three axes": ContactSet(np.eye(3) * 0.03, -np.eye(3)), "ring 20 d
 @pytest.mark.parametrize("solver", available_solvers)
 def test_grip_forces(benchmark, solver, case):
     """Both grip QPs on every back end: the measurement behind
-    :data:`firmopt.validate.grip.GRIP_QP_SOLVER`."""
+    :data:`firmopt.grip.GRIP_QP_SOLVER`."""
     benchmark.group = f"grip QPs: {case}"
     g = benchmark(fv.internal_grip, GRIP_CASES[case], solver=solver)
     assert g.status == "friction" and g.solver == solver

@@ -1,4 +1,4 @@
-"""Balanced internal grip forces: how hard each pad presses, from the grasp's stored wrenches.
+"""Balanced internal grip forces: how hard each contact presses, from the grasp's stored contacts (used by the pad trials and the execution targets).
 
 A pad pushes along its contact's inward normal ``n_i`` with a feed-forward force ``F c_i``; friction
 supplies any tangential force. If the pads' normal forces do not balance (their net wrench is not
@@ -30,9 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..solvers import Problem, check_solver, solve_problem
-from ..validation import check_number
-from ..wrench import ContactSet
+from .solvers import Problem, check_solver, solve_problem
+from .validation import check_number
+from .wrench import ContactSet
 
 __all__ = ["Grip", "internal_grip", "GRIP_STATUSES", "GRIP_QP_SOLVER"]
 
@@ -76,6 +76,14 @@ class Grip:
     def forces(self, total: float) -> np.ndarray:
         """Pad normal forces (N) whose sum is ``total`` (N)."""
         return self.shares * (float(total) / self.shares.size)
+
+    def contact_forces(self, contacts: ContactSet, total: float) -> np.ndarray:
+        """``(n, 3)`` contact forces ``f_i = F (c_i n_i + u_ix t_x + u_iy t_y)`` (N, object frame) that
+        the fingers exert on the object, scaled so the normal forces sum to ``total`` (N); their net
+        wrench about ``contacts.center`` is zero (an internal force)."""
+        scale = float(total) / self.shares.size
+        u = self.tangential
+        return scale * (self.shares[:, None] * contacts.normals + u[:, :1] * contacts.tx + u[:, 1:] * contacts.ty)
 
     def to_dict(self) -> dict:
         return {"shares": self.shares.tolist(), "mu_grip": self.mu_grip, "status": self.status, "solver": self.solver}

@@ -1,0 +1,142 @@
+"""Execution targets of a grasp: the joint targets that make a position-servoed hand hold it.
+
+A grasp record says where the fingertips touch; a real hand executes it with its position servos.
+Its :class:`ExecutionTargets` (computed by :func:`firmopt.robots.execution_targets`, stored in
+the :class:`~firmopt.grasp.Grasp` record) are, in the hand's actuated order:
+
+* ``grasp_qpos`` — the synthesized joint angles ``q`` (fingertips on the surface);
+* ``squeeze_qpos`` — ``q + K^-1 tau``: a servo of stiffness ``K`` commanded there and held at ``q``
+  by the object exerts ``tau = J(q)^T f*``, the torques that press the contacts with the grasp's
+  balanced internal forces ``f*`` (:func:`firmopt.grip.internal_grip`), scaled so their normal
+  forces sum to ``grip`` times the object's weight;
+* ``pregrasp_qpos`` — ``q`` opened back against the squeeze direction (each finger moves its
+  contact away from the object) by ``pregrasp`` rad at the joint that moves most.
+
+The load budget: the normal forces of a pinch whose friction ``mu`` carries a load ``L`` sum to at
+least ``L / mu``; :data:`GRIP_BUDGET` = (weight + :data:`DISTURBANCE` weights) / :data:`MU_DESIGN`.
+
+All arrays are plain data (SI units: rad, N m, N; forces in the object frame, exerted by the
+fingers on the object), so a record keeps them without the hand model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = ["ExecutionTargets", "GRIP_BUDGET", "DISTURBANCE", "MU_DESIGN", "PREGRASP"]
+
+#: Disturbance the squeeze must resist on top of the weight, in weights (the six-direction test's
+#: 10 m N is about one weight).
+DISTURBANCE = 1.0
+#: Friction coefficient the squeeze is sized for (the benchmark's friction sweep spans 0.2 ... 0.7).
+MU_DESIGN = 0.4
+#: Sum of the contact normal forces of the squeeze, in multiples of the object's weight ``m g``.
+GRIP_BUDGET = (1.0 + DISTURBANCE) / MU_DESIGN
+#: Opening (rad) of the pregrasp at the joint that moves most.
+PREGRASP = 0.2
+
+
+def _array(value: Any, name: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    arr = np.array(value, dtype=float)
+    if shape is not None and arr.shape != shape:
+        raise ValueError(f"ExecutionTargets.{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"ExecutionTargets.{name} must be finite")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class ExecutionTargets:
+    """Joint targets of a grasp for a position-servoed hand (see the module docstring).
+
+    Attributes
+    ----------
+    pregrasp_qpos, grasp_qpos, squeeze_qpos : (n_act,) ndarray
+        Servo targets (rad, the hand's actuated order), clipped to the joint limits.
+    tau : (n_act,) ndarray
+        Actuated joint torques ``J(q)^T f*`` (N m) the squeeze exerts at ``grasp_qpos``.
+    forces : (n, 3) ndarray
+        The contact forces ``f*`` (N, object frame, exerted on the object; zero net wrench).
+    effort : (n_act,) ndarray
+        The hand's joint effort limits (N m) the torques were checked against.
+    kp : (n_act,) ndarray
+        Servo stiffness (N m/rad) the squeeze offset was computed with.
+    grip : float
+        Sum of the normal forces in multiples of the object's weight.
+    weight : float
+        The object's weight ``m g`` (N).
+    clipped : tuple of str
+        Actuated joints whose squeeze target was cut at a joint limit (the servo then exerts less
+        than ``tau``).
+    grip_status : str
+        :data:`firmopt.grip.GRIP_STATUSES` of the internal force.
+    """
+
+    pregrasp_qpos: np.ndarray
+    grasp_qpos: np.ndarray
+    squeeze_qpos: np.ndarray
+    tau: np.ndarray
+    forces: np.ndarray
+    effort: np.ndarray
+    kp: np.ndarray
+    grip: float
+    weight: float
+    clipped: tuple[str, ...] = ()
+    grip_status: str = "balanced"
+    extras: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        q = _array(self.grasp_qpos, "grasp_qpos")
+        if q.ndim != 1:
+            raise ValueError(f"ExecutionTargets.grasp_qpos must be 1-D, got shape {q.shape}")
+        object.__setattr__(self, "grasp_qpos", q)
+        for name in ("pregrasp_qpos", "squeeze_qpos", "tau", "effort", "kp"):
+            object.__setattr__(self, name, _array(getattr(self, name), name, q.shape))
+        forces = _array(self.forces, "forces")
+        if forces.ndim != 2 or forces.shape[1] != 3:
+            raise ValueError(f"ExecutionTargets.forces must have shape (n, 3), got {forces.shape}")
+        object.__setattr__(self, "forces", forces)
+        object.__setattr__(self, "clipped", tuple(str(c) for c in self.clipped))
+
+    @property
+    def torque_ratio(self) -> np.ndarray:
+        """``|tau| / effort`` per actuated joint (> 1: the servo cannot exert the squeeze)."""
+        return np.abs(self.tau) / self.effort
+
+    @property
+    def within_limits(self) -> bool:
+        """Every joint torque within its effort limit."""
+        return bool(np.all(self.torque_ratio <= 1.0))
+
+    def to_dict(self) -> dict:
+        """Plain data (lists), the record's ``targets`` field."""
+        return {
+            "pregrasp_qpos": self.pregrasp_qpos.tolist(),
+            "grasp_qpos": self.grasp_qpos.tolist(),
+            "squeeze_qpos": self.squeeze_qpos.tolist(),
+            "tau": self.tau.tolist(),
+            "forces": self.forces.tolist(),
+            "effort": self.effort.tolist(),
+            "kp": self.kp.tolist(),
+            "grip": float(self.grip),
+            "weight": float(self.weight),
+            "clipped": list(self.clipped),
+            "grip_status": self.grip_status,
+            "extras": dict(self.extras),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "ExecutionTargets":
+        """Inverse of :meth:`to_dict` (ValueError naming a missing field)."""
+        if not isinstance(d, dict):
+            raise ValueError(f"execution targets must be a JSON object, got {type(d).__name__}")
+        required = ("pregrasp_qpos", "grasp_qpos", "squeeze_qpos", "tau", "forces", "effort", "kp", "grip", "weight")
+        missing = [k for k in required if k not in d]
+        if missing:
+            raise ValueError(f"execution targets lack {', '.join(missing)}")
+        return cls(**{k: d[k] for k in required}, clipped=tuple(d.get("clipped", ())),
+                   grip_status=str(d.get("grip_status", "balanced")), extras=dict(d.get("extras") or {}))
