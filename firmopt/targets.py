@@ -31,8 +31,8 @@ __all__ = ["ExecutionTargets", "GRIP_BUDGET", "DISTURBANCE", "MU_DESIGN", "PREGR
 #: Disturbance the squeeze must resist on top of the weight, in weights (the six-direction test's
 #: 10 m N is about one weight).
 DISTURBANCE = 1.0
-#: Friction coefficient the squeeze is sized for (the benchmark's friction sweep spans 0.2 ... 0.7).
-MU_DESIGN = 0.4
+#: Friction coefficient the squeeze is sized for (the lowest friction the issue-13 targets ask a hand to hold at).
+MU_DESIGN = 0.3
 #: Sum of the contact normal forces of the squeeze, in multiples of the object's weight ``m g``.
 GRIP_BUDGET = (1.0 + DISTURBANCE) / MU_DESIGN
 #: Opening (rad) of the pregrasp at the joint that moves most.
