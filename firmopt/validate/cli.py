@@ -38,8 +38,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mus", type=_floats, default=DEFAULT_MUS, metavar="MU,...",
                         help="friction coefficients (default: 0.2,0.3,0.4,0.7)")
     parser.add_argument("--protocol", type=_protocols, default=DEFAULT_PROTOCOLS, metavar="NAME,...",
-                        help="lift, shake, hand_lift (default: lift,shake; hand_lift needs records with hand, q "
-                        "and palm_pose)")
+                        help="lift, shake, hand_lift, hand_shake (default: lift,shake; hand_lift and hand_shake "
+                        "need records with hand, q and palm_pose)")
     parser.add_argument("--object", default=None, metavar="ID",
                         help="object for every grasp (a firmopt.objects id; default: each record's object)")
     parser.add_argument("--out", type=Path, default=None,
@@ -66,7 +66,7 @@ def summarize(records: list[TrialRecord]) -> list[dict]:
         group = [r for r in records if r.protocol == protocol and r.mu == mu]
         valid = [r for r in group if r.outcome != "invalid"]
         n = len(valid)
-        lifting = protocol != "shake"
+        lifting = protocol not in ("shake", "hand_shake")
         graded = [r.pull_held if lifting else r.directions_held for r in valid]
         graded = [0.0 if g is None else float(g) for g in graded]
         rows.append({
@@ -95,7 +95,8 @@ def _render(grasp, objects, mus, protocols, grip, folder: Path) -> list[str]:
     picture = render_grasp(grasp, objects[grasp.id], folder / f"{grasp.id.replace('/', '_')}_grasp.png")
     lines = [f"{picture.path} ({picture.backend}){': ' + picture.note if picture.note else ''}"]
     for name in protocols:
-        trial = {"lift": LiftProtocol(grip=grip), "shake": ShakeProtocol(grip=grip), "hand_lift": "hand_lift"}[name]
+        trial = {"lift": LiftProtocol(grip=grip), "shake": ShakeProtocol(grip=grip), "hand_lift": "hand_lift",
+                 "hand_shake": "hand_shake"}[name]
         for mu in mus:
             try:
                 res = render_trial(grasp, objects[grasp.id], mu, trial, folder)

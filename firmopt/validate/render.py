@@ -32,6 +32,7 @@ from ..robots.mjcf import mj_names, to_mjspec
 from ..robots.render import BACKENDS, RenderResult
 from ..wrench import ContactSet
 from .hand_lift import hand_lift
+from .hand_shake import hand_shake
 from .pads import contacts_of, lift, shake
 from .protocol import LiftProtocol, ShakeProtocol
 from .records import TrialRecord
@@ -394,7 +395,7 @@ def render_trial(grasp: Any, obj: Any, mu: float, trial: str | LiftProtocol | Sh
     ----------
     grasp, obj, mu
         As for :func:`firmopt.validate.lift`.
-    trial : "lift", "shake", "hand_lift", LiftProtocol or ShakeProtocol
+    trial : "lift", "shake", "hand_lift", "hand_shake", LiftProtocol or ShakeProtocol
         Which trial (a protocol object runs that pad protocol with its parameters).
     out : path
         Folder for ``<grasp>_<trial>_mu<mu>_<k>.png`` and ``..._sheet.png``.
@@ -405,7 +406,7 @@ def render_trial(grasp: Any, obj: Any, mu: float, trial: str | LiftProtocol | Sh
     """
     if isinstance(trial, (LiftProtocol, ShakeProtocol)):
         trial_kwargs["protocol"], trial = trial, trial.name
-    runs = {"lift": lift, "shake": shake, "hand_lift": hand_lift}
+    runs = {"lift": lift, "shake": shake, "hand_lift": hand_lift, "hand_shake": hand_shake}
     if trial not in runs:
         raise ValueError(f"trial must be one of {sorted(runs)} or a pad protocol, got {trial!r}")
     if backend not in BACKENDS:

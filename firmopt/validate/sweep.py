@@ -10,8 +10,9 @@ Early exit across frictions (``infer_lower=True``): a grasp's frictions run from
 and once a pad protocol (``lift``, ``shake``) drops the object at some mu, every lower mu of that
 protocol is recorded as dropped without simulating (``TrialRecord.inferred``; the drop is
 monotone in mu: friction only shrinks the forces the contacts can carry, and the analytic cases
-agree run both ways). ``hand_lift`` is always simulated: the servos' squeeze and the links'
-contacts are not friction-exact, so one drop says nothing certain about a lower friction.
+agree run both ways). ``hand_lift`` and ``hand_shake`` are always simulated: the servos' squeeze
+and the links' contacts are not friction-exact, so one drop says nothing certain about a lower
+friction.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from ..records import to_jsonable
 from ..runs import Executor, Progress, RunLog, WorkerSetup, execute, fingerprint, make_executor
 from ..grip import internal_grip
 from .hand_lift import hand_lift
+from .hand_shake import HAND_SHAKE, hand_shake
 from .pads import check_trial_mu, lift, shake
 from .physics import DEFAULT_PHYSICS, Physics
 from .protocol import LiftProtocol, ShakeProtocol
@@ -33,7 +35,7 @@ from .scene import SimObject, sim_object
 __all__ = ["sweep", "PROTOCOLS", "DEFAULT_PROTOCOLS", "INFERABLE", "resolve_objects", "DEFAULT_MUS"]
 
 DEFAULT_MUS = (0.2, 0.3, 0.4, 0.7)
-PROTOCOLS = ("lift", "shake", "hand_lift")
+PROTOCOLS = ("lift", "shake", "hand_lift", "hand_shake")
 DEFAULT_PROTOCOLS = ("lift", "shake")
 INFERABLE = ("lift", "shake")  # protocols whose drop implies a drop at every lower friction
 
@@ -108,6 +110,8 @@ def _run_grasp(ctx: dict[str, Any], unit: tuple[dict, list[tuple[str, float]], l
             continue
         if name == "hand_lift":
             r = hand_lift(grasp, obj, mu, hand=_hand(ctx, grasp.hand), protocol=ctx["lift"], physics=physics)
+        elif name == "hand_shake":
+            r = hand_shake(grasp, obj, mu, hand=_hand(ctx, grasp.hand), physics=physics)
         else:
             if grip is None and grasp.contacts.n >= 2:
                 grip = internal_grip(grasp.contacts)
@@ -149,8 +153,10 @@ def sweep(
         See :func:`resolve_objects`.
     mus : sequence of float
         Friction coefficients (> 0).
-    protocols : sequence of {"lift", "shake", "hand_lift"}
-        ``hand_lift`` needs grasps with ``hand``, ``q`` and ``palm_pose`` (else an invalid record).
+    protocols : sequence of {"lift", "shake", "hand_lift", "hand_shake"}
+        ``hand_lift`` and ``hand_shake`` (:data:`firmopt.validate.hand_shake.HAND_SHAKE`, the
+        benchmark protocol) need grasps with ``hand``, ``q`` and ``palm_pose`` (else an invalid
+        record); they execute the grasps' targets (computed when a record has none).
     out : path, optional
         JSONL file the trial records are appended to (and resumed from).
     resume : bool
@@ -195,7 +201,8 @@ def sweep(
         raise ValueError(f"{out} exists; pass resume=True to continue it or choose another file")
     lift_now, shake_now, physics_now = (to_jsonable(x.to_dict()) for x in settings)
     expected = {name: _stamp({"protocol": p, "physics": physics_now})
-                for name, p in (("lift", lift_now), ("hand_lift", lift_now), ("shake", shake_now))}
+                for name, p in (("lift", lift_now), ("hand_lift", lift_now), ("shake", shake_now),
+                                ("hand_shake", to_jsonable(HAND_SHAKE.to_dict())))}
     log = RunLog(out, key=lambda d: (d["grasp_id"], d["protocol"], round(float(d["mu"]), 12)),
                  settings=lambda d: expected[d["protocol"]], stamp=lambda d: _stamp(d["settings"]),
                  # with infer_lower=False an inferred trial is run again; its new line supersedes
