@@ -13,7 +13,10 @@ the :class:`~firmopt.grasp.Grasp` record) are, in the hand's actuated order:
   contact away from the object) by ``pregrasp`` rad at the joint that moves most.
 
 The load budget: the normal forces of a pinch whose friction ``mu`` carries a load ``L`` sum to at
-least ``L / mu``; :data:`GRIP_BUDGET` = (weight + :data:`DISTURBANCE` weights) / :data:`MU_DESIGN`.
+least ``L / mu``; the squeeze is :data:`GRIP_BUDGET` = (weight + :data:`DISTURBANCE` weights) /
+:data:`MU_DESIGN`, cut to what the hand's effort limits allow, and a grasp whose limits do not
+allow :data:`MIN_GRIP` = weight / :data:`MU_DESIGN` is not executable (``within_limits`` False;
+synthesis then resamples).
 
 All arrays are plain data (SI units: rad, N m, N; forces in the object frame, exerted by the
 fingers on the object), so a record keeps them without the hand model.
@@ -26,8 +29,10 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ExecutionTargets", "GRIP_BUDGET", "DISTURBANCE", "MU_DESIGN", "PREGRASP"]
+__all__ = ["ExecutionTargets", "GRAVITY", "GRIP_BUDGET", "DISTURBANCE", "MIN_GRIP", "MU_DESIGN", "PREGRASP"]
 
+#: Standard gravity (m/s^2): weights are ``m * GRAVITY``.
+GRAVITY = 9.81
 #: Disturbance the squeeze must resist on top of the weight, in weights (the six-direction test's
 #: 10 m N is about one weight).
 DISTURBANCE = 1.0
@@ -35,6 +40,8 @@ DISTURBANCE = 1.0
 MU_DESIGN = 0.3
 #: Sum of the contact normal forces of the squeeze, in multiples of the object's weight ``m g``.
 GRIP_BUDGET = (1.0 + DISTURBANCE) / MU_DESIGN
+#: The least squeeze (weights) an executable grasp gets within the effort limits: the weight alone.
+MIN_GRIP = 1.0 / MU_DESIGN
 #: Opening (rad) of the pregrasp at the joint that moves most.
 PREGRASP = 0.2
 
@@ -66,7 +73,8 @@ class ExecutionTargets:
     kp : (n_act,) ndarray
         Servo stiffness (N m/rad) the squeeze offset was computed with.
     grip : float
-        Sum of the normal forces in multiples of the object's weight.
+        Sum of the normal forces in multiples of the object's weight (the budget cut to the limits;
+        ``extras`` holds ``grip_budget`` and ``grip_limit``, the largest multiple within them).
     weight : float
         The object's weight ``m g`` (N).
     clipped : tuple of str

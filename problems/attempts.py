@@ -10,20 +10,23 @@ parameter-driven rows (:class:`problems.collision.WitnessSlots`; no callback ins
 ``risk_l1`` a grasp that passes is polished by the L1 phase, warm-started from ray-shooting LPs,
 and the polished grasp replaces it only if it passes too. An attempt is accepted when the check
 passes, the user's constraints hold to Ipopt's ``acceptable_constr_viol_tol`` (the check does not
-know them, and Ipopt's verdict alone does not decide) and the certificate finds the grasp
-force-closed at ``mu_nom``; the first accepted attempt ends the solve.
+know them, and Ipopt's verdict alone does not decide), the joint torques of its execution targets
+stay within the hand's effort limits (:func:`with_targets`, unless ``effort_check`` is off) and the
+certificate finds the grasp force-closed at ``mu_nom``; the first accepted attempt ends the solve.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from firmopt.certificate import certify
 from firmopt.geometry import quat_to_rot_numeric, rot_to_quat
+from firmopt.grasp import Grasp
+from firmopt.targets import GRAVITY
 from firmopt.wrench import reference_axes
 
 from .checks import FeasibilityReport, check_grasp
@@ -35,7 +38,7 @@ from .samplers import InitialGuess, sample_initial
 if TYPE_CHECKING:
     from .synthesis import GraspSynthesis
 
-__all__ = ["run_attempts", "starting_point", "solve_phase", "l1_warm_start", "check_iterate", "unpack", "user_rows",
+__all__ = ["run_attempts", "with_targets", "starting_point", "solve_phase", "l1_warm_start", "check_iterate", "unpack", "user_rows",
            "PhaseOutcome", "COLLISION_ROUNDS"]
 
 #: Re-solves with Coal-linearized collision rows after an attempt's first solve.
@@ -158,6 +161,21 @@ def user_rows(problem: GraspSynthesis, outcome: PhaseOutcome, p: np.ndarray) -> 
     return tuple(out)
 
 
+def with_targets(problem: GraspSynthesis, grasp: Grasp) -> tuple[Grasp, list[str]]:
+    """The grasp with its execution targets, and the failed check when the effort limits do not allow
+    the least squeeze (:data:`firmopt.targets.MIN_GRIP`; empty with ``problem.effort_check`` off)."""
+    from firmopt.robots import execution_targets
+
+    targets = execution_targets(problem.hand, grasp, problem.obj.mass * GRAVITY)
+    grasp = replace(grasp, targets=targets)
+    ratio = targets.torque_ratio
+    if not problem.effort_check or targets.within_limits:
+        return grasp, []
+    k = int(ratio.argmax())
+    return grasp, [f"joint torque over the effort limit ({problem.hand.actuated_joint_names[k]}: holding the weight "
+                   f"needs {abs(targets.tau[k]):.3g} N m > {targets.effort[k]:.3g} N m)"]
+
+
 def run_attempts(problem: GraspSynthesis, seed: int, max_attempts: int, time_limit: float | None,
                  initial: dict[str, np.ndarray], parameters: np.ndarray, build_time: float) -> SynthesisResult:
     """The attempts of :meth:`GraspSynthesis.solve` (see the module docstring): ``initial`` holds
@@ -196,6 +214,9 @@ def run_attempts(problem: GraspSynthesis, seed: int, max_attempts: int, time_lim
         rows = user_rows(problem, out, p)
         failed = list(report.failed) + [f"user constraint {c.index} violated ({c.label}: {c.violation():.3g})"
                                         for c in rows if c.violation() > tol]
+        if not failed:
+            grasp, over = with_targets(problem, grasp)
+            failed += over
         if not failed:
             tc = time.perf_counter()
             cert = certify(grasp, problem.prior, beta=problem.beta, mu_nom=problem.mu_nom, n_edges=problem.n_edges,

@@ -124,6 +124,12 @@ class GraspSynthesis(SynthesisProgram):
     lp_solver : str, optional
         LP back end of the L1 polish's warm start (``risk_l1``); default the certifier's LP back end
         for ``qp_solver`` (:func:`firmopt.solvers.default_lp_solver`).
+    effort_check : bool
+        Every accepted grasp carries its execution targets (:func:`firmopt.robots.execution_targets`:
+        the squeeze that presses the contacts with the balanced internal forces, sized to the
+        object's weight plus a disturbance, :data:`firmopt.targets.GRIP_BUDGET`). With True
+        (default) a grasp whose joint torques ``tau = J^T f*`` exceed the hand's effort limits is
+        rejected and the solve resamples (a post-check, like ``edge_margin``); False only records them.
 
     Attributes
     ----------
@@ -157,6 +163,7 @@ class GraspSynthesis(SynthesisProgram):
         qp_solver: str = DEFAULT_QP_SOLVER,
         l_target: float = L_TARGET,
         lp_solver: str | None = None,
+        effort_check: bool = True,
     ):
         import firmopt.objects as objects
         import firmopt.robots as robots
@@ -183,6 +190,7 @@ class GraspSynthesis(SynthesisProgram):
         self.l_target = check_number(l_target, "l_target", low=0.0, high=1.0, low_open=True)
         self.qp_solver = check_solver(qp_solver)
         self.lp_solver = default_lp_solver(self.qp_solver) if lp_solver is None else check_solver(lp_solver)
+        self.effort_check = bool(effort_check)
         self.v_beta = self.prior.cvar(self.beta)
         self.mu_objective = self.mu_nom if objective == "min_weight" else self.v_beta
         width = float(np.min(obj.extents))

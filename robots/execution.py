@@ -5,7 +5,7 @@
 >>> targets = execution_targets(hand, grasp, weight=obj.mass * 9.81)   # firmopt.targets.ExecutionTargets
 
 The contact forces ``f*`` are the grasp's balanced internal forces (:func:`firmopt.grip.internal_grip`)
-scaled so their normal forces sum to ``grip`` weights; ``tau = J(q)^T f*`` with each contact
+scaled so their normal forces sum to ``grip`` weights (cut to what the effort limits allow); ``tau = J(q)^T f*`` with each contact
 point's Jacobian (the fingertip's linear and angular Jacobians from Pinocchio, moved from the
 sphere centre to the contact point), through the hand's actuated-to-joint map, so a coupled
 (mimic) joint adds its torque to its master's, as the coupling's equality constraint transmits it
@@ -21,7 +21,7 @@ import pinocchio as pin
 
 from firmopt.grasp import Grasp
 from firmopt.grip import Grip, internal_grip
-from firmopt.targets import GRIP_BUDGET, PREGRASP, ExecutionTargets
+from firmopt.targets import GRIP_BUDGET, MIN_GRIP, PREGRASP, ExecutionTargets
 from firmopt.validation import check_nonnegative, check_positive
 
 from .actuation import actuation_of
@@ -95,8 +95,14 @@ def joint_torques(jacobians: np.ndarray, forces: np.ndarray) -> np.ndarray:
 
 
 def execution_targets(hand: Hand, grasp: Grasp, weight: float, *, grip: float = GRIP_BUDGET,
-                      pregrasp: float = PREGRASP, internal: Grip | None = None) -> ExecutionTargets:
+                      min_grip: float = MIN_GRIP, pregrasp: float = PREGRASP,
+                      internal: Grip | None = None) -> ExecutionTargets:
     """The :class:`~firmopt.targets.ExecutionTargets` of a grasp record on ``hand``.
+
+    The squeeze is sized to ``grip`` weights, reduced to the largest multiple the effort limits
+    allow (the torques are linear in it); ``within_limits`` of the result is False when even
+    ``min_grip`` weights (the weight alone at :data:`~firmopt.targets.MU_DESIGN`) need more
+    torque than some joint has, and ``tau`` is then the torque ``min_grip`` needs.
 
     Parameters
     ----------
@@ -107,6 +113,9 @@ def execution_targets(hand: Hand, grasp: Grasp, weight: float, *, grip: float = 
         The object's weight ``m g`` (N), > 0.
     grip : float
         Sum of the contact normal forces in weights (default :data:`firmopt.targets.GRIP_BUDGET`).
+    min_grip : float
+        The least squeeze (weights) a grasp must get within the effort limits
+        (default :data:`firmopt.targets.MIN_GRIP`), ``<= grip``.
     pregrasp : float
         Opening (rad) of the pregrasp at the joint that moves most, >= 0.
     internal : Grip, optional
@@ -115,14 +124,21 @@ def execution_targets(hand: Hand, grasp: Grasp, weight: float, *, grip: float = 
     require_pose(grasp, "execution targets")
     weight = check_positive(weight, "weight", "N")
     grip = check_positive(grip, "grip", "weights")
+    min_grip = check_positive(min_grip, "min_grip", "weights")
+    if min_grip > grip:
+        raise ValueError(f"min_grip ({min_grip:g}) must be <= grip ({grip:g})")
     pregrasp = check_nonnegative(pregrasp, "pregrasp", "rad")
     q = hand.clip(hand.as_q_act(grasp.q, "grasp.q"))
     tips = contact_fingertips(hand, grasp)
     shares = internal_grip(grasp.contacts) if internal is None else internal
-    forces = shares.contact_forces(grasp.contacts, grip * weight)
+    unit_forces = shares.contact_forces(grasp.contacts, weight)  # normal forces summing to one weight
     J = contact_jacobians(hand, hand.data(), q, grasp.palm_pose, grasp.contacts.points, tips)
-    tau = joint_torques(J, forces)
+    unit_tau = joint_torques(J, unit_forces)
     act = actuation_of(hand)
+    with np.errstate(divide="ignore"):
+        limit = float(np.min(act.effort / np.abs(unit_tau)))  # largest grip (weights) within the limits
+    used = max(min(grip, limit), min_grip)
+    forces, tau = used * unit_forces, used * unit_tau
     offset = tau / act.kp
     raw = q + offset
     squeeze = np.clip(raw, hand.lower, hand.upper)
@@ -131,5 +147,5 @@ def execution_targets(hand: Hand, grasp: Grasp, weight: float, *, grip: float = 
     direction = offset / largest if largest > 0 else np.zeros_like(offset)
     pre = np.clip(q - pregrasp * direction, hand.lower, hand.upper)
     return ExecutionTargets(pregrasp_qpos=pre, grasp_qpos=q, squeeze_qpos=squeeze, tau=tau, forces=forces,
-                            effort=act.effort, kp=act.kp, grip=grip, weight=weight, clipped=clipped,
-                            grip_status=shares.status)
+                            effort=act.effort, kp=act.kp, grip=used, weight=weight, clipped=clipped,
+                            grip_status=shares.status, extras={"grip_budget": grip, "grip_limit": limit})

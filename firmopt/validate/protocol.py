@@ -25,6 +25,7 @@ from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
+from ..targets import GRAVITY  # m/s^2; also the unit of the grip and pull forces (multiples of the weight m g)
 from ..validation import check_int, check_nonnegative, check_positive
 
 __all__ = [
@@ -39,7 +40,6 @@ __all__ = [
     "min_jerk",
 ]
 
-GRAVITY = 9.81  # m/s^2; also the unit of the grip and pull forces (multiples of the weight m g)
 
 SHAKE_DIRECTIONS: dict[str, tuple[float, float, float]] = {
     "+x": (1.0, 0.0, 0.0),
