@@ -321,7 +321,7 @@ def finger_map(model: mujoco.MjModel, finger_geoms) -> np.ndarray:
     """``(ngeom,)`` finger index of each geom: ``finger_geoms[i]`` (an id or ids) belong to finger ``i``."""
     out = np.full(model.ngeom, -1, dtype=np.int64)
     for i, g in enumerate(finger_geoms):
-        out[np.atleast_1d(g)] = i
+        out[np.atleast_1d(np.asarray(g, dtype=np.int64))] = i  # a finger group may have no geom (a bare palm)
     return out
 
 
