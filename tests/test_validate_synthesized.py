@@ -60,3 +60,36 @@ def test_a_synthesized_grasp_has_a_picture(synthesized, tmp_path):
     _, grasp = synthesized
     picture = render_grasp(grasp, OBJECT, tmp_path / "grasp.png", width=160, height=120, backend="matplotlib")
     assert picture.path.is_file() and picture.backend == "matplotlib" and picture.note == ""
+
+
+def test_a_certified_allegro_grasp_carries_targets_and_holds_with_its_squeeze(synthesized):
+    """The record's execution targets (tau within the effort limits) lift the object at mu = 0.7,
+    and the fingertips press with the commanded normal forces (within 25%: the hand's links and
+    compliance share the load)."""
+    prob, grasp = synthesized
+    t = grasp.targets
+    assert t is not None and t.within_limits and np.all(np.abs(t.tau) <= t.effort + 1e-12)
+    r = fv.hand_lift(grasp, OBJECT, 0.7, hand=prob.hand)
+    assert r.settings["closing"] == "targets" and r.outcome == "held" and r.success, r.summary()
+    np.testing.assert_allclose(r.settings["q_squeeze"], t.squeeze_qpos)
+    commanded = np.array(r.contacts["commanded"][:-1])
+    measured = np.array(r.contacts["grip"]["normal_force"][:-1])
+    np.testing.assert_allclose(measured, commanded, rtol=0.25)
+
+
+def test_synthesis_refuses_grasps_the_actuators_cannot_squeeze():
+    """With effort limits far below what holding the object needs, every attempt fails the
+    effort check; without the check the grasp is accepted and its targets say it is over the limits."""
+    import dataclasses
+
+    hand = fo.robots.load("allegro")
+    act = hand.actuation
+    weak = dataclasses.replace(hand, actuation=fo.robots.Actuation(act.effort * 1e-3, act.kp, act.kv))
+    prob = GraspSynthesis(weak, fo.objects.get("sphere"), prior=fo.friction.ADVERSE)
+    result = prob.solve(seed=0, max_attempts=2)
+    assert result.status == "infeasible" and "joint torque over the effort limit" in result.message
+    assert all(any(f.startswith("joint torque over") for f in a.failed_checks) for a in result.log
+               if not any(f.startswith(("fingertip", "hand-object", "self-collision")) for f in a.failed_checks))
+    lax = GraspSynthesis(weak, fo.objects.get("sphere"), prior=fo.friction.ADVERSE, effort_check=False)
+    accepted = lax.solve(seed=0, max_attempts=2)
+    assert accepted.success and not accepted.grasp.targets.within_limits
