@@ -182,3 +182,37 @@ def test_bad_input_names_what_is_missing(hand):
         robots.execution_targets(hand, dataclasses.replace(grasp, contact_names=("left", "thumb")), 1.0)
     with pytest.raises(ValueError, match="grasp_qpos"):
         ExecutionTargets.from_dict({"tau": [0.0]})
+
+
+def test_dexgraspbench_export_writes_the_three_stages_root_pose_first(tmp_path, hand):
+    from firmopt.cli import main
+    from firmopt.datasets.export import dexgraspbench_entry
+
+    grasp = pinch_grasp()
+    entry = dexgraspbench_entry(grasp, hand, BALL)
+    t = robots.execution_targets(hand, grasp, MASS * GRAVITY)
+    for stage, q in (("pregrasp_qpos", t.pregrasp_qpos), ("grasp_qpos", t.grasp_qpos), ("squeeze_qpos", t.squeeze_qpos)):
+        np.testing.assert_allclose(entry[stage][:7], [0, 0, -L, 1, 0, 0, 0], atol=1e-12)  # root pose, quaternion w x y z
+        np.testing.assert_allclose(entry[stage][7:], hand.q_full(q))
+    # the CLI: a pool of the allegro fixture record without a palm pose is refused, naming it
+    pool = tmp_path / "pool.jsonl"
+    save_grasps(pool, [dataclasses.replace(grasp, hand="allegro", q=np.zeros(16), palm_pose=None, object="sphere")])
+    assert main(["export", str(pool), "--out", str(tmp_path / "out")]) == 2
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_export_cli_replays_an_allegro_record(tmp_path):
+    from _validate_cases import BALL as ALLEGRO_BALL
+    from _validate_cases import allegro_pinch
+
+    from firmopt.cli import main
+
+    allegro, grasp, _ = allegro_pinch()
+    pool = tmp_path / "pool.jsonl"
+    save_grasps(pool, [dataclasses.replace(grasp, object=ALLEGRO_BALL.id)])
+    assert main(["export", str(pool), "--format", "dexgraspbench", "--out", str(tmp_path / "out")]) == 0
+    (path,) = sorted((tmp_path / "out" / "allegro").rglob("*.npy"))
+    entry = np.load(path, allow_pickle=True).item()
+    assert entry["squeeze_qpos"].shape == (7 + allegro.model.nq,) and list(entry["joint_names"]) == list(allegro.joint_names)
+    t = robots.execution_targets(allegro, grasp, ALLEGRO_BALL.mass * GRAVITY)
+    np.testing.assert_allclose(entry["firmopt_tau"], t.tau)

@@ -21,6 +21,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "synthesize": ("firmopt.problems.cli", "synthesize grasps for a hand and an object (CasADi + Ipopt)"),
     "validate": ("firmopt.validate.cli", "MuJoCo lift/shake trials of grasp records over a friction sweep"),
     "study": ("firmopt.studies.cli", "run one of the paper's studies for a hand (tables, figures, summary)"),
+    "export": ("firmopt.cli.export", "export grasp records for other benchmarks (DexGraspBench replay files)"),
     "import": ("firmopt.datasets.cli", "import external grasp pools (DexGraspNet) as firmopt records"),
     "hands": ("firmopt.robots.cli", "list the built-in hands or render one"),
     "solvers": ("firmopt.solvers.cli", "list the QP/LP back ends installed"),
