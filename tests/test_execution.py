@@ -216,3 +216,19 @@ def test_the_export_cli_replays_an_allegro_record(tmp_path):
     assert entry["squeeze_qpos"].shape == (7 + allegro.model.nq,) and list(entry["joint_names"]) == list(allegro.joint_names)
     t = robots.execution_targets(allegro, grasp, ALLEGRO_BALL.mass * GRAVITY)
     np.testing.assert_allclose(entry["firmopt_tau"], t.tau)
+
+
+def test_validate_cli_runs_hand_shake(tmp_path):
+    from _validate_cases import BALL as ALLEGRO_BALL
+    from _validate_cases import allegro_pinch
+
+    from firmopt.cli import main
+
+    _, grasp, _ = allegro_pinch()
+    pool = tmp_path / "pool.jsonl"
+    save_grasps(pool, [dataclasses.replace(grasp, object=ALLEGRO_BALL.id)])
+    out = tmp_path / "val"
+    assert main(["validate", str(pool), "--protocol", "hand_shake", "--mus", "1.0", "--out", str(out), "--quiet"]) == 0
+    (trial,) = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
+    assert trial["protocol"] == "hand_shake" and trial["settings"]["closing"] == "targets"
+    assert trial["directions_held"] is not None and "mean_directions_held" in (out / "summary.md").read_text()

@@ -3,7 +3,7 @@
 Outcomes
 --------
 ``"held"``      lift: the raise held (the pull stages then grade it); shake: all directions held.
-``"partial"``   shake only: some directions held, not all.
+``"partial"``   shake and hand_shake only: some directions held, not all.
 ``"dropped"``   the object left the tolerance (or fewer than ``min_pads`` pads touched it).
 ``"no_grip"``   fewer than ``min_pads`` pads touched the object once the grip closed.
 ``"invalid"``   the grasp cannot be tested as given (``reason`` says why: fewer than two contacts,
@@ -50,7 +50,7 @@ class TrialRecord:
     Attributes
     ----------
     protocol : str
-        ``"lift"``, ``"shake"`` or ``"hand_lift"``.
+        ``"lift"``, ``"shake"``, ``"hand_lift"`` or ``"hand_shake"``.
     grasp_id, object_id : str
     mu : float
         Coulomb friction coefficient of the trial.

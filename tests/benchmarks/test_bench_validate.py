@@ -44,6 +44,21 @@ def test_hand_lift_trial(benchmark):
     assert r.outcome == "held"
 
 
+def test_hand_shake_trial(benchmark):
+    hand, grasp, _ = allegro_pinch()
+    r = benchmark(fv.hand_shake, grasp, BALL, 1.0, hand=hand)
+    assert r.protocol == "hand_shake" and r.outcome in ("held", "partial", "dropped")
+
+
+def test_execution_targets(benchmark):
+    """The per-grasp cost synthesis adds for its effort check (grip QP, Jacobians, targets)."""
+    import firmopt.robots as robots
+
+    hand, grasp, _ = allegro_pinch()
+    t = benchmark(robots.execution_targets, hand, grasp, BALL.mass * 9.81)
+    assert t.within_limits
+
+
 #: Grasps that need friction (the first grip QP is infeasible, the least-friction QP runs).
 GRIP_CASES = {"three axes": ContactSet(np.eye(3) * 0.03, -np.eye(3)), "ring 20 deg": ring(20.0)}
 
