@@ -232,3 +232,13 @@ def test_validate_cli_runs_hand_shake(tmp_path):
     (trial,) = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
     assert trial["protocol"] == "hand_shake" and trial["settings"]["closing"] == "targets"
     assert trial["directions_held"] is not None and "mean_directions_held" in (out / "summary.md").read_text()
+
+
+def test_the_mujoco_export_servos_have_the_hands_gains_and_effort_limits():
+    for name in ("allegro", "shadow"):
+        hand = robots.load(name)
+        model = robots.to_mjspec(hand, base="fixed").compile()
+        act = hand.actuation
+        np.testing.assert_allclose(model.actuator_gainprm[:, 0], act.kp)
+        np.testing.assert_allclose(model.actuator_forcerange, np.column_stack([-act.effort, act.effort]))
+        assert np.all(model.actuator_forcelimited == 1)
