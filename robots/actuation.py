@@ -31,9 +31,10 @@ __all__ = ["Actuation", "actuation_of", "parse_actuation", "DEFAULT_EFFORT", "DE
 #: Effort limit (N m) of a joint whose description gives none: about a small hobby servo's or a
 #: Dynamixel XC330's stall torque, the class of the hands firmopt ships.
 DEFAULT_EFFORT = 1.0
-#: Position-servo stiffness (N m/rad) and damping (N m s/rad) when the description gives none.
-DEFAULT_KP = 3.0
-DEFAULT_KV = 0.05
+#: Position-servo stiffness (N m/rad) and damping (N m s/rad) when the description gives none (the
+#: built-in hands' values, ``robots/allegro/hand.toml`` says why).
+DEFAULT_KP = 10.0
+DEFAULT_KV = 0.2
 
 
 class MissingEffortWarning(UserWarning):
