@@ -120,8 +120,19 @@ def _simplex_projection(a: np.ndarray) -> np.ndarray:
     return np.maximum(a - css[rho] / (rho + 1), 0.0)
 
 
+#: Certified-interval width of :func:`simplex_distance` above which the back end's answer is
+#: finished by the exact active-set method (:func:`_nearest_point_active_set`).
+DISTANCE_GAP = 1e-12
+
+
 def simplex_distance(W: np.ndarray, solver: str = DEFAULT_QP_SOLVER) -> DistanceResult:
     """Distance from the origin to the convex hull of the columns of ``W`` (certified).
+
+    The back end's answer is certified by the interval ``[lower, distance]``; when that interval is
+    wider than :data:`DISTANCE_GAP` (DAQP on the semi-definite ``W'W`` can stop percents away from
+    the minimum; any back end leaves ``sqrt`` of its objective tolerance, ~1e-6, when the origin is
+    on the hull's boundary) the exact active-set method takes over and the better bounds are kept,
+    so the answer is exact to round-off whichever back end answered.
 
     Parameters
     ----------
@@ -139,12 +150,62 @@ def simplex_distance(W: np.ndarray, solver: str = DEFAULT_QP_SOLVER) -> Distance
     else:
         a = _simplex_projection(sol.x)
         status = "optimal" if sol.found else "failed"
+    dist, lower = _distance_bounds(W, a)
+    if dist - lower > DISTANCE_GAP:
+        b = _nearest_point_active_set(W)
+        dist_b, lower_b = _distance_bounds(W, b)
+        if dist_b < dist:
+            a, dist = b, dist_b
+        lower = max(lower, lower_b)
+    return DistanceResult(dist, min(lower, dist), a, sol.extras["solver"], status)
+
+
+def _distance_bounds(W: np.ndarray, a: np.ndarray) -> tuple[float, float]:
+    """``(||W a||, lower)``: a feasible point's distance and the separating hyperplane's bound."""
     y = W @ a
     dist = float(np.linalg.norm(y))
-    lower = 0.0
-    if dist > 0.0:
-        lower = max(0.0, float(np.min((y / dist) @ W)))
-    return DistanceResult(dist, min(lower, dist), a, sol.extras["solver"], status)
+    lower = max(0.0, float(np.min((y / dist) @ W))) if dist > 0.0 else 0.0
+    return dist, min(lower, dist)
+
+
+def _nearest_point_active_set(W: np.ndarray, max_iter: int = 500) -> np.ndarray:
+    """Convex weights of the point of ``conv(W)`` nearest the origin, by the exact active-set method
+    for this QP (Wolfe's nearest-point algorithm): grow an affinely independent support by the
+    column most violating optimality, move to the support's affine minimizer, and drop the weights
+    that would turn negative on the way. Finite; exact to round-off."""
+    m = W.shape[1]
+    G = W.T @ W
+    scale = max(1.0, float(np.max(np.diag(G))))
+    support = [int(np.argmin(np.diag(G)))]
+    weights = np.array([1.0])
+    for _ in range(max_iter):
+        x = W[:, support] @ weights
+        k = int(np.argmin(x @ W))
+        if x @ x - x @ W[:, k] <= 1e-15 * scale or k in support:
+            break
+        support.append(k)
+        weights = np.append(weights, 0.0)
+        for _ in range(len(support)):  # each pass that does not stop drops a support column
+            n = len(support)
+            K = np.ones((n + 1, n + 1))
+            K[:n, :n] = G[np.ix_(support, support)]
+            K[n, n] = 0.0
+            rhs = np.zeros(n + 1)
+            rhs[n] = 1.0
+            v = np.linalg.lstsq(K, rhs, rcond=None)[0][:n]
+            if np.all(v > 1e-15):
+                weights = v
+                break
+            # step from the current weights towards v until the first weight reaches 0
+            neg = (v <= 1e-15) & (weights > v)
+            step = min(1.0, float(np.min(weights[neg] / (weights[neg] - v[neg])))) if np.any(neg) else 0.0
+            weights = weights + step * (v - weights)
+            keep = weights > 1e-15
+            support = [s for s, kept in zip(support, keep) if kept]
+            weights = weights[keep] / weights[keep].sum()
+    a = np.zeros(m)
+    a[support] = weights
+    return a
 
 
 def _weights_and_scalar(W: np.ndarray, column: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
