@@ -194,13 +194,8 @@ def certify(
     r_beta = metrics.eps_result(B, v_beta, **radius_kw)
     l_nom = metrics.l_star(B, mu_nom, lp_solver=lp)
     l_beta = metrics.l_star(B, v_beta, lp_solver=lp)
-    # bracket mu_star with what is already known: force-closed at the larger friction, not below
-    bracket = None
-    if r_beta.status == "interior" and v_beta > 0:
-        bracket = (0.0, v_beta)
-    elif r_nom.status == "interior" and mu_nom > v_beta:
-        bracket = (v_beta, mu_nom)
-    ms = metrics.mu_star(B, lp_solver=lp, qp_solver=qp, bracket=bracket)
+    # the one mu_star code path (metrics.mu_star, on LPs alone): the same answer as a direct call
+    ms = metrics.mu_star(B, lp_solver=lp, qp_solver=qp)
     bc = metrics.beta_c_from_mu_star(prior, ms)
     qb = math.nan
     if q_beta_method is not None:

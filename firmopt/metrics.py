@@ -178,6 +178,32 @@ def l_star_beta(contacts: Any, prior: Prior, beta: float = 0.9, n_edges: int = 8
     return l_star(contacts, prior.cvar(check_beta(beta)), n_edges, **kwargs)
 
 
+#: Smallest ``l_star`` of the row-orthonormalized min-weight LP that counts as force-closed in
+#: :func:`mu_star` (and at least 100 times the LP's residual, so the weights certify closure: a
+#: correction of the residual's size keeps them positive). On a boundary plateau (the origin on the
+#: hull's boundary over a range of friction) the exact value is 0 and the back ends return
+#: round-off of either sign (~1e-17); just past the critical friction it grows like
+#: ``c (mu - mu_star)`` (DAQP's proximal LP underestimates small values, its weights stay valid).
+CLOSURE_TOL = 1e-14
+
+
+def _closure_margin(B: WrenchBasis, mu: float, lp: str, qp: str) -> float:
+    """``l_star(mu)`` minus its certification threshold (positive: certified force-closed).
+
+    The min-weight LP is posed on an orthonormal basis of W(mu)'s rows (the same feasible set:
+    ``W a = 0`` iff ``V' a = 0`` for ``W = U S V'`` of rank 6, so the same value), whose residuals
+    are then in the units of the weights. -1 outside the affine hull. (At ``mu = 0`` the rank can
+    be below 6: the LP is then posed on ``W`` itself.)"""
+    W = B.W(mu)
+    _, sv, Vt = np.linalg.svd(W, full_matrices=False)
+    r = min_weight(Vt if sv[-1] > 1e-12 * sv[0] else W, lp, refine=False)
+    if r.status == "infeasible":
+        return -1.0  # outside the affine hull: certainly not closed
+    if r.status == "failed":  # no LP engine answered: the signed radius decides the sign
+        return signed_radius(W, qp_solver=qp, lp_solver=lp).value - DEFAULT_TOL
+    return r.value - max(CLOSURE_TOL, 100.0 * r.residual)
+
+
 def mu_star(
     contacts: Any,
     n_edges: int = 8,
@@ -189,10 +215,17 @@ def mu_star(
 ) -> float:
     """Critical friction ``mu_star = inf{mu : eps(mu) > 0}`` (``inf`` if never force-closed).
 
-    Force closure is monotone in ``mu`` (the wrench spaces nest) and its LP indicator
-    ``l_star(mu)`` changes sign at ``mu_star``, so ``mu_star`` is the root of the continuous function
-    ``l_star(mu)``, found by a safeguarded regula falsi (Illinois) on LPs to ``xtol`` — no convex
-    hulls (unless every LP engine fails at some friction: then its signed radius gives the sign). ``bracket=(lo, hi)`` with ``lo`` not and ``hi`` force-closed skips the bracketing LPs.
+    Force closure is monotone in ``mu`` (the wrench spaces nest) and, the rank of ``W(mu)`` being
+    6, it holds exactly when the min-weight LP value ``l_star(mu)`` is positive, so ``mu_star`` is
+    found on LPs alone (no convex hulls): a friction is closed when the LP's weights certify
+    ``l_star > 0`` (above :data:`CLOSURE_TOL` and its residual).
+    ``l_star`` is exactly 0 over a *boundary plateau* (the origin on the hull's boundary for a range
+    of friction before it enters the interior), so the root is searched from the closed side: a
+    secant through two closed points extrapolates to where ``l_star`` reaches 0, regula falsi
+    (Illinois) is used while the open end has a negative value, bisection whenever a step does not
+    halve the bracket. The answer is the smallest closed friction found, within ``xtol`` of the
+    largest open one. ``bracket=(lo, hi)``, ``lo`` open and ``hi`` closed, skips the bracketing LPs
+    (a wrong bracket is ignored).
     """
     lp = _lp(qp_solver, lp_solver)
     B = basis_of(contacts, n_edges, **basis_kw)
@@ -201,15 +234,15 @@ def mu_star(
         return math.inf
 
     def f(m: float) -> float:
-        W = B.W(m)
-        r = min_weight(W, lp, refine=False)  # only the sign matters here
-        if r.status == "infeasible":
-            return -1.0  # outside the affine hull: certainly not closed
-        if r.status == "failed":  # no LP engine answered: the signed radius decides the sign
-            return signed_radius(W, qp_solver=qp_solver, lp_solver=lp).value
-        return r.value
+        return _closure_margin(B, m, lp, qp_solver)
 
-    if bracket is None:
+    closed_points: list[tuple[float, float]] = []  # (mu, l_star) of the closed frictions seen
+    if bracket is not None:
+        lo, hi = map(float, bracket)
+        f_lo, f_hi = f(lo), f(hi)
+        if not (0.0 <= lo < hi and f_lo <= 0.0 < f_hi):
+            return mu_star(B, lp_solver=lp, qp_solver=qp_solver, xtol=xtol)
+    else:
         f0 = f(0.0)
         if f0 > 0.0:
             # The origin is a strictly positive combination of the normal wrenches. With the
@@ -219,27 +252,35 @@ def mu_star(
             return 0.0
         lo, f_lo, hi = 0.0, f0, 1.0
         f_hi = f(hi)
-        while f_hi <= DEFAULT_TOL:
+        while f_hi <= 0.0:
             if hi >= MU_MAX:
                 return math.inf
             lo, f_lo, hi = hi, f_hi, min(hi * 8.0, MU_MAX)
             f_hi = f(hi)
-    else:
-        lo, hi = map(float, bracket)
-        f_lo, f_hi = f(lo), f(hi)
-        if not (f_lo <= DEFAULT_TOL < f_hi):
-            return mu_star(B, lp_solver=lp, qp_solver=qp_solver, xtol=xtol)
+    closed_points.append((hi, f_hi))
+    width = hi - lo
     side = 0
     while hi - lo > xtol:
-        # Illinois regula falsi on [lo, hi] (f_lo <= 0 < f_hi), bisection when the secant is useless
-        m = hi - f_hi * (hi - lo) / (f_hi - f_lo)
-        if not (lo < m < hi) or f_lo == -1.0:
-            # bisect; geometrically when lo = 0, so a root at 0 (origin on the boundary of the
-            # normal wrench hull) is reached in a few steps
+        m = math.nan
+        if len(closed_points) >= 2:
+            # extrapolate the closed side to l_star = 0 (exact where l_star is linear)
+            (m1, l1), (m2, l2) = closed_points[-1], closed_points[-2]
+            if l2 != l1:
+                m = m1 - l1 * (m2 - m1) / (l2 - l1)
+        if not (lo < m < hi) and f_lo < -DEFAULT_TOL:  # the open end informative (not on a plateau)
+            m = hi - f_hi * (hi - lo) / (f_hi - f_lo)  # regula falsi, Illinois-weighted
+        if not (lo < m < hi) or hi - lo > 0.5 * width:
+            # no useful secant, or two steps without halving the bracket: bisect (geometrically
+            # from 0, so a root at 0 is reached in a few steps)
             m = 0.5 * (lo + hi) if lo > 0.0 else 1e-3 * hi
+            width = hi - lo
+        # keep clear of the ends: a step that lands on the root from the closed side is retried
+        # just inside the bracket, so the bracket closes on it
+        m = min(max(m, lo + 0.25 * xtol), hi - 0.25 * xtol)
         fm = f(m)
         if fm > 0.0:
             hi, f_hi = m, fm
+            closed_points.append((m, fm))
             if side == 1:
                 f_lo *= 0.5
             side = 1
@@ -248,6 +289,8 @@ def mu_star(
             if side == -1:
                 f_hi *= 0.5
             side = -1
+        if hi - lo <= 0.5 * width:
+            width = hi - lo
     return 0.0 if hi <= ZERO_RESOLUTION else float(hi)  # near 0 the LPs' round-off (~1e-10) decides
 
 
