@@ -158,7 +158,7 @@ def signed_radius(
         """eps = -dist from the simplex-distance QP; if the origin may be inside, eps <= inside_upper."""
         lower_dist = max(d.lower, known_lower)
         upper = -lower_dist if lower_dist > 0.0 else inside_upper
-        return result(-d.distance, upper, -d.distance, method_used)
+        return result(min(-d.distance, upper), upper, -d.distance, method_used)  # round-off may cross them
 
     # The QP first: a separating hyperplane certifies the exterior case without any hull.
     d = simplex_distance(Wu, qp)

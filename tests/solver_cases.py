@@ -182,6 +182,64 @@ def near_pinch(offset: float) -> ContactSet:
     return ContactSet([[0.03, 0, 0], [-0.03, 0, 0], [0, offset, 0]], [[-1.0, 0, 0], [1.0, 0, 0], [0, -1.0, 0]])
 
 
+def plateau_grasp(entry: float, exit_: float, half: float = 0.03, lever: float = 0.03) -> ContactSet:
+    """A grasp whose margin is exactly 0 over the friction plateau ``[entry, exit_]``.
+
+    Two contacts at ``(+-half, 0, 0)`` on the x axis with normals tilted by ``alpha = atan(entry)``
+    from it in the xy plane (``n = (-+cos a, sin a, 0)``), first tangent ``(-+sin a, -cos a, 0)``,
+    and a third contact at ``(0, lever, 0)`` with normal ``(0, -cos t, sin t)``, ``t = atan(exit_)``,
+    first tangent ``(0, -sin t, -cos t)``. By hand:
+
+    - every force at the two axis points has zero torque about x, and the only balanced pair of
+      forces at two points is equal, opposite and along the line joining them, so the pair balances
+      (in the 5-D space of the other wrench components) iff ``-x`` is in cone 1, i.e.
+      ``mu >= tan a = entry`` (edge 0 is ``n + mu t_x``, which is ``(-1/cos a, 0, 0)`` at
+      ``mu = tan a``), and strictly (the pair's cone is that whole 5-D space) iff ``mu > entry``;
+    - the third contact's generators have x-torque ``lever (sin t - mu cos t cos phi_j)``, all
+      positive for ``mu < tan t = exit_`` (the minimum at edge 0): below ``exit_`` no balanced
+      combination uses it, so the origin is in the hull iff the pair balances, and then it lies on
+      the supporting hyperplane ``tau_x = 0``: ``eps = 0``;
+    - above ``exit_`` its edge 0 has negative x-torque: with the pair's 5-D cone, every wrench is a
+      non-negative combination, so the origin is interior.
+
+    Hence ``eps < 0`` on ``[0, entry)``, ``eps = 0`` on ``[entry, exit_]``, ``eps > 0`` beyond:
+    ``mu_star = exit_`` (not ``entry``, where the distance to the hull first reaches 0). ``entry = 0``
+    is the plain pinch (the plateau starts at 0: the normals balance). Needs ``entry < exit_``.
+    """
+    ca, sa = 1.0 / math.sqrt(1.0 + entry * entry), entry / math.sqrt(1.0 + entry * entry)
+    ct, st = 1.0 / math.sqrt(1.0 + exit_ * exit_), exit_ / math.sqrt(1.0 + exit_ * exit_)
+    points = [[half, 0.0, 0.0], [-half, 0.0, 0.0], [0.0, lever, 0.0]]
+    normals = [[-ca, sa, 0.0], [ca, sa, 0.0], [0.0, -ct, st]]
+    tangents = [[-sa, -ca, 0.0], [sa, -ca, 0.0], [0.0, -st, -ct]]
+    return ContactSet(points, normals, tangents=tangents)
+
+
+#: name -> (contacts, exact critical friction by hand): the analytic ring (``tan e``) and the
+#: plateau grasps (``exit_``, see :func:`plateau_grasp`), over the plateau lengths seen on real
+#: pools (FRoGGeR Allegro grasps: mu_star off by 0.005-0.11 when the plateau's left end is taken).
+CRITICAL_FRICTION = {
+    "ring_0.3": (lambda: sphere_ring(math.atan(0.3)), 0.3),
+    "plateau_pinch_0_to_0.5": (lambda: plateau_grasp(0.0, 0.5), 0.5),
+    "plateau_0.3_to_0.5": (lambda: plateau_grasp(0.3, 0.5), 0.5),
+    "plateau_0.12_to_0.2": (lambda: plateau_grasp(0.12, 0.2), 0.2),
+    "plateau_0.33_to_0.48": (lambda: plateau_grasp(0.33, 0.48), 0.48),
+    "plateau_0.45_to_0.455": (lambda: plateau_grasp(0.45, 0.455), 0.455),
+    "plateau_0.05_to_1.2": (lambda: plateau_grasp(0.05, 1.2), 1.2),
+}
+
+#: (entry, exit_) of the plateau grasp in the case matrix, and the frictions sampled on it with the
+#: sign class by hand: outside before the entry, 0 at the entry, inside and at the exit, interior after.
+PLATEAU = (0.3, 0.5)
+PLATEAU_KINDS = {
+    "plateau_before_entry": (0.27, "exterior"),
+    "plateau_at_entry": (0.3, "boundary"),
+    "plateau_inside": (0.4, "boundary"),
+    "plateau_near_exit": (0.5 - 1e-6, "boundary"),
+    "plateau_at_exit": (0.5, "boundary"),
+    "plateau_past_exit": (0.505, "interior"),
+}
+
+
 def duplicated(cs: ContactSet) -> ContactSet:
     return ContactSet(np.vstack([cs.points, cs.points]), np.vstack([cs.normals, cs.normals]), cs.center,
                       tangents=np.vstack([cs.tx, cs.tx]))
@@ -236,6 +294,10 @@ def _contacts_and_mu() -> dict[str, tuple]:
         "nearly_flat_within_tol": (near_pinch(1e-11), 0.7, 8),
         # torques scaled by 1e-4: a thin hull (sigma_6 ~ 1e-6), interior, eps ~ 6.5e-7
         "thin_torque_scaled": (example("cube_five").contacts, 0.7, 8, 1e-4),
+        # the origin on the hull's boundary over a range of friction (plateau_grasp, by hand)
+        **{name: (plateau_grasp(*PLATEAU), mu, 8) for name, (mu, _) in PLATEAU_KINDS.items()},
+        # the same with 4 edges (the entry and exit edges are in every cone): the plateau's inside
+        "plateau_inside_4_edges": (plateau_grasp(*PLATEAU), 0.4, 4),
     }
 
 

@@ -44,6 +44,21 @@ def test_fields_match_the_metrics(certificates, name, prior_name):
     assert c.eps_nom == pytest.approx(sc.ref_signed_radius(g.contacts.basis(8).W(0.7)), abs=1e-9)
 
 
+@pytest.mark.parametrize("name", list(sc.CRITICAL_FRICTION))
+def test_certificate_mu_star_and_beta_c_exact_on_plateaus(name):
+    """certify() and metrics.mu_star give one answer, the exact critical friction (by hand), and
+    beta_c follows in closed form (test_metrics.adverse_beta_c: v_beta of the adverse mixture)."""
+    from test_metrics import adverse_beta_c
+
+    make, exact = sc.CRITICAL_FRICTION[name]
+    cs = make()
+    c = certify(cs, F.ADVERSE, q_beta_method=None)
+    assert c.mu_star == M.mu_star(cs)
+    assert c.mu_star == pytest.approx(exact, abs=1e-9)
+    assert c.beta_c == pytest.approx(adverse_beta_c(exact), abs=1e-8)
+    assert c.certified == (c.v_beta > exact) and c.status == "ok"
+
+
 #: name -> (certified nominal, certified adverse, force-closed at 0.7, mu_star reference or None)
 REGIMES = {
     "sphere_tripod": (True, True, True, 0.0),

@@ -245,6 +245,28 @@ def test_mu_star_brackets_the_sign_change(cs):
     assert not M.force_closed(cs, ms - d) and M.force_closed(cs, ms + d)
 
 
+@pytest.mark.parametrize("lp_solver", ["daqp", "highs"])
+@pytest.mark.parametrize("name", list(sc.CRITICAL_FRICTION))
+def test_mu_star_exact_on_boundary_plateaus(name, lp_solver):
+    """mu_star = inf{mu : eps(mu) > 0}: the plateau's right end (by hand, ``sc.plateau_grasp``),
+    not its left end where the distance to the hull first reaches 0."""
+    make, exact = sc.CRITICAL_FRICTION[name]
+    assert M.mu_star(make(), lp_solver=lp_solver) == pytest.approx(exact, abs=1e-9)
+
+
+@pytest.mark.parametrize("qp_solver", ["proxsuite", "daqp", "clarabel", "highs", "osqp", "quadprog"])
+def test_eps_exactly_zero_across_a_plateau(qp_solver):
+    """On the plateau [0.3, 0.5] eps is 0 to round-off (status boundary) on every back end,
+    including the entry (where the QP alone leaves ~1e-6) and the exit; it has a sign outside."""
+    cs = sc.plateau_grasp(0.3, 0.5)
+    for mu in (0.3, 0.3 + 1e-9, 0.3 + 1e-6, 0.4, 0.5 - 1e-6, 0.5 - 1e-9, 0.5):
+        r = M.eps_result(cs, mu, qp_solver=qp_solver)
+        assert r.status == "boundary" and r.value == 0.0, (mu, r)
+        assert -1e-11 <= r.lower <= r.upper <= 1e-11
+    assert M.eps_result(cs, 0.29, qp_solver=qp_solver).status == "exterior"
+    assert M.eps_result(cs, 0.501, qp_solver=qp_solver).status == "interior"
+
+
 def test_mu_star_ends():
     assert M.mu_star(example("sphere_tripod")) == 0.0  # balanced normals: closed for every mu > 0
     assert M.eps(example("sphere_tripod"), 1e-4) > 0

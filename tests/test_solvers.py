@@ -57,6 +57,13 @@ def test_reference_distance_agrees_with_nnls(name):
     assert (c.eps < 0) == (c.dist > 0)
 
 
+@pytest.mark.parametrize("name", list(sc.PLATEAU_KINDS))
+def test_reference_agrees_with_the_hand_derived_plateau(name):
+    """The plateau grasp's sign classes by hand (``sc.plateau_grasp``) and by the references."""
+    assert CASES[name].kind == sc.PLATEAU_KINDS[name][1]
+    assert (CASES[name].l_star > 1e-9) == (sc.PLATEAU_KINDS[name][1] == "interior")
+
+
 def test_reference_classes_cover_every_regime():
     kinds = {c.kind for c in CASES.values()}
     assert kinds == {"interior", "boundary", "exterior"}
