@@ -122,7 +122,7 @@ def _simplex_projection(a: np.ndarray) -> np.ndarray:
 
 #: Certified-interval width of :func:`simplex_distance` above which the back end's answer is
 #: finished by the exact active-set method (:func:`_nearest_point_active_set`).
-DISTANCE_GAP = 1e-12
+DISTANCE_GAP = 1e-10
 
 
 def simplex_distance(W: np.ndarray, solver: str = DEFAULT_QP_SOLVER) -> DistanceResult:
@@ -132,7 +132,8 @@ def simplex_distance(W: np.ndarray, solver: str = DEFAULT_QP_SOLVER) -> Distance
     wider than :data:`DISTANCE_GAP` (DAQP on the semi-definite ``W'W`` can stop percents away from
     the minimum; any back end leaves ``sqrt`` of its objective tolerance, ~1e-6, when the origin is
     on the hull's boundary) the exact active-set method takes over and the better bounds are kept,
-    so the answer is exact to round-off whichever back end answered.
+    so the answer is exact to round-off whichever back end answered (the lower bound itself
+    carries round-off of order ``1e-16 |W|^2 / distance``).
 
     Parameters
     ----------
@@ -175,13 +176,15 @@ def _nearest_point_active_set(W: np.ndarray, max_iter: int = 500) -> np.ndarray:
     that would turn negative on the way. Finite; exact to round-off."""
     m = W.shape[1]
     G = W.T @ W
-    scale = max(1.0, float(np.max(np.diag(G))))
+    scale = max(1.0, float(np.sqrt(np.max(np.diag(G)))))
     support = [int(np.argmin(np.diag(G)))]
     weights = np.array([1.0])
     for _ in range(max_iter):
         x = W[:, support] @ weights
         k = int(np.argmin(x @ W))
-        if x @ x - x @ W[:, k] <= 1e-15 * scale or k in support:
+        norm = float(np.linalg.norm(x))
+        # optimal when no column is below the plane through x normal to it (to round-off of |x|)
+        if norm <= 1e-15 * scale or x @ x - x @ W[:, k] <= 1e-14 * scale * norm or k in support:
             break
         support.append(k)
         weights = np.append(weights, 0.0)

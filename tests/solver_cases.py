@@ -298,6 +298,11 @@ def _contacts_and_mu() -> dict[str, tuple]:
         **{name: (plateau_grasp(*PLATEAU), mu, 8) for name, (mu, _) in PLATEAU_KINDS.items()},
         # the same with 4 edges (the entry and exit edges are in every cone): the plateau's inside
         "plateau_inside_4_edges": (plateau_grasp(*PLATEAU), 0.4, 4),
+        # random sets outside force closure where DAQP's simplex-distance QP alone stops far from
+        # the minimum (3.1e-4 for 9.2e-5; 1.02e-3 for 1.01e-3; 5.2e-4 for 4.9e-4)
+        "exterior_daqp_a": (random_sphere_grasp(9, n=3), 0.5, 8),
+        "exterior_daqp_b": (random_sphere_grasp(46, n=4), 0.2, 8),
+        "exterior_daqp_c": (random_sphere_grasp(118, n=4), 0.5, 8),
     }
 
 

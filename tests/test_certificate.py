@@ -150,6 +150,18 @@ def test_back_ends_agree(certificates, solver):
         assert c.l_star == pytest.approx(ref.l_star, abs=1e-8)
 
 
+@pytest.mark.parametrize("name", ["exterior_daqp_a", "exterior_daqp_b", "exterior_daqp_c"])
+def test_daqp_certificate_outside_force_closure_is_exact(name):
+    """Contact sets outside force closure where DAQP's QP alone is 4-240% off: the certificate's
+    margins equal the independent reference (Wolfe's distance) and it is ``ok`` only because they do."""
+    cs, mu, _ = sc._contacts_and_mu()[name]
+    c = certify(cs, F.PointMass(mu), mu_nom=mu, qp_solver="daqp", q_beta_method=None)
+    ref = sc.cases()[name].eps
+    assert ref < -1e-5
+    assert c.eps_nom == pytest.approx(ref, abs=1e-10) and c.eps_beta == pytest.approx(ref, abs=1e-10)
+    assert c.status == "ok" and c.notes == ()
+
+
 def test_lp_back_end_choice():
     c = certify(example("sphere_ring_low"), F.ADVERSE, lp_solver="highs", q_beta_method=None)
     assert c.lp_solver == "highs"

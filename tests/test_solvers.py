@@ -103,6 +103,22 @@ def test_signed_radius_default_back_end_is_accurate(name):
     assert r.value == pytest.approx(c.eps, abs=ACCURACY)
 
 
+EXTERIOR = [n for n in sc.CASE_NAMES if CASES[n].kind == "exterior"]
+
+
+@pytest.mark.parametrize("solver", available_solvers)
+@pytest.mark.parametrize("name", EXTERIOR)
+def test_exterior_distance_is_exact_on_every_back_end(name, solver):
+    """Outside the hull every back end's answer is certified to the stated accuracy (DAQP alone
+    stops percents away on ``exterior_daqp_*``): accurate, and equal to Wolfe's distance."""
+    c = CASES[name]
+    d = simplex_distance(c.W, solver)
+    assert d.gap <= 1e-10 and d.distance == pytest.approx(c.dist, abs=1e-10)
+    r = signed_radius(c.W, qp_solver=solver)
+    assert r.accurate and r.status == "exterior"
+    assert r.value == pytest.approx(c.eps, abs=1e-10)
+
+
 @pytest.mark.parametrize("name", ["ring_at_critical_friction", "nearly_flat_within_tol"])
 def test_origin_on_the_boundary_is_zero_not_a_random_sign(name):
     r = signed_radius(CASES[name].W)
