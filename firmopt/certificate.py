@@ -118,7 +118,9 @@ class Certificate:
             f"  v_beta      {self.v_beta:.6g}",
             f"  eps_nom     {f(self.eps_nom)}",
             f"  eps_beta    {f(self.eps_beta)}",
-            f"  q_beta      {f(self.q_beta)}",
+            f"  q_beta      {f(self.q_beta)}" if self.q_beta_method is not None else
+            "  q_beta      not computed (q_beta_method=None); certify(..., q_beta_method='exact'), or "
+            "`firmopt certify --q-beta exact FILE` on the stored records",
             f"  l_star      {f(self.l_star)}",
             f"  l_star_beta {f(self.l_star_beta)}",
             f"  mu_star     {f(self.mu_star)}",

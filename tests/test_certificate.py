@@ -234,6 +234,16 @@ def test_str_lists_every_metric(certificates):
     assert "inf" in str(certificates["box_pinch"]["adverse"])
 
 
+def test_str_says_when_q_beta_was_not_computed():
+    """Certificates without Q_beta (the synthesis job's) never print a bare 'nan': they say it was
+    not computed and how to get it."""
+    text = str(certify(example("cube_five"), F.ADVERSE, q_beta_method=None))
+    line = next(ln for ln in text.splitlines() if ln.strip().startswith("q_beta"))
+    assert "nan" not in line and "not computed" in line and "--q-beta exact" in line
+    for key in ("v_beta", "eps_nom", "eps_beta", "l_star", "l_star_beta", "mu_star", "beta_c", "certified"):
+        assert key in text
+
+
 def test_certificate_is_immutable(certificates):
     import dataclasses
 
