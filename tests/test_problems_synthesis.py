@@ -282,10 +282,16 @@ def test_ipopt_is_silent_by_default(problem, capfd):
     assert "Ipopt" not in out and "EXIT" not in out and "iter" not in out
 
 
-def test_time_limit_gives_budget_status(problem):
-    r = problem.solve(seed=5, max_attempts=50, time_limit=1e-3)
-    assert r.status in ("budget_exhausted", "converged")
-    assert r.status == "budget_exhausted" or r.attempts == 1
+def test_time_limit_gives_budget_status(allegro, cylinder):
+    """The budget is checked between attempts: when every attempt fails (the palm constrained 10 m
+    above the object), the first attempt spends the 1 ms limit and the run stops as
+    ``budget_exhausted`` after it, saying why, instead of trying all 50 seeds' attempts."""
+    prob = GraspSynthesis(allegro, cylinder, prior=PRIOR)
+    prob.subject_to(prob.palm_position[2] >= 10.0)
+    r = prob.solve(seed=5, max_attempts=50, time_limit=1e-3)
+    assert r.status == "budget_exhausted"
+    assert r.attempts == 1 and len(r.log) == 1 and not r.log[0].accepted
+    assert "time limit" in r.message and r.grasp is None and r.certificate is None
 
 
 @pytest.mark.parametrize(
