@@ -25,23 +25,87 @@ def certificates():
             for g in example_grasps()}
 
 
+def ref_eps(cs, mu: float) -> float:
+    """Independent signed radius: bare qhull and Wolfe's distance (``tests/solver_cases.py``)."""
+    return sc.ref_signed_radius(cs.basis(8).W(mu))
+
+
+def ref_mu_star(cs) -> float:
+    """Critical friction by bisection on the reference signs (qhull), to 1e-8; 0 when closed at
+    every friction probed above 0, inf when not closed at mu = 10."""
+    closed = lambda m: ref_eps(cs, m) > sc.CLASSIFY_TOL  # noqa: E731
+    if not closed(10.0):
+        return math.inf
+    if closed(1e-7):
+        return 0.0
+    lo, hi = 1e-7, 10.0
+    while hi - lo > 1e-8:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if closed(mid) else (mid, hi)
+    return hi
+
+
+def ref_q_beta(cs, prior_name: str, beta: float, ms: float, n: int = 40) -> float:
+    """CVaR_beta(eps(mu)) = E[eps(mu) | mu <= q_beta] (eps is non-decreasing in mu), in closed
+    form for the priors: the adverse tail at beta = 0.9 is uniform on [0.1, 0.14]; the nominal
+    tail has the normal density below ``q = 0.7 + 0.1 Phi^-1(0.1)`` (its truncation at 0 lies 7 std
+    below the mean: negligible). Gauss-Legendre in mu, split at mu_star (eps has a kink there)."""
+    from scipy import stats
+
+    alpha = 1.0 - beta
+    if prior_name == "adverse":
+        lo, q = 0.1, 0.1 + 0.4 * alpha
+        density = lambda m: np.full_like(m, 1.0 / (q - lo))  # noqa: E731
+    else:
+        lo, q = 0.0, 0.7 + 0.1 * stats.norm.ppf(alpha)
+        density = lambda m: stats.norm.pdf(m, 0.7, 0.1) / alpha  # noqa: E731
+    total = 0.0
+    cuts = [lo] + ([ms] if lo < ms < q else []) + [q]
+    if prior_name == "nominal":
+        cuts = [lo, 0.3] + [c for c in cuts[1:] if c > 0.3]  # the density is ~0 below 0.3
+    x, w = np.polynomial.legendre.leggauss(n)
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        m = a + 0.5 * (b - a) * (x + 1.0)
+        total += 0.5 * (b - a) * float(np.sum(w * density(m) * np.array([ref_eps(cs, mu) for mu in m])))
+    return total
+
+
+def ref_beta_c(prior_name: str, ms: float) -> float:
+    from scipy import optimize, stats
+
+    from test_metrics import adverse_beta_c
+
+    if prior_name == "adverse":
+        return adverse_beta_c(ms)
+    if ms <= 0.0:
+        return 1.0
+    if ms >= 0.7:
+        return 0.0
+    f = lambda b: 0.7 - 0.1 * stats.norm.pdf(stats.norm.ppf(1 - b)) / (1 - b) - ms  # noqa: E731
+    return optimize.brentq(f, 1e-12, 1 - 1e-12, xtol=1e-14)
+
+
 @pytest.mark.parametrize("prior_name", ["nominal", "adverse"])
 @pytest.mark.parametrize("name", example_names())
-def test_fields_match_the_metrics(certificates, name, prior_name):
-    g, prior, c = example(name), F.PRESETS[prior_name], certificates[name][prior_name]
-    v = prior.cvar(0.9)
-    assert c.v_beta == v and c.beta == 0.9 and c.mu_nom == 0.7
-    assert c.eps_nom == pytest.approx(M.eps(g, 0.7), abs=1e-12)
-    assert c.eps_beta == pytest.approx(M.eps(g, v), abs=1e-12)
-    assert c.l_star == pytest.approx(M.l_star(g, 0.7), abs=1e-10)
-    assert c.l_star_beta == pytest.approx(M.l_star(g, v), abs=1e-10)
-    assert c.mu_star == pytest.approx(M.mu_star(g), abs=1e-9) or c.mu_star == M.mu_star(g) == math.inf
-    assert c.beta_c == pytest.approx(M.beta_c_from_mu_star(prior, c.mu_star), abs=1e-12)
-    assert c.q_beta == pytest.approx(M.q_beta(g, prior, 0.9), abs=1e-9)
-    assert c.certified == (c.eps_beta > c.tol)
+def test_fields_match_independent_references(certificates, name, prior_name):
+    """Every field of the certificate against code that shares nothing with certify(): bare qhull
+    and Wolfe's distance for the margins, scipy's linprog for l_star, bisection on the reference
+    signs for mu_star, closed-form CVaR for v_beta and beta_c, Gauss-Legendre over the prior's
+    tail density for Q_beta."""
+    cs, c = example(name).contacts, certificates[name][prior_name]
+    v = {"nominal": 0.7 - 0.1 * math.exp(-0.5 * 1.2815515655446004 ** 2) / math.sqrt(2 * math.pi) / 0.1,
+         "adverse": 0.12}[prior_name]
+    assert c.v_beta == pytest.approx(v, abs=1e-9) and c.beta == 0.9 and c.mu_nom == 0.7
+    assert c.eps_nom == pytest.approx(ref_eps(cs, 0.7), abs=1e-9)
+    assert c.eps_beta == pytest.approx(ref_eps(cs, v), abs=1e-9)
+    assert c.l_star == pytest.approx(sc.ref_min_weight(cs.basis(8).W(0.7)), abs=1e-9)
+    assert c.l_star_beta == pytest.approx(sc.ref_min_weight(cs.basis(8).W(v)), abs=1e-9)
+    ms = ref_mu_star(cs)
+    assert c.mu_star == ms or c.mu_star == pytest.approx(ms, abs=2e-8)
+    assert c.beta_c == pytest.approx(ref_beta_c(prior_name, ms), abs=1e-6)
+    assert c.q_beta == pytest.approx(ref_q_beta(cs, prior_name, 0.9, ms), abs=1e-7)
+    assert c.certified == (ref_eps(cs, v) > sc.CLASSIFY_TOL)
     assert c.status == "ok" and c.notes == ()
-    # the independent reference agrees with the sign and the value
-    assert c.eps_nom == pytest.approx(sc.ref_signed_radius(g.contacts.basis(8).W(0.7)), abs=1e-9)
 
 
 @pytest.mark.parametrize("name", list(sc.CRITICAL_FRICTION))
