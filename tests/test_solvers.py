@@ -93,6 +93,26 @@ def test_signed_radius(name, solver):
         assert r.value == 0.0
 
 
+#: (case, back end) pairs allowed to stay uncertain or inaccurate in the signed radius (none today:
+#: every back end's answer is finished by the exact distance method and qhull).
+SIGNED_RADIUS_KNOWN_UNCERTAIN: dict[tuple[str, str], str] = {}
+
+
+@pytest.mark.parametrize("solver", available_solvers)
+def test_signed_radius_success_floor(solver):
+    """Honesty is not enough: on every case each back end must give the right sign class and reach
+    the accuracy (apart from the listed exceptions), so test_signed_radius's 'uncertain' branch
+    cannot hide a back end that never answers."""
+    misses = []
+    for name in sc.CASE_NAMES:
+        c = CASES[name]
+        r = signed_radius(c.W, qp_solver=solver)
+        good = r.status == c.kind and r.accurate and (r.value == pytest.approx(c.eps, abs=ACCURACY))
+        if not good and (name, solver) not in SIGNED_RADIUS_KNOWN_UNCERTAIN:
+            misses.append((name, r.status, r.value, c.eps))
+    assert not misses
+
+
 @pytest.mark.parametrize("name", ["tripod_interior", "cube_five", "cylinder_duplicated", "random_4x8_a",
                                   "ring_above_exterior", "pinch_flat", "single_contact"])
 def test_signed_radius_default_back_end_is_accurate(name):
@@ -255,6 +275,20 @@ def test_min_weight(name, solver, fallback):
         assert not fallback or solver == "highs", "with the HiGHS fallback an LP must not fail"
     if math.isinf(c.l_star):
         assert r.status in ("infeasible", "failed")
+
+
+#: Fraction of the case matrix each bare back end (no HiGHS fallback) must answer (optimal or
+#: infeasible); the exact LP engines and Clarabel answer every case, the first-order and dual
+#: QP engines miss a few degenerate ones (proxsuite/quadprog: tiny friction, thin torques; OSQP:
+#: a few exterior sets).
+MIN_WEIGHT_FLOOR = {"daqp": 1.0, "highs": 1.0, "clarabel": 1.0, "proxsuite": 0.9, "quadprog": 0.9, "osqp": 0.8}
+
+
+@pytest.mark.parametrize("solver", available_solvers)
+def test_min_weight_success_floor(solver):
+    """test_min_weight accepts 'failed' from a bare back end; this bounds how often it may."""
+    answered = [min_weight(CASES[n].W, solver, fallback=False, refine=False).status != "failed" for n in sc.CASE_NAMES]
+    assert np.mean(answered) >= MIN_WEIGHT_FLOOR[solver], [n for n, a in zip(sc.CASE_NAMES, answered) if not a]
 
 
 def test_min_weight_takes_back_end_aliases():
