@@ -55,6 +55,9 @@ class Certificate:
     status : str
         One of :data:`CERTIFICATE_STATUSES` (``"uncertain"``: a back end could not certify a sign,
         see ``notes``).
+    radii : bool
+        False for a sign-only certificate (``certify(..., radii=False)``): the margins are ``nan``
+        (not computed) and ``certified`` is ``mu_star < v_beta``.
     """
 
     eps_nom: float
@@ -78,6 +81,7 @@ class Certificate:
     q_beta_method: str | None
     status: str = "ok"
     notes: tuple[str, ...] = ()
+    radii: bool = True
     grasp_id: str | None = None
     object: str | None = None
     hand: str | None = None
@@ -110,6 +114,8 @@ class Certificate:
 
     def __str__(self) -> str:
         def f(x: float) -> str:
+            if not self.radii and math.isnan(x):
+                return "not computed (sign-only certificate: certify(..., radii=True) computes it)"
             return f"{x:+.6g}" if math.isfinite(x) else str(x)
 
         lines = [
@@ -118,7 +124,7 @@ class Certificate:
             f"  v_beta      {self.v_beta:.6g}",
             f"  eps_nom     {f(self.eps_nom)}",
             f"  eps_beta    {f(self.eps_beta)}",
-            f"  q_beta      {f(self.q_beta)}" if self.q_beta_method is not None else
+            f"  q_beta      {f(self.q_beta)}" if self.q_beta_method is not None or not self.radii else
             "  q_beta      not computed (q_beta_method=None); certify(..., q_beta_method='exact'), or "
             "`firmopt certify --q-beta exact FILE` on the stored records",
             f"  l_star      {f(self.l_star)}",
@@ -151,6 +157,7 @@ def certify(
     torque_scale: float = 1.0,
     q_beta_method: str | None = "exact",
     tol: float = DEFAULT_TOL,
+    radii: bool = True,
 ) -> Certificate:
     """Certify a grasp against friction uncertainty.
 
@@ -175,6 +182,11 @@ def certify(
         How to compute ``q_beta`` (None skips it: ``q_beta = nan``).
     tol : float
         Sign tolerance of every classification.
+    radii : bool
+        False gives the *sign-only* certificate for pool screening: ``certified`` (as
+        ``mu_star < v_beta``), ``mu_star`` and ``beta_c`` from LPs alone, no hull; the margins
+        (``eps_nom``, ``eps_beta``, ``l_star``, ``l_star_beta``, ``q_beta``) are ``nan`` and said
+        not computed (``q_beta_method`` is then ignored).
 
     Returns
     -------
@@ -186,12 +198,15 @@ def certify(
     mu_nom = check_mu(mu_nom, "mu_nom")
     check_choice(method, "method", METHODS)
     check_choice(q_beta_method, "q_beta_method", (*metrics.Q_BETA_METHODS, None))
+    check_choice(radii, "radii", (True, False))
     qp = check_solver(qp_solver)
     lp = default_lp_solver(qp) if lp_solver is None else check_solver(lp_solver)
     B = metrics.basis_of(contacts_or_grasp, n_edges, normalization, torque_scale)
     radius_kw = dict(method=method, qp_solver=qp, lp_solver=lp, tol=tol)
 
     v_beta = prior.cvar(beta)
+    if not radii:
+        return _sign_only(contacts_or_grasp, B, prior, beta, mu_nom, v_beta, method, qp, lp, tol, t0)
     r_nom = metrics.eps_result(B, mu_nom, **radius_kw)
     r_beta = metrics.eps_result(B, v_beta, **radius_kw)
     l_nom = metrics.l_star(B, mu_nom, lp_solver=lp)
@@ -237,5 +252,20 @@ def certify(
         grasp_id=getattr(g, "id", None),
         object=getattr(g, "object", None),
         hand=getattr(g, "hand", None),
+        elapsed=time.perf_counter() - t0,
+    )
+
+
+def _sign_only(g: Any, B: Any, prior: Prior, beta: float, mu_nom: float, v_beta: float, method: str, qp: str,
+               lp: str, tol: float, t0: float) -> Certificate:
+    """The sign-only certificate of :func:`certify` (``radii=False``): mu_star on LPs, no hull."""
+    ms = metrics.mu_star(B, lp_solver=lp, qp_solver=qp)
+    nan = math.nan
+    return Certificate(
+        eps_nom=nan, eps_beta=nan, q_beta=nan, l_star=nan, l_star_beta=nan, mu_star=ms,
+        beta_c=metrics.beta_c_from_mu_star(prior, ms), v_beta=v_beta, certified=bool(v_beta > ms), beta=beta,
+        mu_nom=mu_nom, prior=prior.to_dict(), n_contacts=B.n_contacts, convention=B.convention.to_dict(),
+        method=method, qp_solver=qp, lp_solver=lp, tol=tol, q_beta_method=None, radii=False,
+        grasp_id=getattr(g, "id", None), object=getattr(g, "object", None), hand=getattr(g, "hand", None),
         elapsed=time.perf_counter() - t0,
     )

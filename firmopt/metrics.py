@@ -220,11 +220,12 @@ def mu_star(
     found on LPs alone (no convex hulls): a friction is closed when the LP's weights certify
     ``l_star > 0`` (above :data:`CLOSURE_TOL` and its residual).
     ``l_star`` is exactly 0 over a *boundary plateau* (the origin on the hull's boundary for a range
-    of friction before it enters the interior), so the root is searched from the closed side: a
-    secant through two closed points extrapolates to where ``l_star`` reaches 0, regula falsi
-    (Illinois) is used while the open end has a negative value, bisection whenever a step does not
-    halve the bracket. The answer is the smallest closed friction found, within ``xtol`` of the
-    largest open one. ``bracket=(lo, hi)``, ``lo`` open and ``hi`` closed, skips the bracketing LPs
+    of friction before it enters the interior), so the sign change searched is that of the
+    *certified* margin (``l_star`` minus its certification threshold): flat and negative across a
+    plateau, positive past ``mu_star``. Brent's method finds it to ``xtol`` (its bisection safeguard
+    crosses a plateau, its interpolation converges superlinearly elsewhere); a grasp closed at
+    :data:`ZERO_RESOLUTION` is reported as 0. ``bracket=(lo, hi)``, ``lo`` open and ``hi`` closed,
+    skips the bracketing LPs
     (a wrong bracket is ignored).
     """
     lp = _lp(qp_solver, lp_solver)
@@ -236,7 +237,6 @@ def mu_star(
     def f(m: float) -> float:
         return _closure_margin(B, m, lp, qp_solver)
 
-    closed_points: list[tuple[float, float]] = []  # (mu, l_star) of the closed frictions seen
     if bracket is not None:
         lo, hi = map(float, bracket)
         f_lo, f_hi = f(lo), f(hi)
@@ -250,47 +250,23 @@ def mu_star(
             # so l_star(mu) > 0 and, rank W(mu) being 6 for mu > 0, the grasp is force-closed for
             # every mu > 0: mu_star = 0 (e.g. opposed normals; l_star saturates).
             return 0.0
-        lo, f_lo, hi = 0.0, f0, 1.0
+        f_zero = f(ZERO_RESOLUTION)
+        if f_zero > 0.0:
+            # closed at the resolution of the LPs' round-off: reported as 0 (e.g. the origin on the
+            # boundary of the normal wrenches' hull, closed for every mu > 0): 2 LPs, not a search
+            return 0.0
+        lo, f_lo, hi = ZERO_RESOLUTION, f_zero, 1.0
         f_hi = f(hi)
         while f_hi <= 0.0:
             if hi >= MU_MAX:
                 return math.inf
             lo, f_lo, hi = hi, f_hi, min(hi * 8.0, MU_MAX)
             f_hi = f(hi)
-    closed_points.append((hi, f_hi))
-    width = hi - lo
-    side = 0
-    while hi - lo > xtol:
-        m = math.nan
-        if len(closed_points) >= 2:
-            # extrapolate the closed side to l_star = 0 (exact where l_star is linear)
-            (m1, l1), (m2, l2) = closed_points[-1], closed_points[-2]
-            if l2 != l1:
-                m = m1 - l1 * (m2 - m1) / (l2 - l1)
-        if not (lo < m < hi) and f_lo < -DEFAULT_TOL:  # the open end informative (not on a plateau)
-            m = hi - f_hi * (hi - lo) / (f_hi - f_lo)  # regula falsi, Illinois-weighted
-        if not (lo < m < hi) or hi - lo > 0.5 * width:
-            # no useful secant, or two steps without halving the bracket: bisect (geometrically
-            # from 0, so a root at 0 is reached in a few steps)
-            m = 0.5 * (lo + hi) if lo > 0.0 else 1e-3 * hi
-            width = hi - lo
-        # keep clear of the ends: a step that lands on the root from the closed side is retried
-        # just inside the bracket, so the bracket closes on it
-        m = min(max(m, lo + 0.25 * xtol), hi - 0.25 * xtol)
-        fm = f(m)
-        if fm > 0.0:
-            hi, f_hi = m, fm
-            closed_points.append((m, fm))
-            if side == 1:
-                f_lo *= 0.5
-            side = 1
-        else:
-            lo, f_lo = m, fm
-            if side == -1:
-                f_hi *= 0.5
-            side = -1
-        if hi - lo <= 0.5 * width:
-            width = hi - lo
+    # Brent's method on the certified margin: flat (-CLOSURE_TOL) across a boundary plateau,
+    # growing past mu_star; its bisection safeguard crosses the plateau, its interpolation the rest
+    from scipy.optimize import brentq
+
+    hi = float(brentq(f, lo, hi, xtol=xtol, rtol=4.0 * np.finfo(float).eps))
     return 0.0 if hi <= ZERO_RESOLUTION else float(hi)  # near 0 the LPs' round-off (~1e-10) decides
 
 

@@ -308,6 +308,25 @@ def test_str_says_when_q_beta_was_not_computed():
         assert key in text
 
 
+@pytest.mark.parametrize("prior_name", ["nominal", "adverse"])
+def test_sign_only_certificate_agrees_with_the_full_one(certificates, prior_name):
+    """radii=False: the same certified / mu_star / beta_c as the full certificate (the examples and
+    the plateau grasps), the margins not computed and said so."""
+    grasps = {n: example(n) for n in example_names()}
+    grasps.update({n: make() for n, (make, _) in sc.CRITICAL_FRICTION.items()})
+    for name, g in grasps.items():
+        prior = F.PRESETS[prior_name]
+        full = certificates[name][prior_name] if name in certificates else certify(g, prior, q_beta_method=None)
+        s = certify(g, prior, radii=False)
+        assert (s.certified, s.mu_star, s.beta_c, s.v_beta) == (full.certified, full.mu_star, full.beta_c, full.v_beta)
+        assert not s.radii and s.status == "ok"
+        assert all(math.isnan(x) for x in (s.eps_nom, s.eps_beta, s.q_beta, s.l_star, s.l_star_beta))
+    text = str(s)
+    assert "nan" not in text and text.count("not computed") == 5
+    text = json.dumps(to_jsonable(s.to_dict()))
+    assert json.dumps(to_jsonable(Certificate.from_dict(json.loads(text)).to_dict())) == text
+
+
 def test_certificate_is_immutable(certificates):
     import dataclasses
 
@@ -333,6 +352,7 @@ def test_certificate_is_immutable(certificates):
     ({"n_edges": 2}, ValueError, "n_edges"),
     ({"normalization": "unit"}, ValueError, "normalization"),
     ({"torque_scale": 0.0}, ValueError, "torque_scale"),
+    ({"radii": "no"}, ValueError, "radii"),
 ])
 def test_bad_input(kwargs, error, match):
     kw = {"prior": F.ADVERSE, **kwargs}

@@ -70,6 +70,22 @@ def test_full_certificate(benchmark, prior):
 
 
 @pytest.mark.parametrize("prior", ["nominal", "adverse"])
+def test_sign_only_certificate(benchmark, prior):
+    """certified, mu_star, beta_c on LPs alone (``radii=False``, pool screening; target <= 1 ms)."""
+    benchmark.group = "certificate 4x8"
+    c = benchmark(certify, GRASP, F.PRESETS[prior], radii=False)
+    assert c.certified and c.mu_star == 0.0
+
+
+@pytest.mark.parametrize("prior", ["nominal", "adverse"])
+def test_sign_only_certificate_ring(benchmark, prior):
+    """The same on a grasp with mu_star > 0 (sphere_ring_low, 3 contacts): the root search's LPs."""
+    benchmark.group = "certificate 4x8"
+    c = benchmark(certify, example("sphere_ring_low"), F.PRESETS[prior], radii=False)
+    assert c.mu_star > 0.2
+
+
+@pytest.mark.parametrize("prior", ["nominal", "adverse"])
 def test_full_certificate_with_exact_q_beta(benchmark, prior):
     benchmark.group = "certificate 4x8 + exact Q_beta"
     c = benchmark.pedantic(certify, args=(GRASP, F.PRESETS[prior]), rounds=5, iterations=1)
