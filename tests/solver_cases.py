@@ -266,7 +266,7 @@ class Case:
 E_RING = math.radians(20.0)
 
 
-def _contacts_and_mu() -> dict[str, tuple]:
+def contacts_and_mu() -> dict[str, tuple]:
     """name -> (contacts, mu, n_edges[, torque_scale])."""
     ring = sphere_ring(E_RING)
     t = math.tan(E_RING)
@@ -310,7 +310,7 @@ def _contacts_and_mu() -> dict[str, tuple]:
 def cases() -> dict[str, Case]:
     """All named cases with their reference answers (computed once per session)."""
     out = {}
-    for name, (cs, mu, n_s, *ts) in _contacts_and_mu().items():
+    for name, (cs, mu, n_s, *ts) in contacts_and_mu().items():
         W = cs.basis(n_s, torque_scale=ts[0] if ts else 1.0).W(mu)
         W.setflags(write=False)
         eps = ref_signed_radius(W)
@@ -319,4 +319,4 @@ def cases() -> dict[str, Case]:
     return out
 
 
-CASE_NAMES = tuple(_contacts_and_mu())
+CASE_NAMES = tuple(contacts_and_mu())

@@ -218,7 +218,7 @@ def test_back_ends_agree(certificates, solver):
 def test_daqp_certificate_outside_force_closure_is_exact(name):
     """Contact sets outside force closure where DAQP's QP alone is 4-240% off: the certificate's
     margins equal the independent reference (Wolfe's distance) and it is ``ok`` only because they do."""
-    cs, mu, _ = sc._contacts_and_mu()[name]
+    cs, mu, _ = sc.contacts_and_mu()[name]
     c = certify(cs, F.PointMass(mu), mu_nom=mu, qp_solver="daqp", q_beta_method=None)
     ref = sc.cases()[name].eps
     assert ref < -1e-5
