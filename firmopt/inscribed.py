@@ -184,23 +184,33 @@ def signed_radius(
     return result(max(lower, -d.distance), upper, upper, "lp", n_lps)
 
 
-#: qhull options tried in turn: scipy's default for 6-D, then the same allowing wide merges. Grasps
-#: with several contacts on one face (parallel normals) give many coplanar wrenches; at low friction
-#: qhull then stops on a merge it finds too wide ("QH6347 ... Allow with 'Q12'") although the merge
-#: widths are below ``DEFAULT_TOL`` (a RealHand L6 box grasp:
+#: qhull options tried in turn. First without pre-merging (``Q0``, triangulated: a few times faster
+#: than merging in 6-D), accepted only when every point satisfies every facet inequality to
+#: :data:`HULL_CHECK_TOL` -- a closed triangulated surface whose facets all support the points is the
+#: hull's boundary, so the check certifies the facets. Then scipy's default for 6-D, then the same
+#: allowing wide merges. Grasps with several contacts on one face (parallel normals) give many
+#: coplanar wrenches; at low friction qhull then stops on a merge it finds too wide ("QH6347 ...
+#: Allow with 'Q12'") although the merge widths are below ``DEFAULT_TOL`` (a RealHand L6 box grasp:
 #: ``tests/test_solvers.py::test_coplanar_wrenches_that_stop_a_bare_qhull_stay_on_the_qhull_path``).
 #: Retrying keeps such grasps off the LP method, which costs ray-shooting LPs by the thousand
 #: (``tests/benchmarks/test_bench_certify.py`` times both methods).
-QHULL_OPTIONS = ("Qx", "Qx Q12")
+QHULL_OPTIONS = ("Qt Q0", "Qx", "Qx Q12")
+#: Largest violation ``n'w + offset`` of a facet inequality by a point (relative to the largest
+#: point norm) for the unmerged hull to be accepted.
+HULL_CHECK_TOL = 1e-13
 
 
 def _facet_offsets(W: np.ndarray) -> np.ndarray | None:
     """Offsets of the hull's facet planes (``n'x + offset = 0``, unit outward ``n``), None if qhull fails."""
+    scale = float(np.max(np.linalg.norm(W, axis=0)))
     for options in QHULL_OPTIONS:
         try:
-            return ConvexHull(W.T, qhull_options=options).equations[:, -1]
+            eq = ConvexHull(W.T, qhull_options=options).equations
         except (QhullError, ValueError):
             continue
+        if "Q0" in options and float(np.max(eq[:, :-1] @ W + eq[:, -1:])) > HULL_CHECK_TOL * scale:
+            continue  # unmerged facets that do not all support the points: merge instead
+        return eq[:, -1]
     return None
 
 

@@ -46,6 +46,16 @@ def test_eps_against_bare_qhull_and_wolfe(k, mu):
     assert M.eps(cs, mu) == pytest.approx(sc.ref_signed_radius(W), abs=1e-9)
 
 
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 100_000), n=st.integers(3, 5), mu=st.floats(0.05, 1.5), n_edges=st.sampled_from([4, 6, 8]))
+def test_interior_radius_from_unmerged_facets_equals_the_merged_hull(seed, n, mu, n_edges):
+    """The certifier's first qhull call skips pre-merging and checks its facets; its radius must be
+    scipy's default (merged) hull's to round-off, on random grasps inside and outside closure."""
+    cs = sc.random_sphere_grasp(seed, n=n)
+    W = cs.basis(n_edges).W(mu)
+    assert M.eps(cs, mu, n_edges=n_edges) == pytest.approx(sc.ref_signed_radius(W), abs=1e-11)
+
+
 def test_random_grasps_cover_both_signs():
     signs = {sc.sign(sc.ref_signed_radius(cs.basis(8).W(mu))) for cs in random_grasps() for mu in (0.2, 0.5, 1.0)}
     assert signs == {-1, 1}
