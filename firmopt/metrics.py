@@ -234,8 +234,12 @@ def mu_star(
     if np.linalg.svd(B.W(1.0), compute_uv=False)[-1] <= DEFAULT_TOL:
         return math.inf
 
+    seen: dict[float, float] = {}  # brentq re-evaluates the bracket's ends
+
     def f(m: float) -> float:
-        return _closure_margin(B, m, lp, qp_solver)
+        if m not in seen:
+            seen[m] = _closure_margin(B, m, lp, qp_solver)
+        return seen[m]
 
     if bracket is not None:
         lo, hi = map(float, bracket)
@@ -243,17 +247,14 @@ def mu_star(
         if not (0.0 <= lo < hi and f_lo <= 0.0 < f_hi):
             return mu_star(B, lp_solver=lp, qp_solver=qp_solver, xtol=xtol)
     else:
-        f0 = f(0.0)
-        if f0 > 0.0:
-            # The origin is a strictly positive combination of the normal wrenches. With the
-            # symmetric cone edges (sum_j t_ij = 0) the same weights balance W(mu) for every mu,
-            # so l_star(mu) > 0 and, rank W(mu) being 6 for mu > 0, the grasp is force-closed for
-            # every mu > 0: mu_star = 0 (e.g. opposed normals; l_star saturates).
-            return 0.0
         f_zero = f(ZERO_RESOLUTION)
         if f_zero > 0.0:
-            # closed at the resolution of the LPs' round-off: reported as 0 (e.g. the origin on the
-            # boundary of the normal wrenches' hull, closed for every mu > 0): 2 LPs, not a search
+            # closed at the resolution of the LPs' round-off: reported as 0. E.g. the origin a
+            # strictly positive combination of the normal wrenches: with the symmetric cone edges
+            # (sum_j t_ij = 0) the same weights balance W(mu) for every mu, so, rank W(mu) being 6
+            # for mu > 0, closed for every mu > 0 (opposed normals; l_star saturates); or the
+            # origin on the boundary of the normals' hull and closed for every mu > 0. One LP (the
+            # degenerate LP at mu = 0 itself, every edge of a contact equal, is never posed).
             return 0.0
         lo, f_lo, hi = ZERO_RESOLUTION, f_zero, 1.0
         f_hi = f(hi)
