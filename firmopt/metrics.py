@@ -192,11 +192,12 @@ def _closure_margin(B: WrenchBasis, mu: float, lp: str, qp: str) -> float:
 
     The min-weight LP is posed on an orthonormal basis of W(mu)'s rows (the same feasible set:
     ``W a = 0`` iff ``V' a = 0`` for ``W = U S V'`` of rank 6, so the same value), whose residuals
-    are then in the units of the weights. -1 outside the affine hull. (At ``mu = 0`` the rank can
-    be below 6: the LP is then posed on ``W`` itself.)"""
+    are then in the units of the weights. -1 outside the affine hull. (Near ``mu = 0``, where
+    ``W`` is nearly rank-deficient, the LP is posed on ``W`` itself.)"""
     W = B.W(mu)
     _, sv, Vt = np.linalg.svd(W, full_matrices=False)
-    r = min_weight(Vt if sv[-1] > 1e-12 * sv[0] else W, lp, refine=False)
+    # whitened unless W is nearly rank-deficient (mu ~ 0), where V' would amplify round-off
+    r = min_weight(Vt if sv[-1] > 1e-6 * sv[0] else W, lp, refine=False)
     if r.status == "infeasible":
         return -1.0  # outside the affine hull: certainly not closed
     if r.status == "failed":  # no LP engine answered: the signed radius decides the sign
