@@ -197,10 +197,10 @@ def _closure_margin(B: WrenchBasis, mu: float, lp: str, qp: str) -> float:
     W = B.W(mu)
     _, sv, Vt = np.linalg.svd(W, full_matrices=False)
     # whitened unless W is nearly rank-deficient (mu ~ 0), where V' would amplify round-off
-    r = min_weight(Vt if sv[-1] > 1e-6 * sv[0] else W, lp, refine=False)
+    r = min_weight(Vt if sv[-1] > 1e-6 * sv[0] else W, lp, fallback=False, refine=False)
     if r.status == "infeasible":
         return -1.0  # outside the affine hull: certainly not closed
-    if r.status == "failed":  # no LP engine answered: the signed radius decides the sign
+    if r.status == "failed":  # the LP engine did not answer: the (exact) signed radius decides
         return signed_radius(W, qp_solver=qp, lp_solver=lp).value - DEFAULT_TOL
     return r.value - max(CLOSURE_TOL, 100.0 * r.residual)
 
