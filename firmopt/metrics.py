@@ -227,6 +227,33 @@ def l_star_beta(contacts: Any, prior: Prior | str, beta: float = 0.9, n_edges: i
     return l_star(contacts, parse_prior(prior).cvar(check_beta(beta)), n_edges, **kwargs)
 
 
+#: Smallest ``l_star`` of the row-orthonormalized min-weight LP that counts as force-closed in
+#: :func:`mu_star` (and at least 100 times the LP's residual, so the weights certify closure: a
+#: correction of the residual's size keeps them positive). On a boundary plateau (the origin on the
+#: hull's boundary over a range of friction) the exact value is 0 and the back ends return
+#: round-off of either sign (~1e-17); just past the critical friction it grows like
+#: ``c (mu - mu_star)`` (DAQP's proximal LP underestimates small values, its weights stay valid).
+CLOSURE_TOL = 1e-14
+
+
+def _closure_margin(B: WrenchBasis, mu: float, lp: str, qp: str) -> float:
+    """``l_star(mu)`` minus its certification threshold (positive: certified force-closed).
+
+    The min-weight LP is posed on an orthonormal basis of W(mu)'s rows (the same feasible set:
+    ``W a = 0`` iff ``V' a = 0`` for ``W = U S V'`` of rank 6, so the same value), whose residuals
+    are then in the units of the weights. -1 outside the affine hull. (Near ``mu = 0``, where
+    ``W`` is nearly rank-deficient, the LP is posed on ``W`` itself.)"""
+    W = B.W(mu)
+    _, sv, Vt = np.linalg.svd(W, full_matrices=False)
+    # whitened unless W is nearly rank-deficient (mu ~ 0), where V' would amplify round-off
+    r = min_weight(Vt if sv[-1] > 1e-6 * sv[0] else W, lp, fallback=False, refine=False)
+    if r.status == "infeasible":
+        return -1.0  # outside the affine hull: certainly not closed
+    if r.status == "failed":  # the LP engine did not answer: the (exact) signed radius decides
+        return signed_radius(W, qp_solver=qp, lp_solver=lp).value - DEFAULT_TOL
+    return r.value - max(CLOSURE_TOL, 100.0 * r.residual)
+
+
 def mu_star(
     contacts: Any,
     n_edges: int = 8,
@@ -238,10 +265,18 @@ def mu_star(
 ) -> float:
     """Critical friction ``mu_star = inf{mu : eps(mu) > 0}`` (``inf`` if never force-closed).
 
-    Force closure is monotone in ``mu`` (the wrench spaces nest) and its LP indicator
-    ``l_star(mu)`` changes sign at ``mu_star``, so ``mu_star`` is the root of the continuous function
-    ``l_star(mu)``, found by a safeguarded regula falsi (Illinois) on LPs to ``xtol`` — no convex
-    hulls (unless every LP engine fails at some friction: then its signed radius gives the sign). ``bracket=(lo, hi)`` with ``lo`` not and ``hi`` force-closed skips the bracketing LPs.
+    Force closure is monotone in ``mu`` (the wrench spaces nest) and, the rank of ``W(mu)`` being
+    6, it holds exactly when the min-weight LP value ``l_star(mu)`` is positive, so ``mu_star`` is
+    found on LPs alone (no convex hulls): a friction is closed when the LP's weights certify
+    ``l_star > 0`` (above :data:`CLOSURE_TOL` and its residual).
+    ``l_star`` is exactly 0 over a *boundary plateau* (the origin on the hull's boundary for a range
+    of friction before it enters the interior), so the sign change searched is that of the
+    *certified* margin (``l_star`` minus its certification threshold): flat and negative across a
+    plateau, positive past ``mu_star``. Brent's method finds it to ``xtol`` (its bisection safeguard
+    crosses a plateau, its interpolation converges superlinearly elsewhere); a grasp closed at
+    :data:`ZERO_RESOLUTION` is reported as 0. ``bracket=(lo, hi)``, ``lo`` open and ``hi`` closed,
+    skips the bracketing LPs
+    (a wrong bracket is ignored).
     """
     xtol = check_number(xtol, "xtol", low=0.0, high=1.0, low_open=True)
     if bracket is not None:
@@ -254,54 +289,40 @@ def mu_star(
     if np.linalg.svd(B.W(1.0), compute_uv=False)[-1] <= DEFAULT_TOL:
         return math.inf
 
-    def f(m: float) -> float:
-        W = B.W(m)
-        r = min_weight(W, lp, refine=False)  # only the sign matters here
-        if r.status == "infeasible":
-            return -1.0  # outside the affine hull: certainly not closed
-        if r.status == "failed":  # no LP engine answered: the signed radius decides the sign
-            return signed_radius(W, qp_solver=qp_solver, lp_solver=lp).value
-        return r.value
+    seen: dict[float, float] = {}  # brentq re-evaluates the bracket's ends
 
-    if bracket is None:
-        f0 = f(0.0)
-        if f0 > 0.0:
-            # The origin is a strictly positive combination of the normal wrenches. With the
-            # symmetric cone edges (sum_j t_ij = 0) the same weights balance W(mu) for every mu,
-            # so l_star(mu) > 0 and, rank W(mu) being 6 for mu > 0, the grasp is force-closed for
-            # every mu > 0: mu_star = 0 (e.g. opposed normals; l_star saturates).
+    def f(m: float) -> float:
+        if m not in seen:
+            seen[m] = _closure_margin(B, m, lp, qp_solver)
+        return seen[m]
+
+    if bracket is not None:
+        lo, hi = map(float, bracket)
+        f_lo, f_hi = f(lo), f(hi)
+        if not (0.0 <= lo < hi and f_lo <= 0.0 < f_hi):
+            return mu_star(B, lp_solver=lp, qp_solver=qp_solver, xtol=xtol)
+    else:
+        f_zero = f(ZERO_RESOLUTION)
+        if f_zero > 0.0:
+            # closed at the resolution of the LPs' round-off: reported as 0. E.g. the origin a
+            # strictly positive combination of the normal wrenches: with the symmetric cone edges
+            # (sum_j t_ij = 0) the same weights balance W(mu) for every mu, so, rank W(mu) being 6
+            # for mu > 0, closed for every mu > 0 (opposed normals; l_star saturates); or the
+            # origin on the boundary of the normals' hull and closed for every mu > 0. One LP (the
+            # degenerate LP at mu = 0 itself, every edge of a contact equal, is never posed).
             return 0.0
-        lo, f_lo, hi = 0.0, f0, 1.0
+        lo, f_lo, hi = ZERO_RESOLUTION, f_zero, 1.0
         f_hi = f(hi)
-        while f_hi <= DEFAULT_TOL:
+        while f_hi <= 0.0:
             if hi >= MU_MAX:
                 return math.inf
             lo, f_lo, hi = hi, f_hi, min(hi * 8.0, MU_MAX)
             f_hi = f(hi)
-    else:
-        lo, hi = map(float, bracket)
-        f_lo, f_hi = f(lo), f(hi)
-        if not (f_lo <= DEFAULT_TOL < f_hi):
-            return mu_star(B, lp_solver=lp, qp_solver=qp_solver, xtol=xtol)
-    side = 0
-    while hi - lo > xtol:
-        # Illinois regula falsi on [lo, hi] (f_lo <= 0 < f_hi), bisection when the secant is useless
-        m = hi - f_hi * (hi - lo) / (f_hi - f_lo)
-        if not (lo < m < hi) or f_lo == -1.0:
-            # bisect; geometrically when lo = 0, so a root at 0 (origin on the boundary of the
-            # normal wrench hull) is reached in a few steps
-            m = 0.5 * (lo + hi) if lo > 0.0 else 1e-3 * hi
-        fm = f(m)
-        if fm > 0.0:
-            hi, f_hi = m, fm
-            if side == 1:
-                f_lo *= 0.5
-            side = 1
-        else:
-            lo, f_lo = m, fm
-            if side == -1:
-                f_hi *= 0.5
-            side = -1
+    # Brent's method on the certified margin: flat (-CLOSURE_TOL) across a boundary plateau,
+    # growing past mu_star; its bisection safeguard crosses the plateau, its interpolation the rest
+    from scipy.optimize import brentq
+
+    hi = float(brentq(f, lo, hi, xtol=xtol, rtol=4.0 * np.finfo(float).eps))
     return 0.0 if hi <= ZERO_RESOLUTION else float(hi)  # near 0 the LPs' round-off (~1e-10) decides
 
 

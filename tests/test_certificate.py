@@ -25,23 +25,102 @@ def certificates():
             for g in example_grasps()}
 
 
+def ref_eps(cs, mu: float) -> float:
+    """Independent signed radius: bare qhull and Wolfe's distance (``tests/solver_cases.py``)."""
+    return sc.ref_signed_radius(cs.basis(8).W(mu))
+
+
+def ref_mu_star(cs) -> float:
+    """Critical friction by bisection on the reference signs (qhull), to 1e-8; 0 when closed at
+    every friction probed above 0, inf when not closed at mu = 10."""
+    closed = lambda m: ref_eps(cs, m) > sc.CLASSIFY_TOL  # noqa: E731
+    if not closed(10.0):
+        return math.inf
+    if closed(1e-7):
+        return 0.0
+    lo, hi = 1e-7, 10.0
+    while hi - lo > 1e-8:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if closed(mid) else (mid, hi)
+    return hi
+
+
+def ref_q_beta(cs, prior_name: str, beta: float, ms: float, n: int = 40) -> float:
+    """CVaR_beta(eps(mu)) = E[eps(mu) | mu <= q_beta] (eps is non-decreasing in mu), in closed
+    form for the priors: the adverse tail at beta = 0.9 is uniform on [0.1, 0.14]; the nominal
+    tail has the normal density below ``q = 0.7 + 0.1 Phi^-1(0.1)`` (its truncation at 0 lies 7 std
+    below the mean: negligible). Gauss-Legendre in mu, split at mu_star (eps has a kink there)."""
+    from scipy import stats
+
+    alpha = 1.0 - beta
+    if prior_name == "adverse":
+        lo, q = 0.1, 0.1 + 0.4 * alpha
+        density = lambda m: np.full_like(m, 1.0 / (q - lo))  # noqa: E731
+    else:
+        lo, q = 0.0, 0.7 + 0.1 * stats.norm.ppf(alpha)
+        density = lambda m: stats.norm.pdf(m, 0.7, 0.1) / alpha  # noqa: E731
+    total = 0.0
+    cuts = [lo] + ([ms] if lo < ms < q else []) + [q]
+    if prior_name == "nominal":
+        cuts = [lo, 0.3] + [c for c in cuts[1:] if c > 0.3]  # the density is ~0 below 0.3
+    x, w = np.polynomial.legendre.leggauss(n)
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        m = a + 0.5 * (b - a) * (x + 1.0)
+        total += 0.5 * (b - a) * float(np.sum(w * density(m) * np.array([ref_eps(cs, mu) for mu in m])))
+    return total
+
+
+def ref_beta_c(prior_name: str, ms: float) -> float:
+    from scipy import optimize, stats
+
+    from test_metrics import adverse_beta_c
+
+    if prior_name == "adverse":
+        return adverse_beta_c(ms)
+    if ms <= 0.0:
+        return 1.0
+    if ms >= 0.7:
+        return 0.0
+    f = lambda b: 0.7 - 0.1 * stats.norm.pdf(stats.norm.ppf(1 - b)) / (1 - b) - ms  # noqa: E731
+    return optimize.brentq(f, 1e-12, 1 - 1e-12, xtol=1e-14)
+
+
 @pytest.mark.parametrize("prior_name", ["nominal", "adverse"])
 @pytest.mark.parametrize("name", example_names())
-def test_fields_match_the_metrics(certificates, name, prior_name):
-    g, prior, c = example(name), F.PRESETS[prior_name], certificates[name][prior_name]
-    v = prior.cvar(0.9)
-    assert c.v_beta == v and c.beta == 0.9 and c.mu_nom == 0.7
-    assert c.eps_nom == pytest.approx(M.eps(g, 0.7), abs=1e-12)
-    assert c.eps_beta == pytest.approx(M.eps(g, v), abs=1e-12)
-    assert c.l_star == pytest.approx(M.l_star(g, 0.7), abs=1e-10)
-    assert c.l_star_beta == pytest.approx(M.l_star(g, v), abs=1e-10)
-    assert c.mu_star == pytest.approx(M.mu_star(g), abs=1e-9) or c.mu_star == M.mu_star(g) == math.inf
-    assert c.beta_c == pytest.approx(M.beta_c_from_mu_star(prior, c.mu_star), abs=1e-12)
-    assert c.q_beta == pytest.approx(M.q_beta(g, prior, 0.9), abs=1e-9)
-    assert c.certified == (c.eps_beta > c.tol)
+def test_fields_match_independent_references(certificates, name, prior_name):
+    """Every field of the certificate against code that shares nothing with certify(): bare qhull
+    and Wolfe's distance for the margins, scipy's linprog for l_star, bisection on the reference
+    signs for mu_star, closed-form CVaR for v_beta and beta_c, Gauss-Legendre over the prior's
+    tail density for Q_beta."""
+    cs, c = example(name).contacts, certificates[name][prior_name]
+    v = {"nominal": 0.7 - 0.1 * math.exp(-0.5 * 1.2815515655446004 ** 2) / math.sqrt(2 * math.pi) / 0.1,
+         "adverse": 0.12}[prior_name]
+    assert c.v_beta == pytest.approx(v, abs=1e-9) and c.beta == 0.9 and c.mu_nom == 0.7
+    assert c.eps_nom == pytest.approx(ref_eps(cs, 0.7), abs=1e-9)
+    assert c.eps_beta == pytest.approx(ref_eps(cs, v), abs=1e-9)
+    assert c.l_star == pytest.approx(sc.ref_min_weight(cs.basis(8).W(0.7)), abs=1e-9)
+    assert c.l_star_beta == pytest.approx(sc.ref_min_weight(cs.basis(8).W(v)), abs=1e-9)
+    ms = ref_mu_star(cs)
+    assert c.mu_star == ms or c.mu_star == pytest.approx(ms, abs=2e-8)
+    assert c.beta_c == pytest.approx(ref_beta_c(prior_name, ms), abs=1e-6)
+    assert c.q_beta == pytest.approx(ref_q_beta(cs, prior_name, 0.9, ms), abs=1e-7)
+    assert c.certified == (ref_eps(cs, v) > sc.CLASSIFY_TOL)
     assert c.status == "ok" and c.notes == ()
-    # the independent reference agrees with the sign and the value
-    assert c.eps_nom == pytest.approx(sc.ref_signed_radius(g.contacts.basis(8).W(0.7)), abs=1e-9)
+
+
+@pytest.mark.parametrize("name", list(sc.CRITICAL_FRICTION))
+def test_certificate_mu_star_and_beta_c_exact_on_plateaus(name):
+    """certify() and metrics.mu_star give one answer, the exact critical friction (by hand), and
+    beta_c follows in closed form (test_metrics.adverse_beta_c: v_beta of the adverse mixture)."""
+    from test_metrics import adverse_beta_c
+
+    make, exact = sc.CRITICAL_FRICTION[name]
+    cs = make()
+    c = certify(cs, F.ADVERSE, q_beta_method=None)
+    assert c.mu_star == M.mu_star(cs)
+    assert c.mu_star == pytest.approx(exact, abs=1e-9)
+    assert c.beta_c == pytest.approx(adverse_beta_c(exact), abs=1e-8)
+    assert c.certified == (c.v_beta > exact) and c.status == "ok"
 
 
 #: name -> (certified nominal, certified adverse, force-closed at 0.7, mu_star reference or None)
@@ -135,6 +214,18 @@ def test_back_ends_agree(certificates, solver):
         assert c.l_star == pytest.approx(ref.l_star, abs=1e-8)
 
 
+@pytest.mark.parametrize("name", ["exterior_daqp_a", "exterior_daqp_b", "exterior_daqp_c"])
+def test_daqp_certificate_outside_force_closure_is_exact(name):
+    """Contact sets outside force closure where DAQP's QP alone is 4-240% off: the certificate's
+    margins equal the independent reference (Wolfe's distance) and it is ``ok`` only because they do."""
+    cs, mu, _ = sc.contacts_and_mu()[name]
+    c = certify(cs, F.PointMass(mu), mu_nom=mu, qp_solver="daqp", q_beta_method=None)
+    ref = sc.cases()[name].eps
+    assert ref < -1e-5
+    assert c.eps_nom == pytest.approx(ref, abs=1e-10) and c.eps_beta == pytest.approx(ref, abs=1e-10)
+    assert c.status == "ok" and c.notes == ()
+
+
 def test_lp_back_end_choice():
     c = certify(example("sphere_ring_low"), F.ADVERSE, lp_solver="highs", q_beta_method=None)
     assert c.lp_solver == "highs"
@@ -207,6 +298,35 @@ def test_str_lists_every_metric(certificates):
     assert "inf" in str(certificates["box_pinch"]["adverse"])
 
 
+def test_str_says_when_q_beta_was_not_computed():
+    """Certificates without Q_beta (the synthesis job's) never print a bare 'nan': they say it was
+    not computed and how to get it."""
+    text = str(certify(example("cube_five"), F.ADVERSE, q_beta_method=None))
+    line = next(ln for ln in text.splitlines() if ln.strip().startswith("q_beta"))
+    assert "nan" not in line and "not computed" in line and "--q-beta exact" in line
+    for key in ("v_beta", "eps_nom", "eps_beta", "l_star", "l_star_beta", "mu_star", "beta_c", "certified"):
+        assert key in text
+
+
+@pytest.mark.parametrize("prior_name", ["nominal", "adverse"])
+def test_sign_only_certificate_agrees_with_the_full_one(certificates, prior_name):
+    """radii=False: the same certified / mu_star / beta_c as the full certificate (the examples and
+    the plateau grasps), the margins not computed and said so."""
+    grasps = {n: example(n) for n in example_names()}
+    grasps.update({n: make() for n, (make, _) in sc.CRITICAL_FRICTION.items()})
+    for name, g in grasps.items():
+        prior = F.PRESETS[prior_name]
+        full = certificates[name][prior_name] if name in certificates else certify(g, prior, q_beta_method=None)
+        s = certify(g, prior, radii=False)
+        assert (s.certified, s.mu_star, s.beta_c, s.v_beta) == (full.certified, full.mu_star, full.beta_c, full.v_beta)
+        assert not s.radii and s.status == "ok"
+        assert all(math.isnan(x) for x in (s.eps_nom, s.eps_beta, s.q_beta, s.l_star, s.l_star_beta))
+    text = str(s)
+    assert "nan" not in text and text.count("not computed") == 5
+    text = json.dumps(to_jsonable(s.to_dict()))
+    assert json.dumps(to_jsonable(Certificate.from_dict(json.loads(text)).to_dict())) == text
+
+
 def test_certificate_is_immutable(certificates):
     import dataclasses
 
@@ -232,6 +352,7 @@ def test_certificate_is_immutable(certificates):
     ({"n_edges": 2}, ValueError, "n_edges"),
     ({"normalization": "unit"}, ValueError, "normalization"),
     ({"torque_scale": 0.0}, ValueError, "torque_scale"),
+    ({"radii": "no"}, ValueError, "radii"),
 ])
 def test_bad_input(kwargs, error, match):
     kw = {"prior": F.ADVERSE, **kwargs}

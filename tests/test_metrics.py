@@ -46,6 +46,16 @@ def test_eps_against_bare_qhull_and_wolfe(k, mu):
     assert M.eps(cs, mu) == pytest.approx(sc.ref_signed_radius(W), abs=1e-9)
 
 
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 100_000), n=st.integers(3, 5), mu=st.floats(0.05, 1.5), n_edges=st.sampled_from([4, 6, 8]))
+def test_interior_radius_from_unmerged_facets_equals_the_merged_hull(seed, n, mu, n_edges):
+    """The certifier's first qhull call skips pre-merging and checks its facets; its radius must be
+    scipy's default (merged) hull's to round-off, on random grasps inside and outside closure."""
+    cs = sc.random_sphere_grasp(seed, n=n)
+    W = cs.basis(n_edges).W(mu)
+    assert M.eps(cs, mu, n_edges=n_edges) == pytest.approx(sc.ref_signed_radius(W), abs=1e-11)
+
+
 def test_random_grasps_cover_both_signs():
     signs = {sc.sign(sc.ref_signed_radius(cs.basis(8).W(mu))) for cs in random_grasps() for mu in (0.2, 0.5, 1.0)}
     assert signs == {-1, 1}
@@ -243,6 +253,28 @@ def test_mu_star_brackets_the_sign_change(cs):
     d = max(1e-6, 1e-6 * ms)
     assert M.eps(cs, ms - d) <= 0.0 < M.eps(cs, ms + d)
     assert not M.force_closed(cs, ms - d) and M.force_closed(cs, ms + d)
+
+
+@pytest.mark.parametrize("lp_solver", ["daqp", "highs"])
+@pytest.mark.parametrize("name", list(sc.CRITICAL_FRICTION))
+def test_mu_star_exact_on_boundary_plateaus(name, lp_solver):
+    """mu_star = inf{mu : eps(mu) > 0}: the plateau's right end (by hand, ``sc.plateau_grasp``),
+    not its left end where the distance to the hull first reaches 0."""
+    make, exact = sc.CRITICAL_FRICTION[name]
+    assert M.mu_star(make(), lp_solver=lp_solver) == pytest.approx(exact, abs=1e-9)
+
+
+@pytest.mark.parametrize("qp_solver", ["proxsuite", "daqp", "clarabel", "highs", "osqp", "quadprog"])
+def test_eps_exactly_zero_across_a_plateau(qp_solver):
+    """On the plateau [0.3, 0.5] eps is 0 to round-off (status boundary) on every back end,
+    including the entry (where the QP alone leaves ~1e-6) and the exit; it has a sign outside."""
+    cs = sc.plateau_grasp(0.3, 0.5)
+    for mu in (0.3, 0.3 + 1e-9, 0.3 + 1e-6, 0.4, 0.5 - 1e-6, 0.5 - 1e-9, 0.5):
+        r = M.eps_result(cs, mu, qp_solver=qp_solver)
+        assert r.status == "boundary" and r.value == 0.0, (mu, r)
+        assert -1e-11 <= r.lower <= r.upper <= 1e-11
+    assert M.eps_result(cs, 0.29, qp_solver=qp_solver).status == "exterior"
+    assert M.eps_result(cs, 0.501, qp_solver=qp_solver).status == "interior"
 
 
 def test_mu_star_ends():
