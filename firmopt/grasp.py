@@ -278,8 +278,10 @@ def _from_record(d: Any, path: Path, index: int, where: str = "") -> Grasp:
 
 
 def _load_jsonl(path: Path) -> list[Grasp]:
-    with open(path, encoding="utf-8") as fh:  # record k is the k-th non-blank line (read_jsonl skips blanks)
-        lines = [n + 1 for n, text in enumerate(fh) if text.strip()]
+    # record k is the k-th non-blank line (read_jsonl skips blanks; bytes, so that read_jsonl is
+    # the one to report a file that is not UTF-8)
+    with open(path, "rb") as fh:
+        lines = [n + 1 for n, raw in enumerate(fh) if raw.strip()]
     try:
         return [_from_record(d, path, k, f" (line {lines[k]} of the file)") for k, d in enumerate(read_jsonl(path))]
     except GraspFormatError:
