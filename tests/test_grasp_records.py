@@ -266,3 +266,20 @@ def test_tables(tmp_path):
     assert md_path.read_text().startswith("**T**\n\n| name |")
     assert csv_path.read_text().splitlines()[1].startswith("a,1.23456789,")
     assert markdown_table([], ["a", "b"]) == "| a | b |\n|---|---|\n"
+
+
+def test_atomic_writes_get_the_mode_open_would_give(tmp_path):
+    """A written file is readable as the umask allows (a shared HTML view, a table), not private 0600."""
+    import os
+    import stat
+
+    from firmopt.records import atomic_write_text
+
+    old = os.umask(0o022)
+    try:
+        atomic_write_text(tmp_path / "a.txt", "x")
+        plain = tmp_path / "b.txt"
+        plain.write_text("x")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "a.txt").stat().st_mode) == stat.S_IMODE(plain.stat().st_mode) == 0o644
