@@ -33,8 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hand", default="allegro", help="allegro, leap, realhand_l6 or shadow (default allegro)")
     parser.add_argument("--object", default="cylinder",
                         help="a built-in object (sphere, cube, box, cylinder, tennis_ball, ...), a YCB name "
-                             "(006_mustard_bottle; set FIRMOPT_YCB_DIR or --ycb-root) or a mesh file")
-    parser.add_argument("--ycb-root", type=Path, default=None, help="YCB folder (default FIRMOPT_YCB_DIR)")
+                             "(006_mustard_bottle, from 'firmopt data fetch ycb' or FIRMOPT_YCB_DIR / --ycb-root) or a mesh file")
+    parser.add_argument("--ycb-root", type=Path, default=None, help="YCB folder (default $FIRMOPT_YCB_DIR, else the folder 'firmopt data fetch ycb' fills)")
     parser.add_argument("--objective", choices=OBJECTIVES, default="risk_min_weight")
     parser.add_argument("--prior", default="adverse", help="nominal, adverse, normal:M,S, ... (default adverse)")
     parser.add_argument("--beta", type=float, default=0.9)
@@ -62,12 +62,13 @@ def resolve_object(name: str, ycb_root: Path | None = None):
         return objects.Mesh.load(path)
     if name in objects.available():
         return objects.get(name)
-    import os
+    from firmopt.objects.ycb import FETCH_COMMAND, default_ycb_dir
 
-    if ycb_root is None and not os.environ.get("FIRMOPT_YCB_DIR"):
+    if ycb_root is None and not default_ycb_dir().is_dir():
         raise ValueError(
             f"--object {name!r} is not a built-in object ({', '.join(objects.available())}) nor a mesh file "
-            f"({', '.join(SUPPORTED_FORMATS)}); for a YCB object set FIRMOPT_YCB_DIR or --ycb-root"
+            f"({', '.join(SUPPORTED_FORMATS)}); for a YCB object run '{FETCH_COMMAND}' (data in "
+            f"{default_ycb_dir()}), or set FIRMOPT_YCB_DIR or --ycb-root"
         )
     return objects.ycb(name, root=ycb_root)
 

@@ -138,8 +138,12 @@ def _private_folders(tmp_path, monkeypatch):
 
 def test_fetch_then_load_with_no_argument(tmp_path, server, archives, capsys):
     """The user's path: the error names the command; the command fetches; ycb(name) then works."""
+    from firmopt.problems.cli import resolve_object  # what `firmopt synthesize --object NAME` loads
+
     with pytest.raises(fo_obj.YCBDataMissing, match="firmopt data fetch ycb"):
         fo_obj.ycb("006_mustard_bottle")
+    with pytest.raises(ValueError, match="run 'firmopt data fetch ycb'"):
+        resolve_object("006_mustard_bottle")
     table = _table(tmp_path, server, archives)
     assert main(["data", "fetch", "ycb", "mustard_bottle", "056", "--sources", str(table), "--quiet"]) == 0
     out = capsys.readouterr().out
@@ -154,6 +158,7 @@ def test_fetch_then_load_with_no_argument(tmp_path, server, archives, capsys):
     assert bottle.volume == pytest.approx(math.pi * RADIUS**2 * HEIGHT, rel=0.01)  # the hole closed flat
     assert bottle.mass == fo_obj.YCB_MASSES["006_mustard_bottle"]
     ball = fo_obj.ycb("056_tennis_ball", collision="hull")  # a closed scan is used as it is
+    assert resolve_object("056_tennis_ball").id == ball.id == "ycb:056_tennis_ball"  # no FIRMOPT_YCB_DIR needed
     assert fo_obj.ycb_surface_file("056").relative_to(root).as_posix() == "056_tennis_ball/google_16k/textured.obj"
     assert ball.volume == pytest.approx(trimesh.creation.icosphere(subdivisions=3, radius=0.032).volume, rel=1e-9)
     manifest = json.loads((root / "006_mustard_bottle" / "fetch.json").read_text())

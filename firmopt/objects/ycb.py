@@ -24,7 +24,7 @@ from pathlib import Path
 from .mesh import Mesh
 from .presets import YCB_MASSES
 
-__all__ = ["ycb", "ycb_surface_file", "available_ycb", "default_ycb_dir", "data_dir", "YCBDataMissing"]
+__all__ = ["ycb", "ycb_surface_file", "available_ycb", "default_ycb_dir", "data_dir", "YCBDataMissing", "FETCH_COMMAND"]
 
 #: The command that puts the paper's YCB scans into the default folder.
 FETCH_COMMAND = "firmopt data fetch ycb"
