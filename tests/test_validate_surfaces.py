@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 import firmopt as fo
-from conftest import SHARED_ASSETS
 from firmopt.problems import GraspSynthesis
 from firmopt.studies.bench_surfaces import measure_grasp
 from firmopt.validate import DEFAULT_PHYSICS
@@ -44,11 +43,8 @@ def test_simulated_fingertips_are_the_synthesis_spheres(name):
 
 
 @pytest.fixture(scope="module")
-def mustard_on_collision():
-    root = SHARED_ASSETS / "ycb"
-    if not root.is_dir():
-        pytest.skip(f"YCB meshes not found at {root}")
-    return fo.objects.ycb("006_mustard_bottle", root=root, contact_surface="collision")
+def mustard_on_collision(shared_assets):
+    return fo.objects.ycb("006_mustard_bottle", root=shared_assets / "ycb", contact_surface="collision")
 
 
 def test_contacts_on_the_simulated_surface(mustard_on_collision):
