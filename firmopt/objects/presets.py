@@ -1,7 +1,7 @@
 """The paper's object set as named presets: four primitives and four primitive YCB stand-ins.
 
 The stand-ins carry the real objects' dimensions, **measured** as the axis-aligned extents of the
-YCB Google-16k scans in ``shared/assets/ycb`` (the watertight ``_clean`` remesh where there is
+YCB Google-16k scans (``firmopt data fetch ycb``; the watertight ``_clean`` remesh where there is
 one), and the masses listed for the YCB object set (Calli et al., 2015):
 
 =================  ==========  ==========================================  ========

@@ -2,7 +2,7 @@
 
 Two layouts are recognised under a root directory, per object folder ``<id>_<name>``:
 
-- flat (the FRoGGeR data layout, as in ``shared/assets/ycb``): ``<id>_<name>.obj`` (scan),
+- flat (the FRoGGeR data layout): ``<id>_<name>.obj`` (scan),
   ``<id>_<name>_clean.obj`` (watertight remesh, preferred when present), ``collisions/*.obj``
   (convex pieces, used for collision when present);
 - official YCB: ``google_16k/textured.obj`` (or ``nontextured.ply|stl``), else ``poisson/...``,
