@@ -7,6 +7,7 @@ and the Ray run is skipped, saying so.
 from __future__ import annotations
 
 import json
+import math
 import sys
 
 import pytest
@@ -46,6 +47,23 @@ def _by(records, *fields):
     return {tuple(r[f] for f in fields): _strip(r) for r in records}
 
 
+def _assert_same(a, b, path="record"):
+    """Equal records, floats to round-off: a seed solved in this (long-lived) test process and in a
+    fresh Ray worker may differ by ~1e-10 (Coal's process-wide state; ARCHITECTURE.md, decisions)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        assert a.keys() == b.keys(), path
+        for k in a:
+            _assert_same(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        assert len(a) == len(b), path
+        for k, (u, v) in enumerate(zip(a, b)):
+            _assert_same(u, v, f"{path}[{k}]")
+    elif isinstance(a, float) or isinstance(b, float):
+        assert math.isclose(a, b, rel_tol=1e-6, abs_tol=1e-8) or (math.isnan(a) and math.isnan(b)), f"{path}: {a} vs {b}"
+    else:
+        assert a == b, f"{path}: {a!r} vs {b!r}"
+
+
 @pytest.mark.slow
 def test_synthesize_certify_validate_on_ray_write_the_local_records(tmp_path, local_ray, capsys):
     runs = {}
@@ -60,15 +78,16 @@ def test_synthesize_certify_validate_on_ray_write_the_local_records(tmp_path, lo
     capsys.readouterr()
     a, b = runs["local"], runs["ray"]
     # the same grasps (synthesis is deterministic per seed), in seed or completion order
-    assert _by(_lines(a / "pool.jsonl"), "id") == _by(_lines(b / "pool.jsonl"), "id")
+    _assert_same(_by(_lines(a / "pool.jsonl"), "id"), _by(_lines(b / "pool.jsonl"), "id"))
     assert len(_lines(a / "pool.jsonl")) == 2
-    assert _by(_lines(a / "pool.runs.jsonl"), "seed") == _by(_lines(b / "pool.runs.jsonl"), "seed")
+    _assert_same(_by(_lines(a / "pool.runs.jsonl"), "seed"), _by(_lines(b / "pool.runs.jsonl"), "seed"))
     certs = _lines(b / "certs.jsonl")
     assert [(r["grasp_id"], r["prior_name"]) for r in certs] == [(g["id"], p) for g in _lines(b / "pool.jsonl")
                                                                    for p in ("nominal", "adverse")]  # input order
-    assert _by(certs, "grasp_id", "prior_name") == _by(_lines(a / "certs.jsonl"), "grasp_id", "prior_name")
+    _assert_same(_by(certs, "grasp_id", "prior_name"), _by(_lines(a / "certs.jsonl"), "grasp_id", "prior_name"))
     ta, tb = (_lines(d / "v" / "trials.jsonl") for d in (a, b))
-    assert len(ta) == 4 and _by(ta, "grasp_id", "protocol", "mu") == _by(tb, "grasp_id", "protocol", "mu")
+    assert len(ta) == 4
+    _assert_same(_by(ta, "grasp_id", "protocol", "mu"), _by(tb, "grasp_id", "protocol", "mu"))
     # a rerun on Ray finds everything done and runs nothing
     before = (b / "certs.jsonl").read_text()
     assert main(["certify", str(b / "pool.jsonl"), "--records", str(b / "certs.jsonl"), "--q-beta", "none",
