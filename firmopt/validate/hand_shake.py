@@ -13,19 +13,17 @@ least ``min_pads`` finger groups touching it; the grasp succeeds when every dire
 
 from __future__ import annotations
 
-import copy
 import time
 from dataclasses import replace
 from typing import Any
 
-import numpy as np
 
 from ..grasp import Grasp
 from .hand_lift import check_closing, close_hand
-from .monitor import Observer, Tracker, fingers_in_contact, run_phase
-from .pads import check_trial_mu
+from .monitor import Observer, fingers_in_contact
+from .pads import check_trial_mu, push_each_direction
 from .physics import DEFAULT_PHYSICS, Physics
-from .protocol import SHAKE_DIRECTIONS, ShakeProtocol, Tolerance, min_jerk
+from .protocol import ShakeProtocol, Tolerance
 from .records import TrialRecord
 from .scene import sim_object
 
@@ -80,18 +78,7 @@ def hand_shake(grasp: Grasp, obj: Any, mu: float, *, hand=None, protocol: ShakeP
                        wall_time=time.perf_counter() - t0,
                        reason=f"fewer than {protocol.min_pads} finger groups touch the object after closing")
     body, magnitude = rig.object_body, sim.mass * protocol.accel
-    phases, sim_time = [], float(gripped.time)
-    for name in protocol.directions:
-        data = copy.copy(gripped)
-        tracker = Tracker(rig, data)
-        direction = np.asarray(SHAKE_DIRECTIONS[name])
-
-        def push(d, t, direction=direction):
-            d.xfrc_applied[body, :3] = direction * magnitude * min_jerk(t / protocol.ramp)
-
-        phases.append(run_phase(rig, data, tracker, protocol, name, protocol.ramp + protocol.hold, push, protocol.ramp,
-                                observer))
-        sim_time += float(data.time - gripped.time)
+    phases, sim_time = push_each_direction(rig, gripped, protocol, body, magnitude, observer)
     held = sum(p.held for p in phases)
     held_strict = sum(p.held_strict for p in phases)
     return replace(base, outcome="held" if held == len(phases) else ("partial" if held else "dropped"),

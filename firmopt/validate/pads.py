@@ -31,7 +31,7 @@ from .protocol import GRAVITY, SHAKE_DIRECTIONS, LiftProtocol, Protocol, ShakePr
 from .records import PhaseResult, TrialRecord
 from .scene import Rig, ScenePlacementError, SimObject, build_pad_rig, sim_object
 
-__all__ = ["lift", "shake", "check_trial_mu", "contacts_of", "pad_forces", "raise_and_pull", "lift_verdict"]
+__all__ = ["lift", "shake", "check_trial_mu", "contacts_of", "pad_forces", "raise_and_pull", "lift_verdict", "push_each_direction"]
 
 
 def check_trial_mu(mu: Any) -> float:
@@ -193,6 +193,28 @@ def raise_and_pull(rig: Rig, data: mujoco.MjData, protocol: LiftProtocol, weight
     return phases
 
 
+
+def push_each_direction(rig: Rig, gripped: mujoco.MjData, protocol: ShakeProtocol, body: int, magnitude: float,
+                        observer: Observer | None = None) -> tuple[list[PhaseResult], float]:
+    """The shake: from the gripped state, a force of ``magnitude`` on ``body`` along each of
+    ``protocol.directions`` (min-jerk ramp, then hold), each from a fresh copy of ``gripped``.
+
+    Returns the phases and the simulated time (the gripping time plus every direction's)."""
+    phases, sim_time = [], float(gripped.time)
+    for name in protocol.directions:
+        data = copy.copy(gripped)
+        tracker = Tracker(rig, data)
+        direction = np.asarray(SHAKE_DIRECTIONS[name])
+
+        def push(d, t, direction=direction):
+            d.xfrc_applied[body, :3] = direction * magnitude * min_jerk(t / protocol.ramp)
+
+        phases.append(run_phase(rig, data, tracker, protocol, name, protocol.ramp + protocol.hold, push, protocol.ramp,
+                                observer))
+        sim_time += float(data.time - gripped.time)
+    return phases, sim_time
+
+
 def lift_verdict(phases: list[PhaseResult], protocol: LiftProtocol) -> dict:
     """Outcome, verdicts and graded pull of a lift from its phases (the raise first)."""
     raised = phases[0]
@@ -243,18 +265,7 @@ def shake(grasp: Grasp | ContactSet, obj: Any, mu: float, *, protocol: ShakeProt
     rig, gripped = s.rig, s.data
     body = rig.object_body
     magnitude = s.obj.mass * protocol.accel
-    phases, sim_time = [], float(gripped.time)
-    for name in protocol.directions:
-        data = copy.copy(gripped)
-        tracker = Tracker(rig, data)
-        direction = np.asarray(SHAKE_DIRECTIONS[name])
-
-        def push(d, t, direction=direction):
-            d.xfrc_applied[body, :3] = direction * magnitude * min_jerk(t / protocol.ramp)
-
-        phases.append(run_phase(rig, data, tracker, protocol, name, protocol.ramp + protocol.hold, push, protocol.ramp,
-                                observer))
-        sim_time += float(data.time - gripped.time)
+    phases, sim_time = push_each_direction(rig, gripped, protocol, body, magnitude, observer)
     held = sum(p.held for p in phases)
     held_strict = sum(p.held_strict for p in phases)
     outcome = "held" if held == len(phases) else ("partial" if held else "dropped")
