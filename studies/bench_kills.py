@@ -177,12 +177,21 @@ def _kill_and_watch(proc: subprocess.Popen, report: KillReport) -> None:
             os.kill(w, signal.SIGKILL)
 
 
+def _wait_for_workers(proc: subprocess.Popen, timeout: float) -> None:
+    """Return once ``proc`` has a child process, has ended, or ``timeout`` seconds have passed."""
+    deadline = time.monotonic() + timeout
+    while proc.poll() is None and not children(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.02)
+
+
 def kill_trials(work: Workload, ref: dict[str, dict], duration: float, kills: int, root: Path,
                 rng: random.Random, max_kills_per_trial: int = 6) -> KillReport:
     """At least ``kills`` SIGKILLs of ``work``, each at a random moment of its run, over fresh trials.
 
-    A kill comes ``U(0.2, 1.1) * duration`` after the start (``duration``: the uninterrupted run's
-    wall time, so kills fall in start-up, mid-run and write phases alike); after
+    Kills alternate between two clocks. Odd kills come ``U(0.2, 1.1) * duration`` after the start
+    (``duration``: the uninterrupted run's wall time), so they fall in start-up, mid-run and write
+    phases alike; even kills come ``U(0, 0.5) * duration`` after the first worker appears, so some
+    kills always leave workers to reap however slow the start-up is on a loaded machine. After
     ``max_kills_per_trial`` kills the trial is let finish. Every finished trial is compared with
     ``ref`` (:func:`reference`).
     """
@@ -195,8 +204,12 @@ def kill_trials(work: Workload, ref: dict[str, dict], duration: float, kills: in
         while True:
             proc = _run(work.argv(folder), folder)
             if in_trial < max_kills_per_trial and report.kills < kills:
+                after_workers = report.kills % 2 == 1
+                if after_workers:
+                    _wait_for_workers(proc, timeout=2 * duration)
                 try:
-                    rc = proc.wait(timeout=rng.uniform(0.2, 1.1) * duration)
+                    rc = proc.wait(timeout=rng.uniform(0.0, 0.5) * duration if after_workers
+                                   else rng.uniform(0.2, 1.1) * duration)
                 except subprocess.TimeoutExpired:
                     _kill_and_watch(proc, report)
                     in_trial += 1
