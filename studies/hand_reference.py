@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["main", "pad_deviation", "link_coverage"]
+__all__ = ["main", "pad_deviation", "link_coverage", "reference_meshes", "shadow_meshes"]
 
 URDFS = {"leap": ("leap_hand", "leap_hand_right.urdf", "collision"),
          "realhand_l6": ("realhand_l6", "realhand_l6_right.urdf", "visual")}
@@ -53,7 +53,9 @@ def _urdf_meshes(path: Path, kind: str) -> dict:
     return out
 
 
-def _shadow_meshes(path: Path) -> dict:
+def shadow_meshes(path: Path) -> dict:
+    """Each body's visual meshes of the Shadow MJCF at ``path`` (trimesh, body frames; names without
+    the ``robot0:`` prefix)."""
     import mujoco
     import trimesh
 
@@ -76,7 +78,7 @@ def _shadow_meshes(path: Path) -> dict:
 def reference_meshes(name: str, root: Path) -> dict:
     """The reference description's meshes of ``name``, per link (link frames)."""
     if name == "shadow":
-        return _shadow_meshes(root / "shadow_hand" / "hand.xml")
+        return shadow_meshes(root / "shadow_hand" / "hand.xml")
     folder, file, kind = URDFS[name]
     return _urdf_meshes(root / folder / file, kind)
 

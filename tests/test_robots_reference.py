@@ -19,6 +19,7 @@ import pytest
 import trimesh
 
 import firmopt.robots as robots
+from firmopt.studies.hand_reference import shadow_meshes
 
 ASSETS = SHARED_ASSETS / "hands"
 pytestmark = pytest.mark.usefixtures("shared_assets")  # skipped (and counted) where the assets are absent
@@ -242,28 +243,9 @@ def test_shadow_fingertip_spheres_are_the_distal_capsule_caps():
 
 
 # ---------------------------------------------------------------------- primitive coverage
-def _shadow_link_meshes():
-    import mujoco
-
-    m = mujoco.MjModel.from_xml_path(str(ASSETS / "shadow_hand" / "hand.xml"))
-    d = mujoco.MjData(m)
-    mujoco.mj_kinematics(m, d)
-    out = {}
-    for g in range(m.ngeom):
-        if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH or m.geom_contype[g] != 0:  # visual meshes only
-            continue
-        b, k = m.geom_bodyid[g], m.geom_dataid[g]
-        Rb = d.xmat[b].reshape(3, 3)
-        R, p = Rb.T @ d.geom_xmat[g].reshape(3, 3), Rb.T @ (d.geom_xpos[g] - d.xpos[b])
-        v = m.mesh_vert[m.mesh_vertadr[k]:m.mesh_vertadr[k] + m.mesh_vertnum[k]]
-        f = m.mesh_face[m.mesh_faceadr[k]:m.mesh_faceadr[k] + m.mesh_facenum[k]]
-        out[m.body(b).name[len("robot0:"):]] = trimesh.Trimesh(v @ R.T + p, f, process=False)
-    return out
-
-
 def _reference_link_meshes(name):
     if name == "shadow":
-        return _shadow_link_meshes()
+        return shadow_meshes(ASSETS / "shadow_hand" / "hand.xml")
     path = {"leap": ASSETS / "leap_hand" / "leap_hand_right.urdf",
             "realhand_l6": ASSETS / "realhand_l6" / "realhand_l6_right.urdf"}[name]
     links = [n.get("name") for n in ET.parse(path).getroot().iter("link") if n.find("visual/geometry/mesh") is not None]
