@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-__all__ = ["Workload", "KillReport", "workloads", "reference", "kill_trials", "main"]
+__all__ = ["Workload", "KillReport", "workloads", "reference", "kill_trials", "strip_timings", "TIMINGS", "main"]
 
 #: Seconds a worker may take to exit after its parent was killed before it counts as an orphan.
 ORPHAN_GRACE = 10.0
@@ -117,11 +117,12 @@ def _records(path: Path, key) -> tuple[dict, int]:
     return out, dup
 
 
-def _strip(x):
+def strip_timings(x):
+    """``x`` (a JSON record) without its measured durations (:data:`TIMINGS`), at every depth."""
     if isinstance(x, dict):
-        return {k: _strip(v) for k, v in x.items() if k not in TIMINGS}
+        return {k: strip_timings(v) for k, v in x.items() if k not in TIMINGS}
     if isinstance(x, list):
-        return [_strip(v) for v in x]
+        return [strip_timings(v) for v in x]
     return x
 
 
@@ -226,7 +227,7 @@ def kill_trials(work: Workload, ref: dict[str, dict], duration: float, kills: in
             want = ref[name]
             report.duplicated += dup
             report.lost += len(set(want) - set(got))
-            report.differing += sum(not _same(_strip(got[k]), _strip(want[k])) for k in set(got) & set(want))
+            report.differing += sum(not _same(strip_timings(got[k]), strip_timings(want[k])) for k in set(got) & set(want))
             report.differing += len(set(got) - set(want))
     return report
 

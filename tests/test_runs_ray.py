@@ -13,8 +13,7 @@ import sys
 import pytest
 
 from firmopt.cli import main
-
-TIMINGS = {"wall_time", "certify_time", "elapsed"}
+from firmopt.studies.bench_kills import strip_timings
 
 
 def test_ray_missing_is_a_clear_error_on_every_command(monkeypatch, tmp_path, capsys):
@@ -35,16 +34,8 @@ def _lines(path):
     return [json.loads(x) for x in path.read_text().splitlines()]
 
 
-def _strip(record):
-    if isinstance(record, dict):
-        return {k: _strip(v) for k, v in record.items() if k not in TIMINGS}
-    if isinstance(record, list):
-        return [_strip(v) for v in record]
-    return record
-
-
 def _by(records, *fields):
-    return {tuple(r[f] for f in fields): _strip(r) for r in records}
+    return {tuple(r[f] for f in fields): strip_timings(r) for r in records}
 
 
 def _assert_same(a, b, path="record", floats=True):
