@@ -15,7 +15,8 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from . import metrics
-from .friction import Prior, check_beta, parse_prior
+from .friction import Prior, check_beta
+from .prior_specs import parse_prior
 from .records import from_json_float
 from .inscribed import DEFAULT_TOL, METHODS
 from .solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
@@ -166,7 +167,7 @@ def certify(
     contacts_or_grasp : ContactSet or Grasp
         The contacts (object frame, inward normals, torques about ``center``).
     prior : Prior or str
-        Friction prior (or a spec accepted by :func:`firmopt.friction.parse_prior`).
+        Friction prior (or a spec accepted by :func:`firmopt.prior_specs.parse_prior`).
     beta : float
         Confidence level in (0, 1).
     mu_nom : float

@@ -32,7 +32,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .friction import MAX_SAMPLES, Prior, check_beta, check_friction, parse_prior
+from .friction import MAX_SAMPLES, Prior, check_beta, check_friction
+
+from .prior_specs import parse_prior
 from .inscribed import DEFAULT_TOL, RadiusResult, signed_radius
 from .programs import min_weight
 from .solvers import DEFAULT_QP_SOLVER, default_lp_solver
@@ -147,7 +149,7 @@ def eps_curve(contacts: Any, mus: Sequence[float], n_edges: int = 8, on_uncertai
 
 def eps_beta(contacts: Any, prior: Prior | str, beta: float = 0.9, n_edges: int = 8, **kwargs) -> float:
     """Risk-adjusted margin ``eps_beta = eps(v_beta)``, ``v_beta = prior.cvar(beta)`` (a prior or
-    any spec of :func:`firmopt.friction.parse_prior`; options as in :func:`eps`)."""
+    any spec of :func:`firmopt.prior_specs.parse_prior`; options as in :func:`eps`)."""
     return eps(contacts, parse_prior(prior).cvar(check_beta(beta)), n_edges, **kwargs)
 
 

@@ -75,7 +75,7 @@ def resolve_object(name: str, ycb_root: Path | None = None):
 
 def run(args: argparse.Namespace) -> int:
     from firmopt.certificate import Certificate
-    from firmopt.friction import parse_prior
+    from firmopt.prior_specs import parse_prior
     from firmopt.runs.cli import executor_from_args
 
     from .pool import runs_path, synthesize_pool

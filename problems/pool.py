@@ -96,7 +96,7 @@ def settings_key(spec: dict, solve_kw: dict) -> str:
 
 def _build(spec: dict):
     import firmopt.objects as objects
-    from firmopt.friction import parse_prior
+    from firmopt.prior_specs import parse_prior
 
     from .synthesis import GraspSynthesis
 

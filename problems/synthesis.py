@@ -46,7 +46,9 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-from firmopt.friction import NOMINAL, Prior, check_beta, parse_prior
+from firmopt.friction import NOMINAL, Prior, check_beta
+
+from firmopt.prior_specs import parse_prior
 from firmopt.solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
 from firmopt.validation import check_choice, check_int, check_nonnegative, check_number, check_positive
 from firmopt.wrench import Convention, check_mu

@@ -6,7 +6,7 @@ import time
 from contextlib import contextmanager
 from typing import Mapping, Sequence
 
-from firmopt.friction import parse_prior
+from firmopt.prior_specs import parse_prior
 
 __all__ = ["timed", "hand_groups", "force_closed", "v_beta"]
 

@@ -15,7 +15,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from firmopt.friction import split_prior_specs
+from firmopt.prior_specs import split_prior_specs
 from firmopt.runs.cli import add_executor_arguments, executor_options
 
 __all__ = ["add_arguments", "run"]

@@ -13,7 +13,9 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from firmopt.friction import check_beta, parse_prior, split_prior_specs
+from firmopt.friction import check_beta
+
+from firmopt.prior_specs import parse_prior, split_prior_specs
 from firmopt.runs import EXECUTORS, Executor, make_executor
 from firmopt.solvers import DEFAULT_QP_SOLVER
 from firmopt.validation import check_int
@@ -90,7 +92,7 @@ class StudyConfig:
     out : Path
         Output folder (pools and records shared by the studies run into it).
     priors : tuple of str
-        Friction priors (:func:`firmopt.friction.parse_prior` specs). The first is the
+        Friction priors (:func:`firmopt.prior_specs.parse_prior` specs). The first is the
         *reference* prior (the paper's nominal N(0.7, 0.1^2)), the last the *stress* prior of the
         friction-sensitivity, synthesis, predictive and certification analyses (the adverse mixture).
     beta : float

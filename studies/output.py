@@ -16,7 +16,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from firmopt.friction import parse_prior
+from firmopt.prior_specs import parse_prior
 from firmopt.records import atomic_write_bytes, atomic_write_text, markdown_table, to_jsonable
 from firmopt.records import write_table as _write_table
 

@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 from scipy import integrate, optimize, stats
 
 from firmopt import friction as F
+from firmopt import prior_specs as PS
 
 BETAS = (0.5, 0.8, 0.9, 0.95, 0.99)
 
@@ -488,7 +489,7 @@ def test_random_empirical_cvar(samples, beta):
 @pytest.mark.parametrize("name", sorted(ALL_PRIORS))
 def test_to_dict_round_trip(name):
     p = ALL_PRIORS[name]
-    q = F.prior_from_dict(p.to_dict())
+    q = PS.prior_from_dict(p.to_dict())
     for beta in (0.5, 0.9):
         assert q.cvar(beta) == pytest.approx(p.cvar(beta), abs=1e-15)
     assert q.mean == pytest.approx(p.mean, abs=1e-15)
@@ -503,7 +504,7 @@ def test_to_dict_round_trip(name):
     ('{"type": "uniform", "low": 0.1, "high": 0.2}', F.Uniform(0.1, 0.2)),
 ])
 def test_parse_prior(spec, expected):
-    assert F.parse_prior(spec) == expected
+    assert PS.parse_prior(spec) == expected
 
 
 def test_priors_are_immutable():
@@ -574,7 +575,7 @@ def test_invalid_cdf_and_sample_arguments():
 @pytest.mark.parametrize("spec", ["gauss:1,2", "normal:0.7", "uniform:a,b", "", '{"type": "cauchy"}'])
 def test_parse_prior_rejects(spec):
     with pytest.raises(ValueError):
-        F.parse_prior(spec)
+        PS.parse_prior(spec)
 
 
 def test_mixture_weights_within_tolerance_are_accepted():
@@ -601,17 +602,17 @@ ADVERSE_JSON = json.dumps(F.ADVERSE.to_dict())
     ("  adverse , ", [F.ADVERSE]),
 ])
 def test_several_priors_in_one_option(text, expected):
-    assert F.parse_priors(text) == expected
+    assert PS.parse_priors(text) == expected
     # each piece is itself a spec, and the pieces are the user's text (names in tables)
-    specs = F.split_prior_specs(text)
-    assert [F.parse_prior(s) for s in specs] == expected
+    specs = PS.split_prior_specs(text)
+    assert [PS.parse_prior(s) for s in specs] == expected
 
 
 def test_a_json_mixture_keeps_its_text_as_its_name():
     text = '{"type": "mixture", "components": [[0.25, {"type": "point", "value": 0.2}], [0.75, {"type": "uniform", "low": 0.5, "high": 0.9}]]}'
-    (spec,) = F.split_prior_specs(text)
+    (spec,) = PS.split_prior_specs(text)
     assert spec == text
-    p = F.parse_prior(spec)
+    p = PS.parse_prior(spec)
     # lower-tail CVaR at beta = 0.8: the worst 20% is the whole atom at 0.2
     assert p.cvar(0.8) == pytest.approx(0.2, abs=1e-15)
     assert p.cvar(0.5) == pytest.approx((0.25 * 0.2 + 0.25 * (0.5 + 0.5 + 0.4 / 3) / 2) / 0.5, abs=1e-12)
@@ -620,8 +621,8 @@ def test_a_json_mixture_keeps_its_text_as_its_name():
 def test_records_and_python_parse_the_same_way():
     for p in (F.NOMINAL, F.ADVERSE, F.Empirical([0.2, 0.4]), F.PointMass(0.3)):
         d = p.to_dict()
-        assert F.parse_prior(d) == F.parse_prior(json.dumps(d)) == F.prior_from_dict(d)
-        assert F.parse_priors([d, json.dumps(d)]) == [F.prior_from_dict(d)] * 2
+        assert PS.parse_prior(d) == PS.parse_prior(json.dumps(d)) == PS.prior_from_dict(d)
+        assert PS.parse_priors([d, json.dumps(d)]) == [PS.prior_from_dict(d)] * 2
 
 
 @pytest.mark.parametrize("text, message", [
@@ -634,7 +635,7 @@ def test_records_and_python_parse_the_same_way():
 ])
 def test_parse_priors_rejects(text, message):
     with pytest.raises(ValueError, match=re.escape(message)):
-        F.parse_priors(text)
+        PS.parse_priors(text)
 
 
 @pytest.mark.parametrize("d, field", [
@@ -660,12 +661,12 @@ def test_parse_priors_rejects(text, message):
 ])
 def test_prior_from_dict_names_the_field(d, field):
     with pytest.raises(ValueError, match=re.escape(field)):
-        F.prior_from_dict(d)
+        PS.prior_from_dict(d)
     with pytest.raises(ValueError, match=re.escape(field)):
-        F.parse_prior(json.dumps(d))
+        PS.parse_prior(json.dumps(d))
 
 
 @pytest.mark.parametrize("spec", [None, 0.7, ["nominal"], b"nominal"])
 def test_parse_prior_refuses_other_types(spec):
     with pytest.raises(ValueError, match="a prior must be a Prior, a dict or a string"):
-        F.parse_prior(spec)
+        PS.parse_prior(spec)

@@ -35,6 +35,7 @@ from hypothesis import strategies as st
 import firmopt
 import firmopt.objects as objects
 from firmopt import friction as F
+from firmopt import prior_specs as PS
 from firmopt import metrics as M
 from firmopt.certificate import certify
 from firmopt.cli import main
@@ -208,17 +209,17 @@ API_REFUSED = {
     "sample n=1e12": (lambda: F.NOMINAL.sample(10**12), "n must be an integer in [0, 100000000]"),
     "cvar beta=2": (lambda: F.ADVERSE.cvar(2.0), "beta must be"),
     "ppf u=2": (lambda: F.ADVERSE.ppf(2.0), "u must lie in [0, 1]"),
-    "parse_prior type missing field": (lambda: F.parse_prior('{"type":"normal"}'), "missing the field 'mean'"),
-    "parse_prior broken JSON": (lambda: F.parse_prior('{"type": "normal", '), "is not valid JSON"),
-    "parse_prior unknown type": (lambda: F.parse_prior('{"type": "cauchy"}'), "unknown prior type 'cauchy'"),
-    "parse_prior compact arity": (lambda: F.parse_prior("normal:0.7"), "cannot parse prior 'normal:0.7'"),
-    "parse_prior empty": (lambda: F.parse_prior(""), "cannot parse prior"),
-    "parse_prior None": (lambda: F.parse_prior(None), "a prior must be"),
-    "parse_priors empty": (lambda: F.parse_priors(","), "must name at least one prior"),
-    "parse_priors JSON cut": (lambda: F.parse_priors("nominal," + MIXTURE[:-5]), "invalid JSON"),
-    "prior_from_dict components": (lambda: F.prior_from_dict({"type": "mixture", "components": 1}), "'components'"),
-    "prior_from_dict scipy name": (lambda: F.prior_from_dict({"type": "scipy", "name": "os"}), "'name'"),
-    "prior_from_dict not a dict": (lambda: F.prior_from_dict(["normal"]), "'type' key"),
+    "parse_prior type missing field": (lambda: PS.parse_prior('{"type":"normal"}'), "missing the field 'mean'"),
+    "parse_prior broken JSON": (lambda: PS.parse_prior('{"type": "normal", '), "is not valid JSON"),
+    "parse_prior unknown type": (lambda: PS.parse_prior('{"type": "cauchy"}'), "unknown prior type 'cauchy'"),
+    "parse_prior compact arity": (lambda: PS.parse_prior("normal:0.7"), "cannot parse prior 'normal:0.7'"),
+    "parse_prior empty": (lambda: PS.parse_prior(""), "cannot parse prior"),
+    "parse_prior None": (lambda: PS.parse_prior(None), "a prior must be"),
+    "parse_priors empty": (lambda: PS.parse_priors(","), "must name at least one prior"),
+    "parse_priors JSON cut": (lambda: PS.parse_priors("nominal," + MIXTURE[:-5]), "invalid JSON"),
+    "prior_from_dict components": (lambda: PS.prior_from_dict({"type": "mixture", "components": 1}), "'components'"),
+    "prior_from_dict scipy name": (lambda: PS.prior_from_dict({"type": "scipy", "name": "os"}), "'name'"),
+    "prior_from_dict not a dict": (lambda: PS.prior_from_dict(["normal"]), "'type' key"),
     # objects
     "objects.get teapot": (lambda: objects.get("teapot"), "unknown object preset 'teapot'; available"),
     "Mesh.load missing": (lambda: objects.Mesh.load("missing.obj"), "mesh file not found: missing.obj"),

@@ -78,7 +78,8 @@ def test_bad_options_are_one_line_errors(tmp_path, capsys):
 
 def test_priors_option_parses_like_every_other_prior_option(tmp_path):
     """``--priors`` takes parametrized and JSON priors; a Python string is split the same way."""
-    from firmopt.friction import ADVERSE, Normal, parse_prior
+    from firmopt.friction import ADVERSE, Normal
+    from firmopt.prior_specs import parse_prior
     from firmopt.studies import config_for
     from firmopt.studies.cli import add_arguments
 

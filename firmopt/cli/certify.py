@@ -13,7 +13,8 @@ import sys
 from pathlib import Path
 
 from ..certificate import Certificate, certify
-from ..friction import check_beta, parse_prior, parse_priors, split_prior_specs
+from ..friction import check_beta
+from ..prior_specs import parse_prior, parse_priors, split_prior_specs
 from ..grasp import Grasp, load_grasps
 from ..records import markdown_table, write_table
 from ..runs import Progress, RunLog, execute, fingerprint

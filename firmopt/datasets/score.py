@@ -22,7 +22,8 @@ from typing import Callable, Iterable, Mapping, Sequence
 import numpy as np
 
 from .. import metrics
-from ..friction import ADVERSE, NOMINAL, Prior, check_beta, parse_prior
+from ..friction import ADVERSE, NOMINAL, Prior, check_beta
+from ..prior_specs import parse_prior
 from ..grasp import Grasp
 from ..runs import Executor, Progress, RunLog, WorkerSetup, execute, fingerprint, make_executor
 from ..inscribed import DEFAULT_TOL, METHODS
@@ -246,7 +247,7 @@ def score_pool(
     grasps : iterable of Grasp
         The pool (e.g. :func:`firmopt.grasp.load_grasps` or an importer's output). Ids must be unique.
     priors : mapping, optional
-        Name -> prior (or a spec for :func:`firmopt.friction.parse_prior`); default
+        Name -> prior (or a spec for :func:`firmopt.prior_specs.parse_prior`); default
         :data:`DEFAULT_PRIORS`.
     beta, mu_nom, n_edges, normalization, torque_scale, method, qp_solver, tol
         As for :func:`firmopt.certify` (same defaults).

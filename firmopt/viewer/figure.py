@@ -16,7 +16,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..certificate import certify
-from ..friction import Prior, check_beta, parse_prior
+from ..friction import Prior, check_beta
+from ..prior_specs import parse_prior
 from ..grasp import Grasp
 from ..metrics import eps_curve
 from ..wrench import ContactSet
