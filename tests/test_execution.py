@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -216,6 +217,14 @@ def test_the_export_cli_replays_an_allegro_record(tmp_path):
     assert entry["squeeze_qpos"].shape == (7 + allegro.model.nq,) and list(entry["joint_names"]) == list(allegro.joint_names)
     t = robots.execution_targets(allegro, grasp, ALLEGRO_BALL.mass * GRAVITY)
     np.testing.assert_allclose(entry["firmopt_tau"], t.tau)
+    # obj_path names the object's mesh, written once, in the object frame: the contacts lie on it
+    import trimesh
+
+    assert entry["firmopt_object_id"] == ALLEGRO_BALL.id and not Path(entry["obj_path"]).is_absolute()
+    mesh = trimesh.load(tmp_path / "out" / entry["obj_path"], force="mesh")
+    np.testing.assert_allclose(mesh.bounds, [[-ALLEGRO_BALL.radius] * 3, [ALLEGRO_BALL.radius] * 3], atol=1e-3)
+    _, gap, _ = trimesh.proximity.closest_point(mesh, grasp.contacts.points)
+    assert np.all(gap < 1e-3)
 
 
 def test_validate_cli_runs_hand_shake(tmp_path):

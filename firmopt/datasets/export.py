@@ -10,9 +10,11 @@ joint positions. :func:`export_dexgraspbench` writes ``DIR/<hand>/<object>/<k>.n
   computed from ``q``, ``palm_pose`` and the object's weight when the record has none);
 * the joint positions are every joint of the hand in Pinocchio's order (couplings applied, so a
   mimic joint has its value), named by ``joint_names``;
-* ``obj_path`` is the firmopt object id (our objects sit at their centre of mass, unscaled:
-  ``obj_pose`` is the identity and ``obj_scale`` 1); ``firmopt_*`` keys carry the torques ``tau``
-  (actuated order), the contact forces and the grasp id.
+* ``obj_path`` is the object's surface mesh, written once per object as
+  ``DIR/objects/<object>.obj`` and named relative to ``DIR``; the mesh is in the object frame
+  (our objects sit at their centre of mass, unscaled: ``obj_pose`` is the identity and
+  ``obj_scale`` 1); ``firmopt_*`` keys carry the object id, the torques ``tau`` (actuated
+  order), the contact forces and the grasp id.
 
 A record without ``q`` or ``palm_pose`` is an error naming what it lacks (nothing is written for it).
 """
@@ -29,6 +31,7 @@ import numpy as np
 
 from ..geometry import rot_to_quat
 from ..grasp import Grasp
+from ..records import atomic_write_bytes
 from ..targets import GRAVITY
 
 __all__ = ["export_dexgraspbench", "dexgraspbench_entry", "FORMATS"]
@@ -40,8 +43,12 @@ def _stage(root_pose, q_full: np.ndarray) -> np.ndarray:
     return np.concatenate([root_pose.translation, rot_to_quat(root_pose.rotation), q_full])
 
 
-def dexgraspbench_entry(grasp: Grasp, hand, obj) -> dict[str, Any]:
-    """The DexGraspBench dict of one grasp record (module docstring); ``obj`` gives the weight."""
+def dexgraspbench_entry(grasp: Grasp, hand, obj, obj_path: str = "") -> dict[str, Any]:
+    """The DexGraspBench dict of one grasp record (module docstring).
+
+    ``obj`` gives the weight (only used when the record has no targets); ``obj_path`` is the
+    object's mesh file as the replaying benchmark should find it.
+    """
     from ..robots import execution_targets
     from ..robots.execution import require_pose
 
@@ -52,7 +59,7 @@ def dexgraspbench_entry(grasp: Grasp, hand, obj) -> dict[str, Any]:
         grasp = dataclasses.replace(grasp, targets=targets)
     root = hand.root_pose(grasp.palm_pose)
     return {
-        "obj_path": str(grasp.object or getattr(obj, "id", "")),
+        "obj_path": str(obj_path),
         "obj_pose": np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]),
         "obj_scale": 1.0,
         "pregrasp_qpos": _stage(root, hand.q_full(targets.pregrasp_qpos)),
@@ -61,6 +68,7 @@ def dexgraspbench_entry(grasp: Grasp, hand, obj) -> dict[str, Any]:
         "joint_names": np.array(hand.joint_names),
         "hand": hand.name,
         "firmopt_grasp_id": grasp.id,
+        "firmopt_object_id": str(getattr(obj, "id", "") or grasp.object or ""),
         "firmopt_tau": targets.tau,
         "firmopt_forces": targets.forces,
     }
@@ -81,7 +89,7 @@ def export_dexgraspbench(grasps: Iterable[Grasp], out: str | os.PathLike, object
         Output folder (created).
     objects : object, mapping or None
         The object of every grasp, a mapping id -> object, or None to rebuild each record's
-        ``object`` id (:func:`firmopt.objects.from_id`); only needed for records without targets.
+        ``object`` id (:func:`firmopt.objects.from_id`): its mesh is written next to the grasps.
 
     Raises
     ------
@@ -110,23 +118,29 @@ def export_dexgraspbench(grasps: Iterable[Grasp], out: str | os.PathLike, object
             if g.object not in objects:
                 raise ValueError(f"record {g.id!r} names object {g.object!r}, which is not in objects= {sorted(objects)}")
             return objects[g.object]
-        if g.targets is not None:
-            return None
         if not g.object:
-            raise ValueError(f"record {g.id!r} has no targets and no object id to weigh; pass objects=")
+            raise ValueError(f"record {g.id!r} has no object id, so its mesh cannot be exported; pass objects=")
         if g.object not in cache:
             cache[g.object] = from_id(g.object)
         return cache[g.object]
 
     out = Path(out)
     counts: dict[Path, int] = {}
+    meshes: dict[str, str] = {}
     written = []
     for g in grasps:
         if g.hand not in hands:
             hands[g.hand] = robots.load(g.hand)
         hand = hands[g.hand]
-        entry = dexgraspbench_entry(g, hand, object_of(g))
-        folder = out / _safe(hand.name) / _safe(entry["obj_path"] or "object")
+        obj = object_of(g)
+        name = _safe(getattr(obj, "id", "") or g.object or "object")
+        if name not in meshes:
+            mesh_file = out / "objects" / f"{name}.obj"
+            mesh_file.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_bytes(mesh_file, obj.mesh.export(file_type="obj").encode())
+            meshes[name] = mesh_file.relative_to(out).as_posix()
+        entry = dexgraspbench_entry(g, hand, obj, meshes[name])
+        folder = out / _safe(hand.name) / name
         folder.mkdir(parents=True, exist_ok=True)
         k = counts.get(folder, 0)
         counts[folder] = k + 1
