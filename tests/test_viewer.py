@@ -89,6 +89,11 @@ def test_a_pool_is_one_figure_with_a_dropdown(grasps):
     assert [b.label for b in menu.buttons] == ["allegro-open", "example/cylinder_opposed"]
     assert np.all(masks.sum(axis=0) == 1)  # every trace belongs to exactly one grasp
     assert [bool(t.visible) for t in fig.data] == masks[0].tolist()
+    titles = [b.args[1]["title.text"] for b in menu.buttons]  # each grasp brings its own title
+    assert all(t.startswith(g.id) for t, g in zip(titles, grasps)) and len(set(titles)) == len(grasps)
+    certs = [fo.certify(g, "nominal", 0.9) for g in grasps]
+    assert [("not certified" not in t) for t in titles] == [c.certified for c in certs]
+    assert fig.layout.title.text == titles[0]
 
 
 def test_hands_without_meshes_show_their_collision_primitives():

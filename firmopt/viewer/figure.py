@@ -180,6 +180,13 @@ def _curve(grasp: Grasp, cert, prior: Prior, mu_nom: float, n_edges: int, n_poin
     return traces
 
 
+def _title(grasp: Grasp, cert, prior: Prior, beta: float, k: int, n: int) -> str:
+    """The figure title while grasp ``k`` of ``n`` is shown (the dropdown swaps it with the traces)."""
+    what = " on ".join(x for x in (grasp.hand, grasp.object) if x)
+    head = f"{grasp.id or f'grasp {k}'}" + (f" ({what})" if what else "") + (f", {k + 1} of {n}" if n > 1 else "")
+    return f"{head}: {'certified' if cert.certified else 'not certified'} under prior {prior}, beta = {beta:g}"
+
+
 def grasp_figure(
     grasps: Grasp | Sequence[Grasp],
     prior: Prior | str = "nominal",
@@ -216,10 +223,11 @@ def grasp_figure(
                         specs=[[{"type": "scene", "rowspan": 2}, {"type": "table"}],
                                [None, {"type": "xy", "secondary_y": True}]],
                         horizontal_spacing=0.04, vertical_spacing=0.08)
-    owner, hands = [], {}
+    owner, hands, titles = [], {}, []
     for k, g in enumerate(grasps):
         scene = scene_of(g, obj, hand, hands)
         cert = certify(g, prior, beta, mu_nom=mu_nom, n_edges=n_edges)
+        titles.append(_title(g, cert, prior, beta, k, len(grasps)))
         for t in _scene_traces(scene, mu_nom, cert.v_beta):
             fig.add_trace(t, row=1, col=1)
             owner.append(k)
@@ -232,7 +240,8 @@ def grasp_figure(
     for trace, k in zip(fig.data, owner):
         trace.visible = bool(k == 0)
     if len(grasps) > 1:
-        buttons = [{"label": g.id or f"grasp {k}", "method": "update", "args": [{"visible": (owner == k).tolist()}]}
+        buttons = [{"label": g.id or f"grasp {k}", "method": "update",
+                    "args": [{"visible": (owner == k).tolist()}, {"title.text": titles[k]}]}
                    for k, g in enumerate(grasps)]
         fig.update_layout(updatemenus=[{"buttons": buttons, "x": 0.0, "y": 1.08, "xanchor": "left",
                                         "showactive": True}])
@@ -240,8 +249,7 @@ def grasp_figure(
     fig.update_xaxes(title_text="friction coefficient mu", row=2, col=2)
     fig.update_yaxes(title_text="eps(mu)", row=2, col=2, secondary_y=False)
     fig.update_yaxes(title_text="prior density", row=2, col=2, secondary_y=True, showgrid=False, rangemode="tozero")
-    fig.update_layout(title={"text": f"{len(grasps)} grasp{'s' if len(grasps) > 1 else ''}, prior {prior}, "
-                             f"beta = {beta:g}", "x": 0.2 if len(grasps) > 1 else 0.02},
+    fig.update_layout(title={"text": titles[0], "x": 0.2 if len(grasps) > 1 else 0.02},
                       height=850, margin={"l": 10, "r": 10, "t": 70, "b": 70},
                       legend={"orientation": "h", "x": 0.0, "y": -0.07, "yanchor": "top"})
     return fig
