@@ -81,7 +81,9 @@ def measure(n: int, workers: int, prior: str = "adverse", folder: Path | None = 
             "--workers", str(workers), "--records", str(records)]
     env = dict(os.environ, OMP_NUM_THREADS="1")
     start = time.monotonic()
-    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env, text=True)
+    log = folder / f"certify{n}.log"
+    with open(log, "w") as err:  # a file, not a pipe: the progress bar must never block the run
+        proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=err, env=env)
     marks, row = [0.25, 0.5, 0.75], {"n": n, "workers": workers}
     parent_peak = worker_peak = 0.0
     while proc.poll() is None:
@@ -96,7 +98,7 @@ def measure(n: int, workers: int, prior: str = "adverse", folder: Path | None = 
         time.sleep(0.25)
     wall = time.monotonic() - start
     if proc.returncode != 0:
-        raise RuntimeError(f"firmopt certify failed ({proc.returncode}): {proc.stderr.read()[-500:]}")
+        raise RuntimeError(f"firmopt certify failed ({proc.returncode}): {log.read_text()[-500:]}")
     row.update(wall_s=round(wall, 1), certs_per_s=round(n / wall, 2), parent_mb_peak=round(parent_peak, 1),
                worker_mb_peak=round(worker_peak, 1), load=round(os.getloadavg()[0], 1))
     return row
