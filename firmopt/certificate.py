@@ -58,6 +58,9 @@ class Certificate:
     radii : bool
         False for a sign-only certificate (``certify(..., radii=False)``): the margins are ``nan``
         (not computed) and ``certified`` is ``mu_star < v_beta``.
+    convention : dict
+        The wrench convention (:meth:`firmopt.wrench.Convention.to_dict`), its ``wrench_space``
+        included (a record written before it existed loads as ``"l1"``; see :attr:`wrench_space`).
     """
 
     eps_nom: float
@@ -88,6 +91,11 @@ class Certificate:
     elapsed: float = field(default=0.0, compare=False)
 
     @property
+    def wrench_space(self) -> str:
+        """The wrench space of the margins, ``"l1"`` or ``"linf"`` (from :attr:`convention`)."""
+        return self.convention.get("wrench_space", "l1")
+
+    @property
     def force_closed_nominal(self) -> bool:
         """``eps_nom > tol``: force-closed at the nominal friction."""
         return self.eps_nom > self.tol
@@ -110,6 +118,8 @@ class Certificate:
         for k in ("eps_nom", "eps_beta", "q_beta", "l_star", "l_star_beta", "mu_star", "beta_c", "v_beta"):
             kw[k] = from_json_float(kw.get(k))
         kw["notes"] = tuple(kw.get("notes", ()))
+        if isinstance(kw.get("convention"), dict):  # records written before the wrench space was recorded: L1
+            kw["convention"] = {**kw["convention"], "wrench_space": kw["convention"].get("wrench_space", "l1")}
         return cls(**kw)
 
     def __str__(self) -> str:
@@ -120,7 +130,8 @@ class Certificate:
 
         lines = [
             f"Certificate (prior {parse_prior(self.prior).describe()}, beta={self.beta:g}, mu_nom={self.mu_nom:g}, "
-            f"{self.n_contacts} contacts, {self.convention['n_edges']} edges, {self.convention['normalization']})",
+            f"{self.n_contacts} contacts, {self.convention['n_edges']} edges, {self.convention['normalization']}, "
+            f"{self.wrench_space})",
             f"  v_beta      {self.v_beta:.6g}",
             f"  eps_nom     {f(self.eps_nom)}",
             f"  eps_beta    {f(self.eps_beta)}",
@@ -158,6 +169,7 @@ def certify(
     q_beta_method: str | None = "exact",
     tol: float = DEFAULT_TOL,
     radii: bool = True,
+    wrench_space: str | None = None,
 ) -> Certificate:
     """Certify a grasp against friction uncertainty.
 
@@ -173,6 +185,12 @@ def certify(
         Nominal friction of ``eps_nom`` and ``l_star``.
     n_edges, normalization, torque_scale
         Wrench convention (recorded).
+    wrench_space : {"l1", "linf"}, optional
+        None: a WrenchBasis's own, else ``"l1"``. The space of the margins ``eps_nom``, ``eps_beta``, ``q_beta`` (recorded in the convention):
+        ``"l1"``, the hull of the primitive wrenches (one budget of normal force shared by the
+        contacts), or ``"linf"``, their Minkowski sum (each contact limited on its own; 0 outside
+        force closure, see :mod:`firmopt.inscribed`). ``certified``, ``mu_star`` and ``beta_c``
+        are the same in both (force closure is), and ``l_star`` is the L1 min-weight metric.
     qp_solver, lp_solver : str
         QP back end (outside distances) and LP back end (min-weight, ``mu_star``); ``lp_solver``
         defaults to ``qp_solver`` when it solves LPs, else HiGHS.
@@ -201,7 +219,7 @@ def certify(
     check_choice(radii, "radii", (True, False))
     qp = check_solver(qp_solver)
     lp = default_lp_solver(qp) if lp_solver is None else check_solver(lp_solver)
-    B = metrics.basis_of(contacts_or_grasp, n_edges, normalization, torque_scale)
+    B = metrics.basis_of(contacts_or_grasp, n_edges, normalization, torque_scale, wrench_space)
     radius_kw = dict(method=method, qp_solver=qp, lp_solver=lp, tol=tol)
 
     v_beta = prior.cvar(beta)

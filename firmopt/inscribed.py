@@ -27,6 +27,22 @@ detected by SVD (the polytope's width along the last singular vector is at most 
     the gap closes exactly. Used when qhull cannot, and as a test oracle.
 
 Every result records the method, the back ends, the certified interval and the classification.
+
+**L-infinity** (``wrench_space="linf"``, :data:`firmopt.wrench.WRENCH_SPACES`): the polytope is the
+Minkowski sum ``P = sum_i conv{0, w_i1, ..., w_ik}`` over the contacts (columns contact-major, one
+block of ``k`` cone edges per contact), support function ``h(u) = sum_i max(0, max_j u'w_ij)``.
+``P`` always contains the origin, and the origin is interior to ``P`` exactly when it is interior to
+``conv(W)`` (``conv(W + 0) <= P <= n conv(W + 0)``, and ``P``'s conic hull is ``W``'s), so the
+*signed convention for L-infinity* is: the inscribed radius of ``P`` when force-closed, **0
+otherwise** (the origin is then on ``P``'s boundary; never a negative distance). Hence
+``eps_l1 <= eps_linf <= n eps_l1`` when force-closed and ``eps_l1 <= 0 = eps_linf`` when not.
+The sign is decided as for L1 (distance QP, flatness). ``P`` has orders of magnitude more facets
+than ``conv(W)`` (its ``(k+1)^n`` vertex sums are never enumerated), so ``method="qhull"`` builds
+the hull of an *inner* polytope grown at support points of ``P`` until its smallest facet offset
+meets the smallest support value ``h(u)`` found (:func:`_linf_inner_hull`, exact), and
+``method="lp"`` runs the same branch and bound as L1 with one budget ``sum_j a_ij <= 1`` per
+contact in the ray-shooting LPs (:func:`firmopt.programs.ray_shoot` with ``blocks = n``; the
+fallback and test oracle, slow to close its gap on ``P``'s many small facets).
 """
 
 from __future__ import annotations
@@ -38,9 +54,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from .programs import ray_shoot, simplex_distance
+from .programs import ray_shoot, simplex_distance, support_points
 from .solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
 from .validation import check_choice, check_positive
+from .wrench import WRENCH_SPACES
 
 __all__ = ["RadiusResult", "signed_radius", "classify", "METHODS", "DEFAULT_TOL", "RADIUS_STATUSES", "MAX_GENERATORS",
            "W_LIMIT"]
@@ -125,8 +142,11 @@ def signed_radius(
     tol: float = DEFAULT_TOL,
     accuracy: float = 1e-9,
     max_lps: int = 5000,
+    wrench_space: str = "l1",
+    n_contacts: int | None = None,
 ) -> RadiusResult:
-    """Signed inscribed radius of ``conv(columns of W)`` about the origin.
+    """Signed inscribed radius of the wrench space of ``W`` about the origin: ``conv(columns of W)``
+    (L1), or their Minkowski sum over contacts (L-infinity; 0 outside force closure, see the module).
 
     Parameters
     ----------
@@ -144,8 +164,13 @@ def signed_radius(
         Largest certified-interval width reported as accurate.
     max_lps : int
         LP budget of the branch and bound (``method="lp"``).
+    wrench_space : {"l1", "linf"}
+        The wrench space (:data:`firmopt.wrench.WRENCH_SPACES`).
+    n_contacts : int, optional
+        Number of contacts (equal contact-major column blocks), required for ``"linf"``.
     """
     check_choice(method, "method", METHODS)
+    check_choice(wrench_space, "wrench_space", WRENCH_SPACES)
     tol = check_positive(tol, "tol")
     qp = check_solver(qp_solver)
     lp = default_lp_solver(qp) if lp_solver is None else check_solver(lp_solver)
@@ -159,6 +184,10 @@ def signed_radius(
         raise ValueError("W must be finite")
     if np.max(np.abs(W)) > W_LIMIT:
         raise ValueError(f"W must have entries of magnitude <= W_LIMIT = {W_LIMIT:g}, got {np.max(np.abs(W)):.3g}")
+    if wrench_space == "linf" and (isinstance(n_contacts, bool) or not isinstance(n_contacts, (int, np.integer))
+                                   or n_contacts < 1 or W.shape[1] % n_contacts):
+        raise ValueError(f"n_contacts must be a positive integer dividing the {W.shape[1]} columns of W for "
+                         f"wrench_space='linf' (one block of cone edges per contact), got {n_contacts!r}")
     Wu = _unique_columns(W)
     sv = np.linalg.svd(Wu, compute_uv=False)
     rank = int(np.sum(sv > tol))
@@ -177,6 +206,8 @@ def signed_radius(
 
     # The QP first: a separating hyperplane certifies the exterior case without any hull.
     d = simplex_distance(Wu, qp)
+    if wrench_space == "linf":
+        return _linf_radius(W, int(n_contacts), d, sigma6, result, method, lp, tol, max_lps)
     if sigma6 <= tol:
         # Flat hull: no interior, and inside it |eps| <= width/2 <= sigma_6 <= tol.
         return exterior(d, method, inside_upper=sigma6)
@@ -184,8 +215,9 @@ def signed_radius(
         return exterior(d, method)
 
     if method == "qhull":
-        offsets = _facet_offsets(Wu)
-        if offsets is not None:
+        eq = _facets(Wu)
+        if eq is not None:
+            offsets = eq[:, -1]
             worst = float(offsets.max())
             if worst <= 0.0:  # origin inside the closed hull: eps = smallest facet distance
                 return result(-worst, -worst, -worst, "qhull")
@@ -197,6 +229,24 @@ def signed_radius(
         return exterior(d, "lp")
     lower, upper, n_lps = _bnb_inradius(Wu, lp, tol, max_lps)
     return result(max(lower, -d.distance), upper, upper, "lp", n_lps)
+
+
+def _linf_radius(W, n_contacts, d, sigma6, result, method, lp, tol, max_lps) -> RadiusResult:
+    """The L-infinity radius: 0 outside force closure (the origin is on ``P``'s boundary), else
+    the inner hull (``method="qhull"``) or the branch and bound with per-contact budgets (``"lp"``,
+    and whenever qhull fails)."""
+    flat = n_contacts * sigma6  # P <= n conv(W + 0), whose width along the last singular vector is <= sigma_6
+    if d.lower > tol:  # origin outside conv(W): not force-closed, so exactly on P's boundary
+        return result(0.0, 0.0, 0.0, method)
+    if flat <= tol:
+        return result(0.0, flat, 0.0, method)
+    if method == "qhull":
+        found = _linf_inner_hull(W, n_contacts, tol)
+        if found is not None:
+            lower, upper, _ = found
+            return result(max(lower, 0.0), upper, upper, "qhull")
+    lower, upper, n_lps = _bnb_inradius(W, lp, tol, max_lps, blocks=n_contacts)
+    return result(max(lower, 0.0), upper, upper, "lp", n_lps)
 
 
 #: qhull options tried in turn. First without pre-merging (``Q0``, triangulated: a few times faster
@@ -215,8 +265,8 @@ QHULL_OPTIONS = ("Qt Q0", "Qx", "Qx Q12")
 HULL_CHECK_TOL = 1e-13
 
 
-def _facet_offsets(W: np.ndarray) -> np.ndarray | None:
-    """Offsets of the hull's facet planes (``n'x + offset = 0``, unit outward ``n``), None if qhull fails."""
+def _facets(W: np.ndarray) -> np.ndarray | None:
+    """The hull's facet planes ``[n, offset]`` (``n'x + offset = 0``, unit outward ``n``), None if qhull fails."""
     scale = float(np.max(np.linalg.norm(W, axis=0)))
     for options in QHULL_OPTIONS:
         try:
@@ -225,8 +275,47 @@ def _facet_offsets(W: np.ndarray) -> np.ndarray | None:
             continue
         if "Q0" in options and float(np.max(eq[:, :-1] @ W + eq[:, -1:])) > HULL_CHECK_TOL * scale:
             continue  # unmerged facets that do not all support the points: merge instead
-        return eq[:, -1]
+        return eq
     return None
+
+
+#: Most rounds of the L-infinity inner hull (:func:`_linf_inner_hull`), and the most support points
+#: one round adds (those of the most violated facets).
+LINF_MAX_ROUNDS, LINF_POINTS_PER_ROUND = 200, 8
+
+
+def _linf_inner_hull(W: np.ndarray, blocks: int, tol: float) -> tuple[float, float, int] | None:
+    """Exact inscribed radius of the L-infinity space ``P`` (the origin interior), without its facets.
+
+    Points of ``P`` exposed by normals (:func:`firmopt.programs.support_points`) span an inner
+    polytope ``conv(S) <= P``, so its smallest facet offset bounds the radius from below, and every
+    unit normal ``u`` bounds it from above by ``h(u)``. Each round builds ``conv(S)`` by qhull (the
+    L1 path's options and check), evaluates ``h`` at all its facet normals, and adds the support
+    points of the most violated facets (offset below the upper bound). A facet's support point
+    lies beyond it unless ``h(u)`` equals its offset, which the upper bound then reaches, so every
+    round adds a vertex of ``P`` and the rounds end (``P`` has finitely many) with
+    ``lower >= upper - tol``: the facets of ``P`` touched by its inscribed ball are found, and the
+    ``(k+1)^n`` vertex sums are never enumerated. Returns ``(lower, upper, rounds)``; None when
+    qhull fails (the LP method takes over).
+    """
+    axes = np.vstack([np.eye(6), -np.eye(6)])
+    S, h = support_points(W, axes, blocks)
+    upper = float(h.min())
+    for rounds in range(1, LINF_MAX_ROUNDS + 1):
+        S = np.unique(S, axis=0)
+        eq = _facets(S.T) if S.shape[0] >= 7 else None
+        if eq is None:
+            return None
+        offsets = -eq[:, -1]
+        X, h = support_points(W, eq[:, :-1], blocks)
+        upper = min(upper, float(h.min()))
+        lower = float(offsets.min())
+        if lower >= upper - max(tol, 1e-12 * upper):
+            return lower, upper, rounds
+        bad = np.flatnonzero(offsets < upper - tol)
+        bad = bad[np.argsort(offsets[bad])[:LINF_POINTS_PER_ROUND]]
+        S = np.vstack([S, X[bad]])
+    return max(lower, 0.0), upper, rounds
 
 
 def _cross_polytope_simplices():
@@ -235,15 +324,18 @@ def _cross_polytope_simplices():
         yield tuple(2 * i + s for i, s in enumerate(signs))
 
 
-def _bnb_inradius(W: np.ndarray, lp_solver: str, tol: float, max_lps: int) -> tuple[float, float, int]:
-    """Branch and bound for ``min_{|d|=1} rho(d)``; returns (lower, upper, LPs used)."""
+def _bnb_inradius(W: np.ndarray, lp_solver: str, tol: float, max_lps: int,
+                  blocks: int | None = None) -> tuple[float, float, int]:
+    """Branch and bound for ``min_{|d|=1} rho(d)`` of the wrench space with generator structure
+    ``blocks`` (:func:`firmopt.programs.ray_shoot`); returns (lower, upper, LPs used). Only
+    convexity of the space and the origin inside it are used, so one search serves every space."""
     dirs: list[np.ndarray] = []
     rho: list[float] = []
     best_upper = np.inf
 
     def shoot(d: np.ndarray) -> int:
         nonlocal best_upper
-        r = ray_shoot(W, d, lp_solver)
+        r = ray_shoot(W, d, lp_solver, blocks)
         t = max(r.t, 0.0) if np.isfinite(r.t) else 0.0
         dirs.append(d)
         rho.append(t)

@@ -2,7 +2,11 @@
 
 All functions take the contacts as a :class:`~firmopt.wrench.ContactSet`, a
 :class:`~firmopt.grasp.Grasp` or a prebuilt :class:`~firmopt.wrench.WrenchBasis` and the wrench
-convention (``n_edges``, ``normalization``, ``torque_scale``; see :mod:`firmopt.wrench`).
+convention (``n_edges``, ``normalization``, ``torque_scale``, ``wrench_space``; see
+:mod:`firmopt.wrench`). ``wrench_space="linf"`` measures the margins in the L-infinity space (the
+Minkowski sum of the contacts' cones: 0 outside force closure, see :mod:`firmopt.inscribed`);
+force closure, and so ``mu_star``, ``beta_c`` and the sign of every margin, is the same in both
+spaces, and ``l_star`` is FRoGGeR's metric on the L1 space whatever the wrench space.
 
 Names from the paper:
 
@@ -26,6 +30,7 @@ Names from the paper:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from typing import Any, Sequence
@@ -37,7 +42,7 @@ from .inscribed import DEFAULT_TOL, RadiusResult, signed_radius
 from .programs import min_weight
 from .solvers import DEFAULT_QP_SOLVER, default_lp_solver
 from .validation import check_choice, check_int, check_number
-from .wrench import ContactSet, WrenchBasis
+from .wrench import WRENCH_SPACES, ContactSet, WrenchBasis
 
 __all__ = [
     "basis_of",
@@ -100,14 +105,22 @@ MU_MAX = 1e4
 ZERO_RESOLUTION = 1e-8
 
 
-def basis_of(contacts: Any, n_edges: int = 8, normalization: str = "unit_normal", torque_scale: float = 1.0) -> WrenchBasis:
-    """The wrench basis of a ContactSet / Grasp (a WrenchBasis is returned unchanged)."""
+def basis_of(contacts: Any, n_edges: int = 8, normalization: str = "unit_normal", torque_scale: float = 1.0,
+             wrench_space: str | None = None) -> WrenchBasis:
+    """The wrench basis of a ContactSet / Grasp (a WrenchBasis is returned unchanged, or with its
+    convention's ``wrench_space`` replaced when one is given; None: the basis's own, else L1)."""
+    if wrench_space is not None:
+        check_choice(wrench_space, "wrench_space", WRENCH_SPACES)
     if isinstance(contacts, WrenchBasis):
-        return contacts
+        if wrench_space is None or wrench_space == contacts.convention.wrench_space:
+            return contacts
+        return dataclasses.replace(contacts, convention=dataclasses.replace(contacts.convention,
+                                                                            wrench_space=wrench_space))
     cs = getattr(contacts, "contacts", contacts)  # a Grasp record holds its ContactSet
     if not isinstance(cs, ContactSet):
         raise ValueError(f"contacts must be a ContactSet, a Grasp or a WrenchBasis, got {type(contacts).__name__}")
-    return cs.basis(n_edges=n_edges, normalization=normalization, torque_scale=torque_scale)
+    return cs.basis(n_edges=n_edges, normalization=normalization, torque_scale=torque_scale,
+                    wrench_space=wrench_space or "l1")
 
 
 def eps_result(
@@ -120,11 +133,14 @@ def eps_result(
     qp_solver: str = DEFAULT_QP_SOLVER,
     lp_solver: str | None = None,
     tol: float = DEFAULT_TOL,
+    wrench_space: str | None = None,
 ) -> RadiusResult:
     """Signed Ferrari-Canny margin at friction ``mu`` with its provenance (method, back ends,
-    certified interval, classification); see :func:`firmopt.inscribed.signed_radius`."""
-    B = basis_of(contacts, n_edges, normalization, torque_scale)
-    return signed_radius(B.W(mu), method=method, qp_solver=qp_solver, lp_solver=lp_solver, tol=tol)
+    certified interval, classification); see :func:`firmopt.inscribed.signed_radius`.
+    ``wrench_space`` (``"l1"`` or ``"linf"``; None: a basis's own, else ``"l1"``) picks the space."""
+    B = basis_of(contacts, n_edges, normalization, torque_scale, wrench_space)
+    return signed_radius(B.W(mu), method=method, qp_solver=qp_solver, lp_solver=lp_solver, tol=tol,
+                         wrench_space=B.convention.wrench_space, n_contacts=B.n_contacts)
 
 
 def eps(contacts: Any, mu: float, n_edges: int = 8, on_uncertain: str = "warn", **kwargs) -> float:
@@ -141,7 +157,8 @@ def eps_curve(contacts: Any, mus: Sequence[float], n_edges: int = 8, on_uncertai
               **kwargs) -> np.ndarray:
     """``eps(mu)`` on a grid of frictions (the wrench basis is built once; ``on_uncertain`` as in :func:`eps`)."""
     check_choice(on_uncertain, "on_uncertain", ON_UNCERTAIN)
-    B = basis_of(contacts, n_edges, kwargs.pop("normalization", "unit_normal"), kwargs.pop("torque_scale", 1.0))
+    B = basis_of(contacts, n_edges, kwargs.pop("normalization", "unit_normal"), kwargs.pop("torque_scale", 1.0),
+                 kwargs.pop("wrench_space", None))
     return np.array([_checked(eps_result(B, m, **kwargs), on_uncertain, f"eps({m:g})") for m in mus], dtype=float)
 
 
@@ -192,7 +209,7 @@ def q_beta(
     check_choice(on_uncertain, "on_uncertain", ON_UNCERTAIN)
     prior = parse_prior(prior)
     check_choice(method, "method", Q_BETA_METHODS)
-    basis_kw = {k: kwargs.pop(k) for k in ("normalization", "torque_scale") if k in kwargs}
+    basis_kw = {k: kwargs.pop(k) for k in ("normalization", "torque_scale", "wrench_space") if k in kwargs}
     if "radius_method" in kwargs:  # the inscribed-radius method ("qhull"/"lp") of each eps
         kwargs["method"] = kwargs.pop("radius_method")
     B = basis_of(contacts, n_edges, **basis_kw)

@@ -9,7 +9,9 @@ For a primitive wrench matrix ``W`` (6 x m, columns ``w_k``):
   metric ``l_star``); ``-inf`` when the origin is not even in the affine hull of the ``w_k``.
 - :func:`ray_shoot` — the LP ``max t  s.t.  W a = t d, 1'a = 1, a >= 0``: the radial function
   ``rho(d)`` of the polytope (distance from the origin to the boundary along ``d``), with the
-  supporting hyperplane its dual certifies.
+  supporting hyperplane its dual certifies. With a *generator structure* ``blocks = n`` (one block
+  of columns per contact) the polytope is the L-infinity wrench space ``sum_i conv{0, w_i.}`` and
+  the LP has one budget ``sum_j a_ij <= 1`` per block; :func:`support` is its support function.
 
 Every function takes the back-end name (see :mod:`firmopt.solvers`) and reports its status, one
 of :data:`PROGRAM_STATUSES`.
@@ -36,7 +38,7 @@ NEAR_ZERO = 1e-6
 PROGRAM_STATUSES = ("optimal", "infeasible", "failed")
 
 __all__ = ["DistanceResult", "MinWeightResult", "RayResult", "simplex_distance", "min_weight", "ray_shoot",
-           "PROGRAM_STATUSES"]
+           "support", "support_points", "PROGRAM_STATUSES"]
 
 
 class _Answer:
@@ -278,29 +280,91 @@ def min_weight(W: np.ndarray, solver: str = "highs", fallback: bool = True, refi
     return MinWeightResult(np.nan, None, "failed", np.inf, name)
 
 
-def ray_shoot(W: np.ndarray, d: np.ndarray, solver: str = "highs") -> RayResult:
-    """Radial function ``rho(d) = max{t : t d in conv(W)}`` for a unit direction ``d``.
+def _check_blocks(W: np.ndarray, blocks: int | None) -> int | None:
+    """``blocks`` of a wrench space: None (the hull of the columns) or a count dividing the columns."""
+    if blocks is None:
+        return None
+    if isinstance(blocks, bool) or not isinstance(blocks, (int, np.integer)) or blocks < 1 or W.shape[1] % blocks:
+        raise ValueError(f"blocks must be None or a positive integer dividing the {W.shape[1]} columns of W "
+                         f"(one block of cone edges per contact), got {blocks!r}")
+    return int(blocks)
 
-    The origin must be interior for ``rho`` to be positive. The supporting hyperplane comes from
-    the LP dual (``n'd = 1, n'w_k <= s``); if the back end gives no dual, ``d`` itself is used. Its
-    offset is recomputed exactly as ``max_k n'w_k`` so it is always a valid supporting hyperplane.
+
+def support(W: np.ndarray, u: np.ndarray, blocks: int | None = None) -> float:
+    """Support function ``h(u) = max{u'x : x in P}`` of a wrench space with generator structure ``blocks``.
+
+    ``blocks=None``: ``P = conv{w_k}`` (the L1 space), ``h(u) = max_k u'w_k``. ``blocks = n``: the
+    columns are ``n`` equal contact-major blocks and ``P = sum_i conv{0, w_i1, ..., w_ik}`` (the
+    L-infinity space, a Minkowski sum), ``h(u) = sum_i max(0, max_j u'w_ij)``.
     """
+    return float(support_points(W, np.asarray(u, dtype=float)[None, :], blocks)[1][0])
+
+
+def support_points(W: np.ndarray, U: np.ndarray, blocks: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """For each row ``u`` of ``U`` (q x 6), a point of ``P`` where ``u'x`` is largest and the value
+    ``h(u)`` (:func:`support`): ``(X, h)`` of shapes (q, 6) and (q,). For the L-infinity space the
+    point is a vertex sum ``sum_i x_i`` with ``x_i`` the generator of block ``i`` maximizing ``u``, or
+    0 when no generator of the block has ``u'w > 0``."""
+    p = U @ W
+    if blocks is None:
+        j = np.argmax(p, axis=1)
+        return W[:, j].T, p[np.arange(len(U)), j]
+    k = W.shape[1] // blocks
+    pb = p.reshape(len(U), blocks, k)
+    j = np.argmax(pb, axis=2)  # (q, blocks)
+    best = np.take_along_axis(pb, j[:, :, None], axis=2)[:, :, 0]
+    use = best > 0.0
+    cols = j + k * np.arange(blocks)[None, :]
+    X = np.einsum("dqb,qb->qd", W[:, cols], use.astype(float))
+    return X, np.sum(np.where(use, best, 0.0), axis=1)
+
+
+def ray_shoot(W: np.ndarray, d: np.ndarray, solver: str = "highs", blocks: int | None = None) -> RayResult:
+    """Radial function ``rho(d) = max{t : t d in P}`` for a unit direction ``d``.
+
+    ``P`` is the wrench space of generator structure ``blocks`` (see :func:`support`): the LP is
+    ``max t  s.t.  W a = t d, a >= 0`` with ``1'a = 1`` (``blocks=None``, ``P = conv(W)``) or one
+    budget ``sum_j a_ij <= 1`` per block (``P = sum_i conv{0, w_i.}``). The origin must be interior
+    for ``rho`` to be positive. The supporting hyperplane comes from the LP dual (``n'd = 1``); if
+    the back end gives no dual, ``d`` itself is used. It is refined to the face through the hit
+    point (``n`` orthogonal to the differences of the active vertices of each block) and its offset
+    recomputed exactly as :func:`support`, so it is always a valid supporting hyperplane.
+    """
+    blocks = _check_blocks(W, blocks)
     m = W.shape[1]
-    q, A, b = _weights_and_scalar(W, -np.asarray(d, dtype=float))
+    d = np.asarray(d, dtype=float)
     lb = np.zeros(m + 1)
     lb[-1] = -np.inf
-    problem = Problem(np.zeros((m + 1, m + 1)), q, None, None, A, b, lb, None)
+    if blocks is None:
+        q, A, b = _weights_and_scalar(W, -d)
+        G = h = None
+    else:
+        q = np.zeros(m + 1)
+        q[-1] = -1.0
+        A = np.hstack([W, -d[:, None]])
+        b = np.zeros(6)
+        G = np.zeros((blocks, m + 1))
+        G[:, :m] = np.kron(np.eye(blocks), np.ones(m // blocks))
+        h = np.ones(blocks)
+    problem = Problem(np.zeros((m + 1, m + 1)), q, G, h, A, b, lb, None)
     sol = solve_problem(problem, solver)
     name = sol.extras["solver"]
     ok = sol.x is not None and np.all(np.isfinite(sol.x))
     t = float(sol.x[-1]) if ok else np.nan
     candidates = [d]
     if sol.y is not None and np.all(np.isfinite(sol.y)):
-        candidates.append(-np.asarray(sol.y[:6], dtype=float))  # dual: n'd = 1, n'w_k <= s
+        candidates.append(-np.asarray(sol.y[:6], dtype=float))  # dual: n'd = 1, n'w <= support
     if ok:
-        # the facet through the hit point: n orthogonal to w_k - t d on the active generators
-        support = sol.x[:m] > 1e-12
-        M = (W[:, support] - (t * d)[:, None]).T
+        # the face through the hit point: n orthogonal to the differences of each block's active
+        # vertices (its generators with positive weight, and 0 when a budget is slack)
+        rows = []
+        size = m if blocks is None else m // blocks
+        for i, a in enumerate(np.split(sol.x[:m], m // size)):
+            verts = W[:, i * size:(i + 1) * size][:, a > 1e-12]
+            if blocks is not None and a.sum() < 1.0 - 1e-12:
+                verts = np.hstack([np.zeros((6, 1)), verts])
+            rows.extend((verts[:, 1:] - verts[:, :1]).T)
+        M = np.array(rows).reshape(-1, 6)
         _, sv, Vt = np.linalg.svd(M) if M.shape[0] else (None, np.zeros(0), np.eye(6))
         null = Vt[np.sum(sv > 1e-12 * max(1.0, sv.max(initial=0.0))):]
         if null.shape[0] >= 1:
@@ -308,13 +372,13 @@ def ray_shoot(W: np.ndarray, d: np.ndarray, solver: str = "highs") -> RayResult:
             ref = candidates[-1]
             cand = null.T @ (null @ ref)
             candidates.append(cand if np.linalg.norm(cand) > 0 else null[0])
-    best_normal, best_offset = d, float(np.max(d @ W))
+    best_normal, best_offset = d, support(W, d, blocks)
     for cand in candidates:
         nn = np.linalg.norm(cand)
         if nn == 0.0 or not np.isfinite(nn):
             continue
         unit = cand / nn if cand @ d >= 0 else -cand / nn
-        off = float(np.max(unit @ W))
+        off = support(W, unit, blocks)
         if off < best_offset:
             best_normal, best_offset = unit, off
     return RayResult(t, t * d, best_normal, best_offset, "optimal" if sol.found and ok else "failed", name)

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from .friction import check_friction
-from .validation import check_int, check_number
+from .validation import check_choice, check_int, check_number
 
 __all__ = [
     "ContactSet",
@@ -34,12 +34,20 @@ __all__ = [
     "reference_axes",
     "tangent_from_reference",
     "NORMALIZATIONS",
+    "WRENCH_SPACES",
     "LENGTH_LIMIT",
     "MAX_EDGES",
     "TORQUE_SCALE_LIMIT",
 ]
 
 NORMALIZATIONS = ("unit_normal", "unit_edge")
+
+#: The two grasp wrench spaces (GraspIt's): ``"l1"``, the convex hull of the primitive wrenches
+#: ``conv{w_ij}`` (the contacts share one unit budget of normal force: one actuator squeezing), and
+#: ``"linf"``, their Minkowski sum over contacts ``sum_i conv{0, w_i1, ..., w_ik}`` (every contact may
+#: push with up to unit normal force at once: independent fingers, each limited). Force closure (the
+#: origin interior) is the same for both; see :func:`firmopt.inscribed.signed_radius` for the radii.
+WRENCH_SPACES = ("l1", "linf")
 
 #: Documented ranges of the inputs (so that no finite input overflows a wrench matrix or stalls a
 #: back end): contact points and the torque reference within ``LENGTH_LIMIT`` metres of the origin
@@ -205,9 +213,11 @@ class ContactSet:
         """Number of contacts ``n_c``."""
         return self.points.shape[0]
 
-    def basis(self, n_edges: int = 8, normalization: str = "unit_normal", torque_scale: float = 1.0) -> "WrenchBasis":
+    def basis(self, n_edges: int = 8, normalization: str = "unit_normal", torque_scale: float = 1.0,
+              wrench_space: str = "l1") -> "WrenchBasis":
         """The affine wrench basis of this contact set (see :class:`WrenchBasis`)."""
-        return WrenchBasis.build(self, n_edges=n_edges, normalization=normalization, torque_scale=torque_scale)
+        return WrenchBasis.build(self, n_edges=n_edges, normalization=normalization, torque_scale=torque_scale,
+                                 wrench_space=wrench_space)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, ContactSet):
@@ -231,11 +241,14 @@ class Convention:
         ``"unit_normal"`` (unit normal force per generator, default) or ``"unit_edge"``.
     torque_scale : float
         Factor on the torque rows (1.0: unscaled torques in N m per unit force).
+    wrench_space : str
+        One of :data:`WRENCH_SPACES` (``"l1"``, the default, for records written before it existed).
     """
 
     n_edges: int = 8
     normalization: str = "unit_normal"
     torque_scale: float = 1.0
+    wrench_space: str = "l1"
 
     def __post_init__(self):
         object.__setattr__(self, "n_edges", check_int(self.n_edges, "n_edges", low=3, high=MAX_EDGES))
@@ -243,9 +256,16 @@ class Convention:
             raise ValueError(f"normalization must be one of {NORMALIZATIONS}, got {self.normalization!r}")
         ts = check_number(self.torque_scale, "torque_scale", low=0.0, high=TORQUE_SCALE_LIMIT, low_open=True)
         object.__setattr__(self, "torque_scale", ts)
+        check_choice(self.wrench_space, "wrench_space", WRENCH_SPACES)
 
     def to_dict(self) -> dict:
-        return {"n_edges": self.n_edges, "normalization": self.normalization, "torque_scale": self.torque_scale}
+        return {"n_edges": self.n_edges, "normalization": self.normalization, "torque_scale": self.torque_scale,
+                "wrench_space": self.wrench_space}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Convention":
+        """Inverse of :meth:`to_dict`; a record without ``wrench_space`` (written before it existed) is L1."""
+        return cls(d["n_edges"], d["normalization"], d["torque_scale"], d.get("wrench_space", "l1"))
 
 
 @dataclass(frozen=True)
@@ -254,6 +274,8 @@ class WrenchBasis:
 
     ``s(mu) = 1`` for the unit-normal convention and ``1/sqrt(1 + mu^2)`` for unit edges. Built once
     per contact set; :meth:`W` assembles the ``6 x m`` matrix (``m = n_c n_s``) at any friction.
+    The convention's ``wrench_space`` says which polytope the columns generate (:data:`WRENCH_SPACES`;
+    :attr:`blocks` is its generator structure for :mod:`firmopt.programs`).
     """
 
     W_n: np.ndarray
@@ -263,9 +285,10 @@ class WrenchBasis:
 
     @classmethod
     def build(
-        cls, contacts: ContactSet, n_edges: int = 8, normalization: str = "unit_normal", torque_scale: float = 1.0
+        cls, contacts: ContactSet, n_edges: int = 8, normalization: str = "unit_normal", torque_scale: float = 1.0,
+        wrench_space: str = "l1",
     ) -> "WrenchBasis":
-        conv = Convention(n_edges, normalization, torque_scale)
+        conv = Convention(n_edges, normalization, torque_scale, wrench_space)
         ang = 2.0 * np.pi * np.arange(conv.n_edges) / conv.n_edges
         # tangent directions t_ij, shape (n, n_s, 3)
         t = np.cos(ang)[None, :, None] * contacts.tx[:, None, :] + np.sin(ang)[None, :, None] * contacts.ty[:, None, :]
@@ -280,6 +303,12 @@ class WrenchBasis:
         for arr in (W_n, W_t):
             arr.setflags(write=False)
         return cls(W_n=W_n, W_t=W_t, convention=conv, n_contacts=contacts.n)
+
+    @property
+    def blocks(self) -> int | None:
+        """Generator structure of the wrench space: None for L1 (the hull of all columns), the number
+        of contacts for L-infinity (one block of cone edges per contact)."""
+        return None if self.convention.wrench_space == "l1" else self.n_contacts
 
     @property
     def m(self) -> int:

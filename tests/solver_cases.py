@@ -320,3 +320,26 @@ def cases() -> dict[str, Case]:
 
 
 CASE_NAMES = tuple(contacts_and_mu())
+
+
+# -- the L-infinity wrench space ---------------------------------------------------------------
+
+def minkowski_vertex_sums(W: np.ndarray, n_contacts: int) -> np.ndarray:
+    """Every sum ``x_1 + ... + x_n`` with ``x_i`` one of ``0, w_i1, ..., w_ik``: the ``(k+1)^n`` points
+    whose hull is the L-infinity wrench space (brute force, small ``n`` and ``k`` only)."""
+    pts = np.zeros((6, 1))
+    for block in np.split(W, n_contacts, axis=1):
+        g = np.hstack([np.zeros((6, 1)), block])
+        pts = (pts[:, :, None] + g[:, None, :]).reshape(6, -1)
+    return pts
+
+
+def ref_linf_radius(W: np.ndarray, n_contacts: int) -> float:
+    """Inscribed radius of the Minkowski sum ``sum_i conv{0, w_i.}`` by a bare qhull of all vertex
+    sums; 0 when the origin is on its boundary (outside force closure) or the sum is flat."""
+    pts = minkowski_vertex_sums(W, n_contacts)
+    centred = pts - pts.mean(axis=1, keepdims=True)
+    if np.linalg.svd(centred, compute_uv=False)[-1] <= 1e-12:
+        return 0.0
+    r = -float(ConvexHull(pts.T).equations[:, -1].max())
+    return 0.0 if r <= REF_ZERO else r

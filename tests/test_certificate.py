@@ -168,7 +168,7 @@ def test_box_pinch_is_zero_and_never_certified(certificates):
 def test_provenance_is_recorded(certificates):
     c = certificates["cube_five"]["adverse"]
     assert c.prior == F.ADVERSE.to_dict()
-    assert c.convention == {"n_edges": 8, "normalization": "unit_normal", "torque_scale": 1.0}
+    assert c.convention == {"n_edges": 8, "normalization": "unit_normal", "torque_scale": 1.0, "wrench_space": "l1"}
     assert (c.method, c.qp_solver, c.lp_solver) == ("qhull", "proxsuite", "daqp")
     assert (c.tol, c.q_beta_method) == (1e-10, "exact")
     assert (c.grasp_id, c.object, c.hand, c.n_contacts) == ("example/cube_five", "cube", None, 5)

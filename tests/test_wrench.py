@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from firmopt.wrench import NORMALIZATIONS, ContactSet, Convention, WrenchBasis, tangent_frames
+from firmopt.wrench import NORMALIZATIONS, WRENCH_SPACES, ContactSet, Convention, WrenchBasis, tangent_frames
 
 
 def random_contacts(rng: np.random.Generator, n: int, center=None) -> ContactSet:
@@ -174,10 +174,25 @@ def test_convention_recorded():
     cs = random_contacts(np.random.default_rng(4), 2)
     B = cs.basis(6, "unit_edge", 2.0)
     assert B.convention == Convention(6, "unit_edge", 2.0)
-    assert B.convention.to_dict() == {"n_edges": 6, "normalization": "unit_edge", "torque_scale": 2.0}
+    assert B.convention.to_dict() == {"n_edges": 6, "normalization": "unit_edge", "torque_scale": 2.0,
+                                      "wrench_space": "l1"}
     assert WrenchBasis.build(cs).convention.to_dict() == {"n_edges": 8, "normalization": "unit_normal",
-                                                          "torque_scale": 1.0}
+                                                          "torque_scale": 1.0, "wrench_space": "l1"}
     assert NORMALIZATIONS == ("unit_normal", "unit_edge")
+    linf = cs.basis(6, wrench_space="linf")
+    assert linf.convention.wrench_space == "linf" and linf.blocks == 2 and B.blocks is None
+    np.testing.assert_array_equal(linf.W(0.4), cs.basis(6).W(0.4))  # the same generators, another space
+    # a record written before the wrench space was recorded reads as L1; the round trip is exact
+    assert Convention.from_dict({"n_edges": 6, "normalization": "unit_edge", "torque_scale": 2.0}) == B.convention
+    assert Convention.from_dict(linf.convention.to_dict()) == linf.convention
+
+
+def test_unknown_wrench_space_lists_both():
+    cs = random_contacts(np.random.default_rng(4), 2)
+    for bad in ("l2", "L1", None, 1):
+        with pytest.raises(ValueError, match=r"wrench_space must be one of 'l1', 'linf'"):
+            cs.basis(6, wrench_space=bad)
+    assert WRENCH_SPACES == ("l1", "linf")
 
 
 def test_cone_generators_nest_in_mu():
