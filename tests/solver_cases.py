@@ -343,3 +343,16 @@ def ref_linf_radius(W: np.ndarray, n_contacts: int) -> float:
         return 0.0
     r = -float(ConvexHull(pts.T).equations[:, -1].max())
     return 0.0 if r <= REF_ZERO else r
+
+
+def ref_linf_ray(W: np.ndarray, n_contacts: int, d: np.ndarray) -> float:
+    """Radial function of the Minkowski sum along ``d``: ``max t s.t. W a = t d, a >= 0`` with one
+    budget ``sum_j a_ij <= 1`` per contact, by scipy's linprog."""
+    m = W.shape[1]
+    c = np.zeros(m + 1)
+    c[-1] = -1.0
+    A_ub = np.hstack([np.kron(np.eye(n_contacts), np.ones(m // n_contacts)), np.zeros((n_contacts, 1))])
+    res = linprog(c, A_ub=A_ub, b_ub=np.ones(n_contacts), A_eq=np.hstack([W, -d[:, None]]), b_eq=np.zeros(6),
+                  bounds=[(0, None)] * m + [(None, None)], method="highs")
+    assert res.status == 0, res.message
+    return float(res.x[-1])

@@ -8,7 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from firmopt.wrench import NORMALIZATIONS, WRENCH_SPACES, ContactSet, Convention, WrenchBasis, tangent_frames
+from firmopt.wrench import (
+    NORMALIZATIONS,
+    WRENCH_SPACES,
+    ContactSet,
+    Convention,
+    WrenchBasis,
+    tangent_frames,
+)
 
 
 def random_contacts(rng: np.random.Generator, n: int, center=None) -> ContactSet:
