@@ -281,7 +281,7 @@ def _facets(W: np.ndarray) -> np.ndarray | None:
 
 #: Most rounds of the L-infinity inner hull (:func:`_linf_inner_hull`), and the most support points
 #: one round adds (those of the most violated facets).
-LINF_MAX_ROUNDS, LINF_POINTS_PER_ROUND = 200, 8
+LINF_MAX_ROUNDS, LINF_POINTS_PER_ROUND = 200, 32
 
 
 def _linf_inner_hull(W: np.ndarray, blocks: int, tol: float) -> tuple[float, float, int] | None:
@@ -313,8 +313,9 @@ def _linf_inner_hull(W: np.ndarray, blocks: int, tol: float) -> tuple[float, flo
         if lower >= upper - max(tol, 1e-12 * upper):
             return lower, upper, rounds
         bad = np.flatnonzero(offsets < upper - tol)
-        bad = bad[np.argsort(offsets[bad])[:LINF_POINTS_PER_ROUND]]
-        S = np.vstack([S, X[bad]])
+        new = X[bad[np.argsort(offsets[bad])]]
+        _, first = np.unique(new, axis=0, return_index=True)  # neighbouring facets share support points
+        S = np.vstack([S, new[np.sort(first)[:LINF_POINTS_PER_ROUND]]])
     return max(lower, 0.0), upper, rounds
 
 

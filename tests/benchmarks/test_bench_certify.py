@@ -12,6 +12,10 @@ min-weight LP (``l_star``, ``mu_star``'s root finding), and the facet-free LP me
 radius on a fixed budget of ray-shooting LPs against one qhull call: the numbers behind the
 back-end pairing (:func:`firmopt.solvers.default_lp_solver`) and qhull's retry options
 (:data:`firmopt.inscribed.QHULL_OPTIONS`).
+
+L-infinity rows (``wrench_space="linf"``, target: ``eps`` <= 50 ms median at 4 x 8): the inner hull
+on the same grasp (symmetric: many facets of the Minkowski sum touch its inscribed ball), on a
+random 4 x 8 grasp, and in the full certificate.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from firmopt.examples import example
 from firmopt.inscribed import signed_radius
 from firmopt.programs import min_weight, simplex_distance
 from firmopt.solvers import available_solvers, lp_solvers
+from solver_cases import random_sphere_grasp
 
 GRASP = example("cylinder_opposed")
 BASIS = GRASP.contacts.basis(8)
@@ -90,6 +95,22 @@ def test_full_certificate_with_exact_q_beta(benchmark, prior):
     benchmark.group = "certificate 4x8 + exact Q_beta"
     c = benchmark.pedantic(certify, args=(GRASP, F.PRESETS[prior]), rounds=5, iterations=1)
     assert c.q_beta > 0
+
+
+@pytest.mark.parametrize("grasp", ["cylinder_opposed", "random_4x8"])
+def test_eps_linf(benchmark, grasp):
+    """The L-infinity margin at 4 x 8 (Minkowski sum of the contacts' cones; target <= 50 ms)."""
+    benchmark.group = "eps 4x8 L-infinity"
+    cs = GRASP.contacts if grasp == "cylinder_opposed" else random_sphere_grasp(0)
+    r = benchmark(M.eps_result, cs, 0.7, wrench_space="linf")
+    assert r.status == "interior" and r.accurate
+
+
+@pytest.mark.parametrize("prior", ["nominal", "adverse"])
+def test_full_certificate_linf(benchmark, prior):
+    benchmark.group = "certificate 4x8 L-infinity"
+    c = benchmark(certify, GRASP, F.PRESETS[prior], q_beta_method=None, wrench_space="linf")
+    assert c.certified and c.status == "ok" and c.eps_beta > 0
 
 
 @pytest.mark.parametrize("solver", available_solvers)
