@@ -317,3 +317,25 @@ def test_nan_free_jsonl_records_with_inf(tmp_path, capsys):
     rec = json.loads(records.read_text(), parse_constant=lambda c: pytest.fail(f"non-strict JSON constant {c}"))
     assert rec["mu_star"] == "inf" and rec["q_beta"] == "nan"
     assert Certificate.from_dict(rec).mu_star == math.inf and np.isnan(Certificate.from_dict(rec).q_beta)
+
+
+def test_wrench_space_option_is_recorded_and_keyed(tmp_path, capsys):
+    """``--wrench-space linf``: the stored certificates carry it and equal the library's; an L1 run
+    on the same records file is another setting (its certificates are not reused)."""
+    from firmopt import certify
+
+    path = tmp_path / "pool.jsonl"
+    save_grasps(path, [example("sphere_ring_low"), example("cylinder_opposed")])
+    records = tmp_path / "certs.jsonl"
+    code, _, _ = run(capsys, path, "--records", records, "--prior", "nominal", "--wrench-space", "linf", *FAST)
+    assert code == 0
+    stored = [json.loads(line) for line in records.read_text().splitlines()]
+    assert [r["convention"]["wrench_space"] for r in stored] == ["linf", "linf"]
+    ref = certify(example("cylinder_opposed"), "nominal", wrench_space="linf", q_beta_method=None)
+    assert stored[1]["eps_nom"] == ref.eps_nom and stored[1]["eps_beta"] == ref.eps_beta
+    code, _, _ = run(capsys, path, "--records", records, "--prior", "nominal", *FAST)
+    assert code == 0
+    stored = [json.loads(line) for line in records.read_text().splitlines()]
+    assert [r["convention"]["wrench_space"] for r in stored] == ["linf", "linf", "l1", "l1"]
+    code, _, err = run(capsys, path, "--wrench-space", "l2")
+    assert code == 2 and "--wrench-space" in err and "'linf'" in err

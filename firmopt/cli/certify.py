@@ -19,7 +19,7 @@ from ..records import markdown_table, write_table
 from ..runs import Progress, RunLog, execute, fingerprint
 from ..runs.cli import add_executor_arguments, executor_from_args
 from ..solvers import DEFAULT_QP_SOLVER, available_solvers, check_solver
-from ..wrench import Convention, check_mu
+from ..wrench import WRENCH_SPACES, Convention, check_mu
 
 __all__ = ["add_arguments", "run", "certificate_rows", "TABLE_COLUMNS"]
 
@@ -40,6 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mu-nom", type=float, default=0.7, help="nominal friction (default 0.7)")
     parser.add_argument("--n-edges", type=int, default=8, help="friction-cone edges (default 8)")
     parser.add_argument("--normalization", choices=("unit_normal", "unit_edge"), default="unit_normal")
+    parser.add_argument("--wrench-space", choices=WRENCH_SPACES, default="l1",
+                        help="l1: the hull of the cones (one shared force budget, default); linf: their Minkowski "
+                             "sum (independent fingers, each limited)")
     parser.add_argument("--qp-solver", default=DEFAULT_QP_SOLVER, help=f"QP back end: {', '.join(available_solvers)}")
     parser.add_argument("--lp-solver", default=None, help="LP back end (default: paired with the QP back end)")
     parser.add_argument("--method", choices=("qhull", "lp"), default="qhull", help="inscribed-radius method")
@@ -114,6 +117,8 @@ def run(args: argparse.Namespace) -> int:
     kw = dict(beta=args.beta, mu_nom=args.mu_nom, n_edges=args.n_edges, normalization=args.normalization,
               qp_solver=args.qp_solver, lp_solver=args.lp_solver, method=args.method,
               q_beta_method=None if q_beta == "none" else q_beta)
+    if args.wrench_space != "l1":  # only then: the settings fingerprint of an L1 run is the one it always had
+        kw["wrench_space"] = args.wrench_space
     # fail fast on bad options, before any long run
     check_beta(args.beta)
     check_mu(args.mu_nom, "--mu-nom")
