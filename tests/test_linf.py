@@ -236,3 +236,19 @@ def test_certificate_records_the_space_and_old_records_load_as_l1():
 def test_a_bad_wrench_space_lists_both(call):
     with pytest.raises(ValueError, match=r"wrench_space must be one of 'l1', 'linf'"):
         call()
+
+
+def test_curve_and_q_beta_in_the_linf_space():
+    """eps_curve is eps point by point; the exact Q_beta (quadrature over the tail) agrees with the
+    paper's Monte Carlo estimator on L-infinity margins to its sampling error."""
+    cs = GRASPS[4]
+    mus = [0.1, 0.3, 0.7]
+    np.testing.assert_array_equal(M.eps_curve(cs, mus, 4, wrench_space="linf"),
+                                  [M.eps(cs, m, 4, wrench_space="linf") for m in mus])
+    exact = M.q_beta(cs, "nominal", 0.8, n_edges=4, wrench_space="linf")
+    n = 400
+    mc = M.q_beta(cs, "nominal", 0.8, method="mc", n_edges=4, n_samples=n, rng=7, wrench_space="linf")
+    tail = np.sort(F.NOMINAL.sample(n, 7))[: math.ceil(0.2 * n)]
+    spread = np.std([M.eps(cs, m, 4, wrench_space="linf") for m in tail[::8]])
+    assert exact > 0.0 and abs(exact - mc) <= 4.0 * spread / math.sqrt(tail.size) + 1e-9
+    assert exact <= M.eps(cs, F.NOMINAL.var(0.8), 4, wrench_space="linf")  # the tail's mean margin is below its top
