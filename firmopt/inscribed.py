@@ -39,7 +39,7 @@ otherwise** (the origin is then on ``P``'s boundary; never a negative distance).
 The sign is decided as for L1 (distance QP, flatness). ``P`` has orders of magnitude more facets
 than ``conv(W)`` (its ``(k+1)^n`` vertex sums are never enumerated), so ``method="qhull"`` builds
 the hull of an *inner* polytope grown at support points of ``P`` until its smallest facet offset
-meets the smallest support value ``h(u)`` found (:func:`_linf_inner_hull`, exact), and
+meets the smallest support value ``h(u)`` found (:func:`firmopt.minkowski.inner_hull_radius`, exact), and
 ``method="lp"`` runs the same branch and bound as L1 with one budget ``sum_j a_ij <= 1`` per
 contact in the ray-shooting LPs (:func:`firmopt.programs.ray_shoot` with ``blocks = n``; the
 fallback and test oracle, slow to close its gap on ``P``'s many small facets).
@@ -54,7 +54,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from .programs import ray_shoot, simplex_distance, support_points
+from .minkowski import inner_hull_radius
+from .programs import ray_shoot, simplex_distance
 from .solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
 from .validation import check_choice, check_positive
 from .wrench import WRENCH_SPACES
@@ -241,7 +242,7 @@ def _linf_radius(W, n_contacts, d, sigma6, result, method, lp, tol, max_lps) -> 
     if flat <= tol:
         return result(0.0, flat, 0.0, method)
     if method == "qhull":
-        found = _linf_inner_hull(W, n_contacts, tol)
+        found = inner_hull_radius(W, n_contacts, tol, _facets)
         if found is not None:
             lower, upper, _ = found
             return result(max(lower, 0.0), upper, upper, "qhull")
@@ -277,46 +278,6 @@ def _facets(W: np.ndarray) -> np.ndarray | None:
             continue  # unmerged facets that do not all support the points: merge instead
         return eq
     return None
-
-
-#: Most rounds of the L-infinity inner hull (:func:`_linf_inner_hull`), and the most support points
-#: one round adds (those of the most violated facets).
-LINF_MAX_ROUNDS, LINF_POINTS_PER_ROUND = 200, 32
-
-
-def _linf_inner_hull(W: np.ndarray, blocks: int, tol: float) -> tuple[float, float, int] | None:
-    """Exact inscribed radius of the L-infinity space ``P`` (the origin interior), without its facets.
-
-    Points of ``P`` exposed by normals (:func:`firmopt.programs.support_points`) span an inner
-    polytope ``conv(S) <= P``, so its smallest facet offset bounds the radius from below, and every
-    unit normal ``u`` bounds it from above by ``h(u)``. Each round builds ``conv(S)`` by qhull (the
-    L1 path's options and check), evaluates ``h`` at all its facet normals, and adds the support
-    points of the most violated facets (offset below the upper bound). A facet's support point
-    lies beyond it unless ``h(u)`` equals its offset, which the upper bound then reaches, so every
-    round adds a vertex of ``P`` and the rounds end (``P`` has finitely many) with
-    ``lower >= upper - tol``: the facets of ``P`` touched by its inscribed ball are found, and the
-    ``(k+1)^n`` vertex sums are never enumerated. Returns ``(lower, upper, rounds)``; None when
-    qhull fails (the LP method takes over).
-    """
-    axes = np.vstack([np.eye(6), -np.eye(6)])
-    S, h = support_points(W, axes, blocks)
-    upper = float(h.min())
-    for rounds in range(1, LINF_MAX_ROUNDS + 1):
-        S = np.unique(S, axis=0)
-        eq = _facets(S.T) if S.shape[0] >= 7 else None
-        if eq is None:
-            return None
-        offsets = -eq[:, -1]
-        X, h = support_points(W, eq[:, :-1], blocks)
-        upper = min(upper, float(h.min()))
-        lower = float(offsets.min())
-        if lower >= upper - max(tol, 1e-12 * upper):
-            return lower, upper, rounds
-        bad = np.flatnonzero(offsets < upper - tol)
-        new = X[bad[np.argsort(offsets[bad])]]
-        _, first = np.unique(new, axis=0, return_index=True)  # neighbouring facets share support points
-        S = np.vstack([S, new[np.sort(first)[:LINF_POINTS_PER_ROUND]]])
-    return max(lower, 0.0), upper, rounds
 
 
 def _cross_polytope_simplices():
