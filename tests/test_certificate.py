@@ -178,9 +178,11 @@ def test_conventions_change_the_numbers_and_are_recorded():
     g = example("cube_five")
     a = certify(g, "adverse", q_beta_method=None)
     b = certify(g, "adverse", n_edges=4, normalization="unit_edge", torque_scale=10.0, q_beta_method=None)
-    assert b.convention == {"n_edges": 4, "normalization": "unit_edge", "torque_scale": 10.0}
+    assert b.convention == {"n_edges": 4, "normalization": "unit_edge", "torque_scale": 10.0, "wrench_space": "l1"}
     assert b.eps_nom == pytest.approx(M.eps(g, 0.7, n_edges=4, normalization="unit_edge", torque_scale=10.0), abs=1e-12)
     assert b.eps_nom != a.eps_nom
+    c = certify(g, "adverse", q_beta_method=None, wrench_space="linf")
+    assert c.convention["wrench_space"] == "linf" and c.eps_nom == M.eps(g, 0.7, wrench_space="linf") > a.eps_nom
     assert math.isnan(a.q_beta) and a.q_beta_method is None
 
 
