@@ -293,7 +293,8 @@ def mu_star(
     crosses a plateau, its interpolation converges superlinearly elsewhere); a grasp closed at
     :data:`ZERO_RESOLUTION` is reported as 0. ``bracket=(lo, hi)``, ``lo`` open and ``hi`` closed,
     skips the bracketing LPs
-    (a wrong bracket is ignored).
+    (a wrong bracket is ignored). The same for both wrench spaces (``wrench_space`` is accepted and
+    ignored): the origin is interior to the L-infinity sum exactly when it is interior to the hull.
     """
     xtol = check_number(xtol, "xtol", low=0.0, high=1.0, low_open=True)
     if bracket is not None:
