@@ -168,7 +168,7 @@ def test_box_pinch_is_zero_and_never_certified(certificates):
 def test_provenance_is_recorded(certificates):
     c = certificates["cube_five"]["adverse"]
     assert c.prior == F.ADVERSE.to_dict()
-    assert c.convention == {"n_edges": 8, "normalization": "unit_normal", "torque_scale": 1.0}
+    assert c.convention == {"n_edges": 8, "normalization": "unit_normal", "torque_scale": 1.0, "wrench_space": "l1"}
     assert (c.method, c.qp_solver, c.lp_solver) == ("qhull", "proxsuite", "daqp")
     assert (c.tol, c.q_beta_method) == (1e-10, "exact")
     assert (c.grasp_id, c.object, c.hand, c.n_contacts) == ("example/cube_five", "cube", None, 5)
@@ -178,9 +178,11 @@ def test_conventions_change_the_numbers_and_are_recorded():
     g = example("cube_five")
     a = certify(g, "adverse", q_beta_method=None)
     b = certify(g, "adverse", n_edges=4, normalization="unit_edge", torque_scale=10.0, q_beta_method=None)
-    assert b.convention == {"n_edges": 4, "normalization": "unit_edge", "torque_scale": 10.0}
+    assert b.convention == {"n_edges": 4, "normalization": "unit_edge", "torque_scale": 10.0, "wrench_space": "l1"}
     assert b.eps_nom == pytest.approx(M.eps(g, 0.7, n_edges=4, normalization="unit_edge", torque_scale=10.0), abs=1e-12)
     assert b.eps_nom != a.eps_nom
+    c = certify(g, "adverse", q_beta_method=None, wrench_space="linf")
+    assert c.convention["wrench_space"] == "linf" and c.eps_nom == M.eps(g, 0.7, wrench_space="linf") > a.eps_nom
     assert math.isnan(a.q_beta) and a.q_beta_method is None
 
 
