@@ -21,6 +21,7 @@ from hypothesis import strategies as st
 
 from firmopt import certify
 from firmopt import friction as F
+from firmopt.prior_specs import parse_prior
 from firmopt import metrics as M
 from firmopt.certificate import Certificate
 from firmopt.examples import example
@@ -195,7 +196,7 @@ def test_certificate_holds_by_sampling(g, prior, beta):
     cs = GRASPS[g]
     c = certify(cs, prior, beta, n_edges=4, wrench_space="linf", q_beta_method=None)
     assert c.eps_beta > 0.0 and c.certified
-    mus = F.parse_prior(prior).sample(120, g)
+    mus = parse_prior(prior).sample(120, g)
     closed = np.mean([M.eps(cs, m, 4, wrench_space="linf") > 0.0 for m in mus])
     assert closed >= beta - 3.0 * math.sqrt(beta * (1.0 - beta) / mus.size)
 
