@@ -12,6 +12,9 @@
   all through the validating assembler (:mod:`.assemble`);
 - exporters that only read the model: :func:`casadi_fk` (:mod:`.symbolic`), :func:`to_mjspec`
   and :func:`mj_names` (:mod:`.mjcf`);
+- arms and assemblies: :func:`load` ``(hand, arm="panda", base_pose=T)`` returns an
+  :class:`Assembly` (the hand on the arm's flange as one :class:`Hand`, :mod:`.assembly`; the arm
+  from ``example-robot-data``, :mod:`.arm`);
 - self-collision: :func:`pair_distances`, :class:`SelfDistance` (:mod:`.collision`);
 - actuation (effort limits, servo gains: :func:`actuation_of`, :mod:`.actuation`) and the
   execution targets of a grasp (:func:`execution_targets`, :func:`contact_jacobians`,
@@ -28,6 +31,8 @@ from importlib import resources
 from pathlib import Path
 
 from .actuation import Actuation, actuation_of
+from .arm import ARMS, ArmDescription, arm_description, check_arm
+from .assembly import Assembly, assemble
 from .collision import PairQuery, SelfDistance, pair_distances
 from .execution import contact_jacobians, execution_targets, joint_torques
 from .kinematics import HandPlacements, fingertip_jacobians, forward_kinematics, forward_kinematics_full
@@ -38,6 +43,8 @@ from .urdf import from_urdf
 
 __all__ = [
     "Actuation",
+    "ArmDescription",
+    "Assembly",
     "AttachmentTable",
     "Attachments",
     "CollisionShape",
@@ -47,6 +54,9 @@ __all__ = [
     "PairQuery",
     "SelfDistance",
     "actuation_of",
+    "arm_description",
+    "assemble",
+    "available_arms",
     "available_hands",
     "casadi_fk",
     "contact_jacobians",
@@ -90,8 +100,25 @@ def description_path(name: str) -> Path:
     return Path(str(resources.files(__name__).joinpath(name, "hand.toml")))
 
 
-def load(name: str) -> Hand:
-    """Load a built-in hand by name (``available_hands()``); a new Hand on each call."""
+def load(name: str, arm: str | None = None, base_pose=None) -> Hand | Assembly:
+    """Load a built-in hand by name (``available_hands()``); a new Hand on each call.
+
+    With ``arm`` (``available_arms()``: ``"panda"``) the hand mounted on that arm, an
+    :class:`Assembly` whose arm base sits at ``base_pose`` (4x4 or SE3 in the world; identity if
+    omitted); ``base_pose`` without ``arm`` is an error.
+    """
     from .description import load_description
 
-    return load_description(description_path(name))
+    hand = load_description(description_path(name))
+    if arm is None:
+        if base_pose is not None:
+            raise ValueError("base_pose is the pose of an arm's base: pass arm= as well (known arms: "
+                             f"{', '.join(available_arms())})")
+        return hand
+    check_arm(arm)
+    return assemble(hand, arm, base_pose=base_pose)
+
+
+def available_arms() -> tuple[str, ...]:
+    """Arm names accepted by :func:`load` (``arm=``)."""
+    return ARMS
