@@ -24,8 +24,10 @@ link 6), and the arm-arm pairs the arm's SRDF does not disable.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 import pinocchio as pin
 
@@ -34,6 +36,7 @@ from .arm import ArmDescription, arm_description, mount_of
 from .assemble import Mimic, build_hand
 from .frames import as_se3
 from .model import Hand
+from .symbolic import casadi_fk
 
 __all__ = ["Assembly", "assemble"]
 
@@ -109,6 +112,26 @@ class Assembly:
         R = self.base_pose.rotation
         arm_columns = [self.hand.model.joints[j].idx_v for j in range(1, self.n_arm + 1)]
         return np.vstack([R @ J[:3, arm_columns], R @ J[3:, arm_columns]])
+
+    @functools.cached_property
+    def palm_anchor(self) -> tuple[int, pin.SE3]:
+        """``(k, C)``: collision shape ``k`` rides on the flange's body (link 7) and the canonical
+        palm frame is ``shape_k_pose * C`` (what :meth:`casadi_palm` reads off ``casadi_fk``)."""
+        model, shapes = self.hand.model, self.hand.attachments.shapes
+        flange = model.frames[self.flange_frame_id]
+        k = int(np.flatnonzero(shapes.joints == flange.parentJoint)[0])
+        shape_in_joint = pin.SE3(shapes.rotations[k], shapes.translations[k])
+        return k, shape_in_joint.inverse() * flange.placement * self.palm_in_flange
+
+    def casadi_palm(self) -> ca.Function:
+        """``casadi.Function`` ``(T_base 4x4, q_act) -> (palm_p 3x1, palm_R 3x3)``: the canonical palm
+        frame in the world from :func:`~firmopt.robots.casadi_fk` (smooth in ``q_act``)."""
+        k, C = self.palm_anchor
+        T, q = ca.SX.sym("T_base", 4, 4), ca.SX.sym("q_act", self.hand.n_act)
+        _, _, shape_p, shape_R = casadi_fk(self.hand)(T, q)
+        R = shape_R[:, 3 * k:3 * k + 3]
+        return ca.Function("palm", [T, q], [ca.mtimes(R, ca.DM(C.translation)) + shape_p[:, k],
+                                            ca.mtimes(R, ca.DM(C.rotation))], ["T_base", "q_act"], ["palm_p", "palm_R"])
 
     def manipulability(self, q_act, data: pin.Data | None = None) -> float:
         """Yoshikawa's manipulability ``sqrt(det(J J^T))`` of the arm's 6 x n_arm flange Jacobian

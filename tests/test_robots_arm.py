@@ -96,7 +96,7 @@ def test_palm_pose_follows_the_flange(assembly):
     rng = np.random.default_rng(0)
     q = assembly.hand.random_q(rng)
     palm = assembly.palm_pose(q)
-    q_arm, q_hand = assembly.split(q)
+    _, q_hand = assembly.split(q)
     floating = robots.forward_kinematics(assembly.tool, assembly.tool.data(), q_hand, palm_pose=palm)
     mounted = robots.forward_kinematics(assembly.hand, assembly.hand.data(), q, palm_pose=assembly.base_pose)
     np.testing.assert_allclose(mounted.tips, floating.tips, atol=1e-10)
@@ -211,3 +211,25 @@ def test_bad_input():
     a = robots.load("allegro", arm="panda")
     with pytest.raises(ValueError, match="q_act must have length 23"):
         a.palm_pose(np.zeros(7))
+
+
+def test_casadi_palm_matches_numeric(assembly):
+    f, rng = assembly.casadi_palm(), np.random.default_rng(4)
+    for _ in range(5):
+        q = assembly.hand.random_q(rng)
+        p, R = (np.asarray(v) for v in f(assembly.base_pose.homogeneous, q))
+        T = assembly.palm_pose(q)
+        np.testing.assert_allclose(p.ravel(), T[:3, 3], atol=1e-10)
+        np.testing.assert_allclose(R, T[:3, :3], atol=1e-10)
+
+
+def test_manipulability_closed_form_and_singularity():
+    """Yoshikawa's measure equals the product of the Jacobian's singular values, and vanishes at
+    q = 0 (joints 1, 3 and 5 coaxial: three identical Jacobian columns)."""
+    a = robots.load("allegro", arm="panda")
+    q = a.q(a.arm.q_neutral, a.tool.q_open)
+    J = a.flange_jacobian(q)
+    assert J.shape == (6, 7)
+    assert a.manipulability(q) == pytest.approx(np.prod(np.linalg.svd(J, compute_uv=False)), rel=1e-9)
+    stretched = a.q(np.zeros(7), a.tool.q_open)
+    assert a.manipulability(stretched) < 1e-9
