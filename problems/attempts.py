@@ -88,7 +88,7 @@ def starting_point(problem: GraspSynthesis, guess: InitialGuess,
         values = [problem.sdf_grad(c) for c in tips]
         lifted += [np.array([float(v) for v, _ in values]), np.concatenate([np.asarray(g).ravel() for _, g in values])]
     x0 = np.concatenate([T[:3, 3], rot_to_quat(T[:3, :3]) if quaternion is None else quaternion, q, *lifted,
-                         np.full(problem.m, (1.0 - problem.l_target) / problem.m)])
+                         problem.extension_start(T, q), np.full(problem.m, (1.0 - problem.l_target) / problem.m)])
     return x0, axes
 
 
@@ -214,7 +214,7 @@ def run_attempts(problem: GraspSynthesis, seed: int, max_attempts: int, time_lim
         cert = None
         rows = user_rows(problem, out, p)
         failed = list(report.failed) + [f"user constraint {c.index} violated ({c.label}: {c.violation():.3g})"
-                                        for c in rows if c.violation() > tol]
+                                        for c in rows if c.violation() > tol] + problem.extension_failures(nlp.x)
         if not failed:
             grasp, over = with_targets(problem, grasp)
             failed += over

@@ -206,6 +206,7 @@ def compile_phase(program: SynthesisProgram, phase: str, *, slots: bool, witness
     if table_height is not None:
         rows.append(table_rows(hand, program.shape_positions, program.shape_rotations, table_height))
     rows += _standin_rows(program, self_margin, d_min)
+    rows += program.extension_rows
     if slots:
         rows.append(Rows(witness.rows, np.zeros(witness.n_slots), np.full(witness.n_slots, np.inf)))
     rows += program.constraints
@@ -220,8 +221,8 @@ def compile_phase(program: SynthesisProgram, phase: str, *, slots: bool, witness
     reach = float(program.obj.bounding_radius) + 0.35
     lifted = np.full(program.n_lifted, reach)
     lifted[4 * n_tips:] = 2.0  # SDF gradients (unit vectors up to the B-spline's error)
-    lbx = np.concatenate([np.full(3, -reach), np.full(4, -1.01), hand.lower, -lifted, extra_lb])
-    ubx = np.concatenate([np.full(3, reach), np.full(4, 1.01), hand.upper, lifted, extra_ub])
+    lbx = np.concatenate([np.full(3, -reach), np.full(4, -1.01), hand.lower, -lifted, program.extension_lower, extra_lb])
+    ubx = np.concatenate([np.full(3, reach), np.full(4, 1.01), hand.upper, lifted, program.extension_upper, extra_ub])
     nlp = {"x": x, "p": ca.vertcat(p, witness.params) if slots else p, "f": objective, "g": g}
     options = dict(ipopt_options)
     cap = ROUND_MAX_ITER if slots else L1_MAX_ITER if phase == "l1" else None

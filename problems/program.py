@@ -181,6 +181,11 @@ class SynthesisProgram:
         self.hand_variables = ca.vertcat(self.palm_position, self.palm_quaternion, self.q, *lifted)
         #: how many of them are lifted
         self.n_lifted = self.hand_variables.shape[0] - 7 - hand.n_act
+        #: variables a program that extends this one appends after the lifted ones (:meth:`extend`;
+        #: an arm's joints, :mod:`problems.arm_synthesis`), their bounds, and the rows every phase adds
+        self._extension: dict[str, ca.SX] = {}
+        self.extension_lower, self.extension_upper = np.zeros(0), np.zeros(0)
+        self.extension_rows: list[Rows] = []
         self._numeric_W: ca.Function | None = None
         self._constraints: list[Rows] = []
         self._costs: list[ca.SX] = []
@@ -196,7 +201,25 @@ class SynthesisProgram:
         """The decision variables by name (``alpha`` and ``l`` are expressions of ``slack``; with a
         mesh SDF, ``tip_sdf`` and ``tip_gradients`` are variables too)."""
         return {"palm_position": self.palm_position, "palm_quaternion": self.palm_quaternion, "q": self.q,
-                "tip_positions": self.tip_positions, **self._lifted_sdf, "slack": self.slack}
+                "tip_positions": self.tip_positions, **self._lifted_sdf, **self._extension, "slack": self.slack}
+
+    def extend(self, name: str, symbol: ca.SX, lower, upper) -> None:
+        """Append the decision variables ``symbol`` (named ``name``, bounded by ``lower``/``upper``)
+        after the lifted ones, for a program that extends this one (:mod:`problems.arm_synthesis`);
+        its starting values come from :meth:`extension_start`, its checks from :meth:`extension_failures`."""
+        self._extension[name] = symbol
+        self.hand_variables = ca.vertcat(self.hand_variables, symbol)
+        self.extension_lower = np.concatenate([self.extension_lower, np.broadcast_to(lower, symbol.shape[0])])
+        self.extension_upper = np.concatenate([self.extension_upper, np.broadcast_to(upper, symbol.shape[0])])
+        self._changed()
+
+    def extension_start(self, palm_pose: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Starting values of the :meth:`extend` variables for a sampled palm pose and ``q`` (none here)."""
+        return np.zeros(0)
+
+    def extension_failures(self, x: np.ndarray) -> list[str]:
+        """The failed checks of the :meth:`extend` variables at an iterate ``x`` (none here)."""
+        return []
 
     @property
     def parameters(self) -> dict[str, ca.SX]:

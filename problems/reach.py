@@ -46,6 +46,7 @@ from firmopt.robots.assembly import Assembly
 from firmopt.validation import check_int, check_nonnegative, check_number, check_positive
 
 from .ipopt import ipopt_solver, solve_nlp
+from .program import Rows
 
 __all__ = ["MIN_MANIPULABILITY", "POSE_LENGTH", "REACH_STATUSES", "ReachResult", "ReachabilityGate",
            "filter_reachable"]
@@ -154,7 +155,7 @@ class ReachabilityGate:
         self._link7 = [k for k in range(n_arm_shapes) if joints[k] == assembly.n_arm]
         self._free = [k for k in self._moving if k not in self._link7]  # links 1-6
         self._pairs = [(i, j) for i, j in hand.self_collision_pairs if i < n_arm_shapes or j < n_arm_shapes]
-        self._reach = self._reach_bound()
+        self.reach_bound = self._reach_bound()
         self._object_distance = None
         if obj is not None:
             from firmopt.objects import HandObjectDistance
@@ -165,7 +166,7 @@ class ReachabilityGate:
 
     # ------------------------------------------------------------------ construction
     def _reach_bound(self) -> tuple[np.ndarray, float]:
-        """(shoulder in the base frame, the largest shoulder-flange distance): the second joint's
+        """``reach_bound``: (shoulder in the base frame, the largest shoulder-flange distance): the second joint's
         origin (the first's position is constant) and the sum of the segment lengths between the
         joint origins and the flange, which bounds their distance in every configuration."""
         model, a = self.assembly.hand.model, self.assembly
@@ -186,25 +187,33 @@ class ReachabilityGate:
         _, _, shape_p, shape_R = casadi_fk(hand)(T_base, q)
         f = ca.sumsqr(palm_p - p_star) / POSE_LENGTH**2 + 0.5 * ca.sumsqr(palm_R - R_star)
         f = f + 1e-6 * ca.sumsqr(q_arm - a.arm.q_neutral)
-        rows, lower = [], []
-        if self.table_height is not None:
-            for k in self._moving:
-                r = hand.collision_shapes[k].shape.lowest_z_rows(shape_p[:, k], shape_R[:, 3 * k:3 * k + 3])
-                rows.append(r)
-                lower += [self.table_height + self.clearance] * r.shape[0]
-        if self.obj is not None:
-            radius = float(self.obj.bounding_radius)
-            for k in self._free:
-                s = hand.collision_shapes[k].shape
-                axis = shape_R[:, 3 * k + 2]
-                for t in (-0.5, 0.0, 0.5):
-                    rows.append(ca.sumsqr(shape_p[:, k] + t * s.length * axis))
-                    lower.append((radius + s.radius + self.clearance) ** 2)
-        g = ca.vertcat(*rows) if rows else ca.SX(0, 1)
+        rows = self.arm_rows(shape_p, shape_R)
+        g = ca.vertcat(*[r.expr for r in rows]) if rows else ca.SX(0, 1)
+        lower = np.concatenate([r.lower for r in rows]) if rows else np.zeros(0)
         nlp = {"x": q_arm, "p": ca.vertcat(q_hand, p_star, ca.vec(R_star)), "f": f, "g": g}
         solver = ipopt_solver(nlp, "reach", dict(_IK_OPTIONS))
         lbx, ubx = hand.lower[:n_arm], hand.upper[:n_arm]
-        return solver, (lbx, ubx, np.array(lower), np.full(len(lower), np.inf))
+        return solver, (lbx, ubx, lower, np.full(len(lower), np.inf))
+
+    def arm_rows(self, shape_p: ca.SX, shape_R: ca.SX) -> list[Rows]:
+        """The smooth clearance rows of the arm at the assembly's shape placements (``casadi_fk``
+        layout, object frame): links 1-7 above the table plane, links 1-6 outside the object's
+        bounding sphere (three points on each capsule's axis), both by ``clearance``."""
+        hand, rows = self.assembly.hand, []
+        if self.table_height is not None:
+            e = ca.vertcat(*[hand.collision_shapes[k].shape.lowest_z_rows(shape_p[:, k], shape_R[:, 3 * k:3 * k + 3])
+                             for k in self._moving])
+            rows.append(Rows(e, np.full(e.shape[0], self.table_height + self.clearance), np.full(e.shape[0], np.inf),
+                             "arm above the table"))
+        if self.obj is not None:
+            radius, e, low = float(self.obj.bounding_radius), [], []
+            for k in self._free:
+                s = hand.collision_shapes[k].shape
+                for t in (-0.5, 0.0, 0.5):
+                    e.append(ca.sumsqr(shape_p[:, k] + t * s.length * shape_R[:, 3 * k + 2]))
+                    low.append((radius + s.radius + self.clearance) ** 2)
+            rows.append(Rows(ca.vertcat(*e), np.array(low), np.full(len(low), np.inf), "arm off the object"))
+        return rows
 
     # ------------------------------------------------------------------ checks
     def _table_distance(self, placements, shapes: Sequence[int]) -> float:
@@ -219,7 +228,9 @@ class ReachabilityGate:
                                          request, result))
         return float(out)
 
-    def _checks(self, q_arm, q_hand, target: np.ndarray) -> ReachResult:
+    def check_arm(self, q_arm, q_hand, target: np.ndarray) -> ReachResult:
+        """The independent checks of an arm configuration carrying the hand at ``q_hand`` to the palm
+        pose ``target`` (module docstring): its :class:`ReachResult`."""
         a = self.assembly
         q = a.q(q_arm, q_hand)
         palm = a.palm_pose(q)
@@ -255,11 +266,11 @@ class ReachabilityGate:
             return ReachResult("collision", None, reason=f"the table plane z = {self.table_height:.4g} m is inside the "
                                f"arm base (base at z = {base.translation[2]:.4g} m)")
         flange = pin.SE3(target) * a.palm_in_flange.inverse()
-        shoulder = base.act(self._reach[0])
+        shoulder = base.act(self.reach_bound[0])
         distance = float(np.linalg.norm(flange.translation - shoulder))
-        if distance > self._reach[1]:
+        if distance > self.reach_bound[1]:
             return ReachResult("unreachable", None, reason=f"the flange would be {distance:.3g} m from the shoulder, "
-                               f"beyond the arm's reach ({self._reach[1]:.3g} m)")
+                               f"beyond the arm's reach ({self.reach_bound[1]:.3g} m)")
         return None
 
     # ------------------------------------------------------------------ public
@@ -273,6 +284,11 @@ class ReachabilityGate:
         early = self._prechecks(target)
         if early is not None:
             return dataclasses.replace(early, time=time.perf_counter() - t0)
+        return dataclasses.replace(self.solve_ik(target, q_hand, seed), time=time.perf_counter() - t0)
+
+    def solve_ik(self, target: np.ndarray, q_hand: np.ndarray, seed: int = 0) -> ReachResult:
+        """The inverse-kinematics starts and checks of :meth:`__call__` (no pre-checks): the first
+        reachable start, else the one that got furthest."""
         a = self.assembly
         lbx, ubx, lbg, ubg = self._bounds
         p = np.concatenate([q_hand, target[:3, 3], target[:3, :3].ravel(order="F")])
@@ -285,12 +301,12 @@ class ReachabilityGate:
             if result.status == "error":
                 found = ReachResult("solver_failed", None, reason=f"Ipopt: {result.return_status}")
             else:
-                found = self._checks(np.clip(result.x, lbx, ubx), q_hand, target)
+                found = self.check_arm(np.clip(result.x, lbx, ubx), q_hand, target)
             if best is None or _PROGRESS.index(found.status) > _PROGRESS.index(best.status):
                 best = found
             if best.reachable:
                 break
-        return dataclasses.replace(best, starts=runs, time=time.perf_counter() - t0)
+        return dataclasses.replace(best, starts=runs)
 
     def check(self, grasp, seed: int = 0) -> ReachResult:
         """Gate a grasp record (``firmopt.grasp.Grasp`` of the carried hand, with ``palm_pose`` and ``q``)."""

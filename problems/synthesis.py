@@ -89,6 +89,8 @@ class GraspSynthesis(SynthesisProgram):
     Parameters
     ----------
     hand : firmopt.robots.Hand or str
+        A floating hand; a hand on an arm (``robots.load(hand, arm="panda", base_pose=T)``) makes
+        the arm-in-the-loop problem :class:`problems.arm_synthesis.ArmGraspSynthesis`.
     obj : firmopt.objects.Object or str
     prior : Prior or str
         Friction prior of the risk objectives and of the certificate.
@@ -160,6 +162,17 @@ class GraspSynthesis(SynthesisProgram):
     compilations : int
         NLPs compiled so far (a changed program or verbosity compiles again; a parameter value does not).
     """
+
+    def __new__(cls, hand: Any = None, *args, **kwargs):
+        """A hand on an arm (a :class:`firmopt.robots.Assembly`) makes the arm-in-the-loop problem
+        (:class:`problems.arm_synthesis.ArmGraspSynthesis`)."""
+        from firmopt.robots import Assembly
+
+        if cls is GraspSynthesis and isinstance(hand, Assembly):
+            from .arm_synthesis import ArmGraspSynthesis
+
+            cls = ArmGraspSynthesis
+        return super().__new__(cls)
 
     def __init__(
         self,

@@ -1,0 +1,109 @@
+"""Synthesis with the Panda in the loop: the palm pose follows the arm's kinematics, the arm stays
+off the table (its own collision meshes, re-checked here), the gate accepts every grasp, and an
+object out of reach is a status."""
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import firmopt as fo
+import firmopt.robots as robots
+from firmopt.problems import GraspSynthesis
+from firmopt.problems.arm_synthesis import ArmGraspSynthesis
+from firmopt.problems.reach import ReachabilityGate
+from firmopt.robots.description import package_file
+
+SEEDS = range(4)
+
+
+@pytest.fixture(scope="module")
+def obj():
+    return fo.objects.get("cylinder")
+
+
+@pytest.fixture(scope="module")
+def table(obj):
+    return -float(obj.extents[2]) / 2
+
+
+@pytest.fixture(scope="module")
+def assembly(table):
+    base = np.eye(4)
+    base[:3, 3] = [-0.5, 0.1, table]
+    return robots.load("allegro", arm="panda", base_pose=base)
+
+
+@pytest.fixture(scope="module")
+def results(assembly, obj, table):
+    problem = GraspSynthesis(assembly, obj, table_height=table)
+    assert isinstance(problem, ArmGraspSynthesis)
+    return problem, [problem.solve(seed=s) for s in SEEDS]
+
+
+def _mesh_lowest_z(assembly, q_act) -> float:
+    """Lowest world z of the Panda's collision meshes (links 1-7), placed by Pinocchio."""
+    import trimesh
+
+    model, data = assembly.hand.model, assembly.hand.data()
+    pin.framesForwardKinematics(model, data, assembly.hand.q_full(q_act))
+    meshes = Path(package_file("example-robot-data", "robots/panda_description/urdf/panda.urdf")).parents[1]
+    low = np.inf
+    for link in range(1, 8):
+        v = np.asarray(trimesh.load(meshes / "meshes" / "collision" / f"link{link}.stl", force="mesh").vertices)
+        M = assembly.base_pose * data.oMf[model.getFrameId(f"panda_link{link}")]
+        low = min(low, float((v @ M.rotation.T + M.translation)[:, 2].min()))
+    return low
+
+
+def test_most_seeds_are_accepted(results):
+    _, runs = results
+    assert sum(r.success for r in runs) >= len(SEEDS) - 1, [r.message for r in runs]
+
+
+def test_palm_pose_is_the_arms_forward_kinematics(results, assembly):
+    problem, runs = results
+    for r in runs:
+        if not r.success:
+            continue
+        q_arm = np.array(r.grasp.meta["arm"]["q_arm"])
+        assert np.all(q_arm >= assembly.hand.lower[:7] - 1e-9) and np.all(q_arm <= assembly.hand.upper[:7] + 1e-9)
+        palm = assembly.palm_pose(assembly.q(q_arm, r.grasp.q))
+        np.testing.assert_allclose(palm[:3, 3], r.grasp.palm_pose[:3, 3], atol=1e-3)
+        angle = np.arccos(np.clip((np.trace(palm[:3, :3].T @ r.grasp.palm_pose[:3, :3]) - 1) / 2, -1, 1))
+        assert angle < 1e-2
+        np.testing.assert_allclose(r.value(problem.q_arm), q_arm, atol=1e-6)
+
+
+def test_the_arm_stays_above_the_table_and_is_well_conditioned(results, assembly, table):
+    _, runs = results
+    for r in runs:
+        if r.success:
+            q = assembly.q(r.grasp.meta["arm"]["q_arm"], r.grasp.q)
+            assert _mesh_lowest_z(assembly, q) > table
+            assert assembly.manipulability(q) >= 0.01
+
+
+def test_the_gate_accepts_every_arm_in_the_loop_grasp(results, assembly, obj, table):
+    gate = ReachabilityGate(assembly, obj, table_height=table)
+    _, runs = results
+    for r in runs:
+        if r.success:
+            assert gate.check(r.grasp).status == "reachable"
+
+
+def test_an_object_out_of_reach_is_a_status(obj, table):
+    base = np.eye(4)
+    base[:3, 3] = [-2.5, 0.0, table]
+    far = robots.load("allegro", arm="panda", base_pose=base)
+    result = GraspSynthesis(far, obj, table_height=table).solve(seed=0)
+    assert result.status == "infeasible" and "beyond the arm's reach" in result.message
+
+
+def test_bad_input(obj):
+    with pytest.raises(TypeError, match="Assembly"):
+        ArmGraspSynthesis(robots.load("allegro"), obj)
+    a = robots.load("allegro", arm="panda")
+    with pytest.raises(ValueError, match="arm_clearance"):
+        ArmGraspSynthesis(a, obj, arm_clearance=-1.0)
