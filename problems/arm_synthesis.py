@@ -51,8 +51,9 @@ class ArmGraspSynthesis(GraspSynthesis):
 
     Parameters
     ----------
-    assembly : firmopt.robots.Assembly
-        The hand on its arm, ``assembly.base_pose`` in the object frame.
+    assembly : firmopt.robots.Assembly or str
+        The hand on its arm, ``assembly.base_pose`` in the object frame; or a hand name, mounted
+        on ``arm`` at ``base_pose`` (4x4, object frame).
     obj : firmopt.objects.Object or str
     table_height : float, optional
         z (object frame) of the table plane the hand and the arm stay above.
@@ -66,9 +67,14 @@ class ArmGraspSynthesis(GraspSynthesis):
         Everything else :class:`problems.synthesis.GraspSynthesis` takes.
     """
 
-    def __init__(self, assembly: Assembly, obj: Any, *, table_height: float | None = None,
+    def __init__(self, assembly: Assembly | str, obj: Any, *, table_height: float | None = None,
                  arm_clearance: float = 0.005, min_manipulability: float = MIN_MANIPULABILITY, ik_starts: int = 2,
-                 **kwargs):
+                 arm: str | None = None, base_pose=None, **kwargs):
+        if isinstance(assembly, str):  # a hand name with arm= and base_pose= (the pool's JSON settings)
+            from firmopt import robots
+
+            assembly = robots.load(assembly, arm=arm or "panda",
+                                   base_pose=None if base_pose is None else np.asarray(base_pose, dtype=float))
         if not isinstance(assembly, Assembly):
             raise TypeError(f"assembly must be a firmopt.robots.Assembly (robots.load(hand, arm=...)), "
                             f"got {type(assembly).__name__}")

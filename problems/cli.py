@@ -12,7 +12,9 @@ import re
 import sys
 from pathlib import Path
 
-__all__ = ["add_arguments", "run", "default_out", "DEFAULT_OUT"]
+import numpy as np
+
+__all__ = ["add_arguments", "run", "default_out", "scene_options", "DEFAULT_OUT"]
 
 #: The pool file when ``--out`` is not given (one file per setting; shown as is by ``--help``).
 DEFAULT_OUT = "firmopt_out/<hand>_<object>_<objective>_<prior>_beta<beta>.jsonl"
@@ -40,6 +42,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--beta", type=float, default=0.9)
     parser.add_argument("-n", "--n", dest="n", type=int, default=1, help="number of seeds (default 1)")
     parser.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    parser.add_argument("--arm", default=None, help="synthesize with the hand on this arm in the loop (panda); "
+                        "without it the hand floats")
+    parser.add_argument("--table", type=float, default=None, metavar="GAP",
+                        help="a table plane GAP m under the object's lowest point (0.0: the object stands on it); "
+                             "every hand (and arm) shape stays above it")
+    parser.add_argument("--base", type=float, nargs="+", default=None, metavar="X Y Z [YAW]",
+                        help="with --arm: the arm base's position (m) and yaw (rad) in the object frame "
+                             "(default 0.5 m behind the object along -x, on the table)")
     parser.add_argument("--max-attempts", type=int, default=10)
     parser.add_argument("--time-limit", type=float, default=None, help="seconds per seed")
     add_executor_arguments(parser)
@@ -73,6 +83,35 @@ def resolve_object(name: str, ycb_root: Path | None = None):
     return objects.ycb(name, root=ycb_root)
 
 
+def scene_options(args: argparse.Namespace, obj) -> dict:
+    """The problem options of ``--table``, ``--arm`` and ``--base`` (``table_height`` in the object
+    frame; ``arm`` and ``base_pose`` as JSON-able values, so pools fingerprint them)."""
+    from firmopt.robots import available_arms
+
+    from firmopt.validation import check_nonnegative
+
+    options = {}
+    if args.table is not None:
+        gap = check_nonnegative(args.table, "--table", "m")
+        options["table_height"] = float(np.min(obj.mesh.vertices[:, 2])) - gap
+    if args.arm is None:
+        if args.base is not None:
+            raise ValueError("--base places an arm's base: give --arm as well")
+        return options
+    if args.arm not in available_arms():
+        raise ValueError(f"--arm: unknown arm {args.arm!r}; known arms: {', '.join(available_arms())}")
+    base = [-0.5, 0.0, options.get("table_height", float(np.min(obj.mesh.vertices[:, 2]))), 0.0] \
+        if args.base is None else list(args.base)
+    if len(base) not in (3, 4) or not np.all(np.isfinite(base)):
+        raise ValueError(f"--base takes X Y Z [YAW] (m, rad), got {args.base}")
+    yaw = base[3] if len(base) == 4 else 0.0
+    pose = np.eye(4)
+    pose[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+    pose[:3, 3] = base[:3]
+    options.update(arm=args.arm, base_pose=pose.tolist())
+    return options
+
+
 def run(args: argparse.Namespace) -> int:
     from firmopt.certificate import Certificate
     from firmopt.friction import parse_prior
@@ -92,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
     seeds = range(first, first + n)
     result = synthesize_pool(args.hand, obj, prior=prior, objective=args.objective, executor=executor_from_args(args),
                              out=out, seeds=seeds, max_attempts=args.max_attempts, time_limit=args.time_limit,
-                             progress=not args.quiet, beta=args.beta)
+                             progress=not args.quiet, beta=args.beta, **scene_options(args, obj))
     for run_ in result.runs:
         print(f"seed {run_['seed']}: {run_['status']} after {run_['attempts']} attempt(s), "
               f"{run_['iterations']} Ipopt iterations, {run_['wall_time']:.2f} s"

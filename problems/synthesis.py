@@ -164,11 +164,11 @@ class GraspSynthesis(SynthesisProgram):
     """
 
     def __new__(cls, hand: Any = None, *args, **kwargs):
-        """A hand on an arm (a :class:`firmopt.robots.Assembly`) makes the arm-in-the-loop problem
-        (:class:`problems.arm_synthesis.ArmGraspSynthesis`)."""
+        """A hand on an arm (a :class:`firmopt.robots.Assembly`, or a hand name with ``arm=``) makes
+        the arm-in-the-loop problem (:class:`problems.arm_synthesis.ArmGraspSynthesis`)."""
         from firmopt.robots import Assembly
 
-        if cls is GraspSynthesis and isinstance(hand, Assembly):
+        if cls is GraspSynthesis and (isinstance(hand, Assembly) or kwargs.get("arm") is not None):
             from .arm_synthesis import ArmGraspSynthesis
 
             cls = ArmGraspSynthesis

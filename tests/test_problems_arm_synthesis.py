@@ -107,3 +107,24 @@ def test_bad_input(obj):
     a = robots.load("allegro", arm="panda")
     with pytest.raises(ValueError, match="arm_clearance"):
         ArmGraspSynthesis(a, obj, arm_clearance=-1.0)
+
+
+def test_cli_synthesize_with_the_arm(tmp_path, capsys):
+    from firmopt.cli import main
+
+    out = tmp_path / "arm.jsonl"
+    assert main(["synthesize", "--arm", "panda", "--table", "0.0", "-n", "1", "--out", str(out), "--quiet"]) == 0
+    assert "1/1 seeds accepted" in capsys.readouterr().err
+    (grasp,) = fo.load_grasps(out)
+    arm = grasp.meta["arm"]
+    assert arm["arm"] == "panda" and len(arm["q_arm"]) == 7
+    base = np.array(arm["base_pose"])
+    cylinder = fo.objects.get("cylinder")
+    assert base[2, 3] == pytest.approx(-cylinder.extents[2] / 2)  # on the table the object stands on
+    a = robots.load("allegro", arm="panda", base_pose=base)
+    palm = a.palm_pose(a.q(arm["q_arm"], grasp.q))
+    np.testing.assert_allclose(palm[:3, 3], grasp.palm_pose[:3, 3], atol=1e-3)
+    assert main(["synthesize", "--arm", "ur5", "--quiet"]) == 1
+    assert "known arms: panda" in capsys.readouterr().err
+    assert main(["synthesize", "--base", "0", "0", "0", "--quiet"]) == 1
+    assert "--arm" in capsys.readouterr().err
