@@ -113,6 +113,28 @@ class Assembly:
         arm_columns = [self.hand.model.joints[j].idx_v for j in range(1, self.n_arm + 1)]
         return np.vstack([R @ J[:3, arm_columns], R @ J[3:, arm_columns]])
 
+    def translated(self, q_act, offset, iterations: int = 100, tol: float = 1e-6) -> np.ndarray:
+        """Arm joints moving the flange by ``offset`` (3, world m) at the same orientation: damped
+        least-squares steps on the 6-D flange error within the joint limits (hand joints kept).
+        Returns the assembly's ``q_act``; ValueError when the pose is not reached within 1 mm."""
+        q = self.hand.as_q_act(q_act).copy()
+        data, n = self.hand.data(), self.n_arm
+        start = self.flange_pose(q, data)
+        goal = pin.SE3(start.rotation, start.translation + np.asarray(offset, dtype=float).reshape(3))
+        for _ in range(iterations):
+            M = self.flange_pose(q, data)
+            err = np.concatenate([goal.translation - M.translation, pin.log3(goal.rotation @ M.rotation.T)])
+            if np.linalg.norm(err) < tol:
+                break
+            J = self.flange_jacobian(q, data)
+            step = J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(6), err)
+            q[:n] = np.clip(q[:n] + step, self.hand.lower[:n], self.hand.upper[:n])
+        reached = self.flange_pose(q, data).translation
+        if np.linalg.norm(reached - goal.translation) > 1e-3:
+            raise ValueError(f"the flange cannot move by {np.round(offset, 4).tolist()} m from this configuration "
+                             f"(stops {np.linalg.norm(reached - goal.translation) * 1e3:.3g} mm short)")
+        return q
+
     @functools.cached_property
     def palm_anchor(self) -> tuple[int, pin.SE3]:
         """``(k, C)``: collision shape ``k`` rides on the flange's body (link 7) and the canonical

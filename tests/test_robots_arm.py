@@ -233,3 +233,15 @@ def test_manipulability_closed_form_and_singularity():
     assert a.manipulability(q) == pytest.approx(np.prod(np.linalg.svd(J, compute_uv=False)), rel=1e-9)
     stretched = a.q(np.zeros(7), a.tool.q_open)
     assert a.manipulability(stretched) < 1e-9
+
+
+def test_translated_moves_the_flange_only():
+    a = robots.load("allegro", arm="panda")
+    q = a.q(np.array([0.3, 0.2, -0.2, -2.0, 0.1, 1.9, 0.4]), a.tool.q_open)
+    raised = a.translated(q, [0.0, 0.0, 0.1])
+    before, after = a.flange_pose(q), a.flange_pose(raised)
+    np.testing.assert_allclose(after.translation - before.translation, [0, 0, 0.1], atol=1e-6)
+    np.testing.assert_allclose(after.rotation, before.rotation, atol=1e-6)
+    np.testing.assert_array_equal(raised[7:], q[7:])
+    with pytest.raises(ValueError, match="cannot move"):
+        a.translated(q, [3.0, 0.0, 0.0])

@@ -6,6 +6,7 @@
 >>> trial = fo.validate.shake(grasp, obj, mu=0.3)       # directions_held out of 6
 >>> trial = fo.validate.hand_lift(grasp, obj, mu=0.7)   # the real hand executing the grasp's targets
 >>> trial = fo.validate.hand_shake(grasp, obj, mu=0.6)  # gravity off, 10 m N along +-x, +-y, +-z
+>>> trial = fo.validate.arm_lift(grasp, obj, 0.3, assembly)  # the hand on its arm; the arm lifts
 >>> trials = fo.validate.sweep(grasps, obj, mus=(0.2, 0.3, 0.4, 0.7), out="trials.jsonl", workers=2)
 >>> picture = fo.validate.render_grasp(grasp, obj, "grasp.png")  # hand, object, contact arrows
 
@@ -15,6 +16,7 @@ the OpenGL backend of the pictures is chosen when the first picture is drawn
 """
 
 from ..grip import Grip, internal_grip
+from .arm_lift import arm_lift
 from .hand_lift import hand_lift
 from .hand_shake import HAND_SHAKE, hand_shake
 from .pads import lift, shake
@@ -29,6 +31,7 @@ __all__ = [
     "lift",
     "shake",
     "hand_lift",
+    "arm_lift",
     "hand_shake",
     "HAND_SHAKE",
     "sweep",

@@ -44,14 +44,15 @@ from .records import TrialRecord
 from .scene import (Rig, SimObject, add_monitor_sensors, add_mount, add_object, finger_gaps, finger_map, monitor_addresses,
                     new_spec, set_contact_params, sim_object)
 
-__all__ = ["hand_lift", "build_hand_rig", "close_hand", "Closed", "HAND_PREFIX", "CLOSINGS"]
+__all__ = ["hand_lift", "build_hand_rig", "close_hand", "closing_plan", "finger_groups", "ramp", "Closed", "ClosingPlan",
+           "HAND_PREFIX", "CLOSINGS"]
 
 HAND_PREFIX = "hand/"
 #: How :func:`hand_lift` and :func:`firmopt.validate.hand_shake` close the hand (module docstring).
 CLOSINGS = ("targets", "preshape")
 
 
-def _finger_groups(model: mujoco.MjModel, hand_bodies: list[int], tip_bodies: list[int]) -> dict[int, int]:
+def finger_groups(model: mujoco.MjModel, hand_bodies: list[int], tip_bodies: list[int]) -> dict[int, int]:
     """Group index of every hand body: the fingertip whose chain it lies on, else the palm group."""
     parent = model.body_parentid
     chains = []
@@ -94,7 +95,7 @@ def build_hand_rig(hand, palm_pose: np.ndarray, obj: SimObject, mu: float, physi
     add_monitor_sensors(spec, body_names)
     model = spec.compile()
     hand_bodies = [model.body(n).id for n in body_names]
-    groups = _finger_groups(model, hand_bodies, [model.body(n).id for n in names.fingertip_bodies])
+    groups = finger_groups(model, hand_bodies, [model.body(n).id for n in names.fingertip_bodies])
     n_groups = hand.n_tips + 1
     geoms_of = [[g for g in range(model.ngeom) if groups.get(int(model.geom_bodyid[g])) == k] for k in range(n_groups)]
     pose_adr, touch_adr = monitor_addresses(model, len(body_names))
@@ -129,30 +130,38 @@ class Closed:
     contacts: dict = field(default_factory=dict)
 
 
-def _ramp(model, data, actuators, start: np.ndarray, end: np.ndarray, duration: float) -> None:
+def ramp(model, data, actuators, start: np.ndarray, end: np.ndarray, duration: float) -> None:
+    """Step while the servo targets of ``actuators`` move ``start`` -> ``end`` (minimum jerk) over ``duration`` s."""
     n = max(1, int(round(duration / model.opt.timestep)))
     for k in range(n):
         data.ctrl[actuators] = start + (end - start) * min_jerk((k + 1) / n)
         mujoco.mj_step(model, data)
 
 
-def close_hand(grasp: Grasp, sim: SimObject, mu: float, hand, physics: Physics, *, closing: str, hold: float,
-               close_margin: float, close_time: float, approach_time: float, gravity: float,
-               kp=None, kv=None) -> Closed:
-    """Mount the hand at the grasp's palm pose and close it on the welded object (``closing`` as in
-    the module docstring); the weld is still active on return."""
-    if hand is None and not grasp.hand:
-        return Closed("the grasp names no hand; pass hand=")
+@dataclass
+class ClosingPlan:
+    """How a hand closes on a grasp (:func:`closing_plan`): the servo targets' start and
+    ``(target, duration)`` waypoints, the normal force commanded per finger group (N; the palm 0)
+    and the settings to record; ``invalid`` says why there is none."""
+
+    invalid: str = ""
+    q: np.ndarray | None = None
+    start: np.ndarray | None = None
+    waypoints: list = field(default_factory=list)
+    commanded: np.ndarray | None = None
+    settings: dict = field(default_factory=dict)
+
+
+def closing_plan(grasp: Grasp, hand, weight: float, *, closing: str, close_margin: float, close_time: float,
+                 approach_time: float) -> ClosingPlan:
+    """The servo plan of ``closing`` (module docstring) for the Hand ``hand`` on ``grasp``; the
+    execution targets are computed for ``weight`` (N) when the record has none."""
     try:
         require_pose(grasp, "a full-hand trial")
     except ValueError as exc:
-        return Closed(str(exc))
-    if isinstance(hand, str) or hand is None:
-        from .. import robots
-
-        hand = robots.load(hand or grasp.hand)
+        return ClosingPlan(str(exc))
     if grasp.q.shape != (hand.n_act,):
-        return Closed(f"q has {grasp.q.size} values; {hand.name} has {hand.n_act} actuated joints")
+        return ClosingPlan(f"q has {grasp.q.size} values; {hand.name} has {hand.n_act} actuated joints")
     q = hand.clip(grasp.q)
     settings: dict = {"hand": hand.name, "closing": closing}
     commanded = np.zeros(hand.n_tips + 1)
@@ -162,9 +171,9 @@ def close_hand(grasp: Grasp, sim: SimObject, mu: float, hand, physics: Physics, 
             from ..robots import execution_targets
 
             try:
-                targets = execution_targets(hand, grasp, sim.weight)
+                targets = execution_targets(hand, grasp, weight)
             except ValueError as exc:
-                return Closed(f"no execution targets: {exc}")
+                return ClosingPlan(f"no execution targets: {exc}")
         start, waypoints = targets.pregrasp_qpos, [(q, approach_time), (targets.squeeze_qpos, close_time)]
         tips = contact_fingertips(hand, grasp)
         np.add.at(commanded, tips, np.einsum("ni,ni->n", targets.forces, grasp.contacts.normals))
@@ -176,6 +185,25 @@ def close_hand(grasp: Grasp, sim: SimObject, mu: float, hand, physics: Physics, 
         start, waypoints = q, [(target, close_time)]
         settings["close_margin"] = float(close_margin)
     settings.update(q_target=target.tolist(), close_time=float(close_time))
+    return ClosingPlan("", q, start, waypoints, commanded, settings)
+
+
+def close_hand(grasp: Grasp, sim: SimObject, mu: float, hand, physics: Physics, *, closing: str, hold: float,
+               close_margin: float, close_time: float, approach_time: float, gravity: float,
+               kp=None, kv=None) -> Closed:
+    """Mount the hand at the grasp's palm pose and close it on the welded object (``closing`` as in
+    the module docstring); the weld is still active on return."""
+    if isinstance(hand, str) or hand is None:
+        if hand is None and not grasp.hand:
+            return Closed("the grasp names no hand; pass hand=")
+        from .. import robots
+
+        hand = robots.load(hand or grasp.hand)
+    plan = closing_plan(grasp, hand, sim.weight, closing=closing, close_margin=close_margin, close_time=close_time,
+                        approach_time=approach_time)
+    if plan.invalid:
+        return Closed(plan.invalid)
+    q, start = plan.q, plan.start
     rig, names = build_hand_rig(hand, grasp.palm_pose, sim, mu, physics, kp=kp, kv=kv, gravity=gravity)
     model, data = rig.model, mujoco.MjData(rig.model)
     joint_adr = [model.jnt_qposadr[model.joint(j).id] for j in names.joints]
@@ -187,12 +215,12 @@ def close_hand(grasp: Grasp, sim: SimObject, mu: float, hand, physics: Physics, 
     data.qpos[joint_adr] = hand.q_full(start)
     data.ctrl[rig.finger_actuators] = start
     mujoco.mj_forward(model, data)
-    for end, duration in waypoints:
-        _ramp(model, data, rig.finger_actuators, data.ctrl[rig.finger_actuators].copy(), end, duration)
+    for end, duration in plan.waypoints:
+        ramp(model, data, rig.finger_actuators, data.ctrl[rig.finger_actuators].copy(), end, duration)
     mujoco.mj_step(model, data, nstep=max(1, int(round(hold / model.opt.timestep))))
     contacts["grip"] = contact_stats(rig, data, mu)
-    contacts["commanded"] = commanded.tolist()
-    return Closed("", rig, data, settings, contacts)
+    contacts["commanded"] = plan.commanded.tolist()
+    return Closed("", rig, data, plan.settings, contacts)
 
 
 def check_closing(closing: str, close_margin: float, close_time: float, approach_time: float) -> float:

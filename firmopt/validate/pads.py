@@ -163,18 +163,24 @@ def lift(grasp: Grasp | ContactSet, obj: Any, mu: float, *, protocol: LiftProtoc
 
 
 def raise_and_pull(rig: Rig, data: mujoco.MjData, protocol: LiftProtocol, weight: float, direction: np.ndarray,
-                   observer: Observer | None = None) -> list[PhaseResult]:
+                   observer: Observer | None = None, raise_control=None) -> list[PhaseResult]:
     """The graded phases of a lift, from a gripped, released object: raise, then each pull stage.
 
     Stops after the first phase that drops the object (the rest is then known to fail). The object's
-    reference pose in the hand is taken now.
+    reference pose in the hand is taken now. ``raise_control(data, s)`` sets the inputs at the
+    raise's progress ``s`` in [0, 1] (minimum jerk applied); default the lift mount's servo to
+    ``s * protocol.raise_height`` (an arm's joint trajectory: :func:`firmopt.validate.arm_lift`).
     """
     tracker = Tracker(rig, data)
     lift_act, body = rig.lift_actuator, rig.object_body
     h, T = protocol.raise_height, protocol.raise_time
+    move = raise_control
 
     def raise_control(d, t):
-        d.ctrl[lift_act] = h * min_jerk(t / T)
+        if move is None:
+            d.ctrl[lift_act] = h * min_jerk(t / T)
+        else:
+            move(d, min_jerk(t / T))
 
     phases = [run_phase(rig, data, tracker, protocol, "raise", T + protocol.dwell, raise_control, T, observer)]
     previous = 0.0
