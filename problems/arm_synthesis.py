@@ -57,6 +57,10 @@ class ArmGraspSynthesis(GraspSynthesis):
     obj : firmopt.objects.Object or str
     table_height : float, optional
         z (object frame) of the table plane the hand and the arm stay above.
+    pedestal : (radius, height), optional
+        m: the object stands on a pedestal (a cylinder on the table under its centre, the paper's
+        ``(0.075, 0.04)``): the hand stays above the pedestal's top, the arm above the table and off
+        the pedestal (:class:`problems.reach.ReachabilityGate`).
     arm_clearance : float
         m, the arm's margin from the table and the object's bounding sphere in the NLP.
     min_manipulability : float
@@ -68,7 +72,8 @@ class ArmGraspSynthesis(GraspSynthesis):
     """
 
     def __init__(self, assembly: Assembly | str, obj: Any, *, table_height: float | None = None,
-                 arm_clearance: float = 0.005, min_manipulability: float = MIN_MANIPULABILITY, ik_starts: int = 2,
+                 pedestal: tuple[float, float] | None = None, arm_clearance: float = 0.005,
+                 min_manipulability: float = MIN_MANIPULABILITY, ik_starts: int = 2,
                  arm: str | None = None, base_pose=None, **kwargs):
         if isinstance(assembly, str):  # a hand name with arm= and base_pose= (the pool's JSON settings)
             from firmopt import robots
@@ -78,11 +83,19 @@ class ArmGraspSynthesis(GraspSynthesis):
         if not isinstance(assembly, Assembly):
             raise TypeError(f"assembly must be a firmopt.robots.Assembly (robots.load(hand, arm=...)), "
                             f"got {type(assembly).__name__}")
-        super().__init__(assembly.tool, obj, table_height=table_height, **kwargs)
-        self.assembly = assembly
         self.arm_clearance = check_nonnegative(arm_clearance, "arm_clearance", "m")
-        self.gate = ReachabilityGate(assembly, self.obj, table_height=table_height, clearance=self.arm_clearance,
-                                     min_manipulability=min_manipulability, n_starts=ik_starts)
+        import firmopt.objects as objects
+
+        obj = objects.get(obj) if isinstance(obj, str) else obj
+        self.gate = ReachabilityGate(assembly, obj, table_height=table_height, pedestal=pedestal,
+                                     clearance=self.arm_clearance, min_manipulability=min_manipulability,
+                                     n_starts=ik_starts)
+        hand_floor = table_height if pedestal is None else table_height + float(pedestal[1])
+        super().__init__(assembly.tool, obj, table_height=hand_floor, **kwargs)
+        self.assembly = assembly
+        #: the table plane the arm stands on (``table_height`` is the hand's floor: the pedestal's top)
+        self.arm_table_height = table_height
+        self.pedestal = pedestal
         n_arm = assembly.n_arm
         #: the arm's joints (decision variables)
         self.q_arm = ca.SX.sym("q_arm", n_arm)
@@ -162,6 +175,7 @@ class ArmGraspSynthesis(GraspSynthesis):
             return result
         _, _, q_arm = self._split(result.answer.x)
         arm = {"arm": self.assembly.arm.name, "base_pose": self.assembly.base_pose.homogeneous.tolist(),
+               "table_height": self.arm_table_height, "pedestal": None if self.pedestal is None else list(self.pedestal),
                "q_arm": q_arm.tolist(), "manipulability": self.assembly.manipulability(
                    self.assembly.q(q_arm, result.grasp.q))}
         grasp = dataclasses.replace(result.grasp, meta={**result.grasp.meta, "arm": arm})

@@ -47,6 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--table", type=float, default=None, metavar="GAP",
                         help="a table plane GAP m under the object's lowest point (0.0: the object stands on it); "
                              "every hand (and arm) shape stays above it")
+    parser.add_argument("--pedestal", type=float, nargs=2, default=None, metavar=("RADIUS", "HEIGHT"),
+                        help="with --arm and --table: the object stands on a pedestal (m; the paper's 0.075 0.04) "
+                             "on the table; the hand stays above its top, the arm off it")
     parser.add_argument("--base", type=float, nargs="+", default=None, metavar="X Y Z [YAW]",
                         help="with --arm: the arm base's position (m) and yaw (rad) in the object frame "
                              "(default 0.5 m behind the object along -x, on the table)")
@@ -95,9 +98,14 @@ def scene_options(args: argparse.Namespace, obj) -> dict:
         gap = check_nonnegative(args.table, "--table", "m")
         options["table_height"] = float(np.min(obj.mesh.vertices[:, 2])) - gap
     if args.arm is None:
-        if args.base is not None:
-            raise ValueError("--base places an arm's base: give --arm as well")
+        if args.base is not None or args.pedestal is not None:
+            raise ValueError("--base and --pedestal are for an arm: give --arm as well")
         return options
+    if args.pedestal is not None:
+        if "table_height" not in options:
+            raise ValueError("--pedestal stands on the table: give --table as well")
+        options["table_height"] -= float(args.pedestal[1])  # the table under the pedestal
+        options["pedestal"] = [float(v) for v in args.pedestal]
     if args.arm not in available_arms():
         raise ValueError(f"--arm: unknown arm {args.arm!r}; known arms: {', '.join(available_arms())}")
     base = [-0.5, 0.0, options.get("table_height", float(np.min(obj.mesh.vertices[:, 2]))), 0.0] \

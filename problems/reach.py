@@ -40,7 +40,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from firmopt.geometry import coal_transform, distance_request
+from firmopt.geometry import Cylinder, coal_transform, distance_request
 from firmopt.robots import casadi_fk, forward_kinematics, pair_distances
 from firmopt.robots.assembly import Assembly
 from firmopt.validation import check_int, check_nonnegative, check_number, check_positive
@@ -123,6 +123,10 @@ class ReachabilityGate:
         The object (origin at its centre of mass); None: no arm-object rows or checks.
     table_height : float, optional
         z (object frame, m) of the table plane; None: no table.
+    pedestal : (radius, height), optional
+        m: a cylinder standing on the table under the object's centre (the paper's 150 x 40 mm
+        pedestal is ``(0.075, 0.04)``): the arm's links 1-7 stay off it too (``table_clearance``
+        reports the nearer of the two).
     clearance : float
         m, the NLP's margin of the arm from the table and the object's bounding sphere.
     min_manipulability : float
@@ -133,7 +137,8 @@ class ReachabilityGate:
         m and rad: the palm pose counts as reached within them.
     """
 
-    def __init__(self, assembly: Assembly, obj=None, *, table_height: float | None = None, clearance: float = 0.005,
+    def __init__(self, assembly: Assembly, obj=None, *, table_height: float | None = None,
+                 pedestal: tuple[float, float] | None = None, clearance: float = 0.005,
                  min_manipulability: float = MIN_MANIPULABILITY, n_starts: int = 4, position_tol: float = 1e-3,
                  rotation_tol: float = 1e-2):
         if not isinstance(assembly, Assembly):
@@ -141,6 +146,13 @@ class ReachabilityGate:
                             f"got {type(assembly).__name__}")
         self.assembly, self.obj = assembly, obj
         self.table_height = None if table_height is None else check_number(table_height, "table_height", unit="m")
+        self.pedestal = None
+        if pedestal is not None:
+            if self.table_height is None or np.ndim(pedestal) != 1 or len(pedestal) != 2:
+                raise ValueError(f"pedestal must be (radius, height) in m, on a table (table_height), got {pedestal!r}")
+            radius, height = (check_positive(v, f"pedestal {n}", unit="m") for v, n in zip(pedestal, ("radius", "height")))
+            self.pedestal = Cylinder(radius, height)
+            self.pedestal_centre = np.array([0.0, 0.0, self.table_height + height / 2])
         self.clearance = check_nonnegative(clearance, "clearance", unit="m")
         self.min_manipulability = check_nonnegative(min_manipulability, "min_manipulability")
         self.n_starts = check_int(n_starts, "n_starts", low=1)
@@ -197,14 +209,24 @@ class ReachabilityGate:
 
     def arm_rows(self, shape_p: ca.SX, shape_R: ca.SX) -> list[Rows]:
         """The smooth clearance rows of the arm at the assembly's shape placements (``casadi_fk``
-        layout, object frame): links 1-7 above the table plane, links 1-6 outside the object's
-        bounding sphere (three points on each capsule's axis), both by ``clearance``."""
+        layout, object frame): links 1-7 above the table plane and outside the pedestal (five points
+        on each capsule's axis), links 1-6 outside the object's bounding sphere (three points), all
+        by ``clearance``."""
         hand, rows = self.assembly.hand, []
         if self.table_height is not None:
             e = ca.vertcat(*[hand.collision_shapes[k].shape.lowest_z_rows(shape_p[:, k], shape_R[:, 3 * k:3 * k + 3])
                              for k in self._moving])
             rows.append(Rows(e, np.full(e.shape[0], self.table_height + self.clearance), np.full(e.shape[0], np.inf),
                              "arm above the table"))
+        if self.pedestal is not None:
+            e, low = [], []
+            for k in self._moving:
+                s = hand.collision_shapes[k].shape
+                for t in np.linspace(-0.5, 0.5, 5):
+                    point = shape_p[:, k] + t * s.length * shape_R[:, 3 * k + 2] - ca.DM(self.pedestal_centre)
+                    e.append(self.pedestal.sdf(point))
+                    low.append(s.radius + self.clearance)
+            rows.append(Rows(ca.vertcat(*e), np.array(low), np.full(len(low), np.inf), "arm off the pedestal"))
         if self.obj is not None:
             radius, e, low = float(self.obj.bounding_radius), [], []
             for k in self._free:
@@ -228,6 +250,17 @@ class ReachabilityGate:
                                          request, result))
         return float(out)
 
+    def _pedestal_distance(self, placements) -> float:
+        if self.pedestal is None:
+            return np.inf
+        geometry, request = self.pedestal.coal_geometry(), distance_request()
+        T, out = coal_transform(self.pedestal_centre, np.eye(3)), np.inf
+        for k in self._moving:
+            result = coal.DistanceResult()
+            S = coal_transform(placements.shape_positions[k], placements.shape_rotations[k])
+            out = min(out, coal.distance(self.assembly.hand.collision_shapes[k].geometry, S, geometry, T, request, result))
+        return float(out)
+
     def check_arm(self, q_arm, q_hand, target: np.ndarray) -> ReachResult:
         """The independent checks of an arm configuration carrying the hand at ``q_hand`` to the palm
         pose ``target`` (module docstring): its :class:`ReachResult`."""
@@ -241,7 +274,7 @@ class ReachabilityGate:
             return ReachResult("unreachable", reason=f"palm pose missed by {pos_err * 1e3:.3g} mm, "
                                f"{np.degrees(rot_err):.3g} deg", **common)
         placements = forward_kinematics(a.hand, a.hand.data(), q, palm_pose=a.base_pose, check_limits=False)
-        table = self._table_distance(placements, self._moving)
+        table = min(self._table_distance(placements, self._moving), self._pedestal_distance(placements))
         obj = np.inf
         if self._object_distance is not None:
             P = np.array([np.eye(4) for _ in self._arm_shapes])

@@ -128,3 +128,29 @@ def test_cli_synthesize_with_the_arm(tmp_path, capsys):
     assert "known arms: panda" in capsys.readouterr().err
     assert main(["synthesize", "--base", "0", "0", "0", "--quiet"]) == 1
     assert "--arm" in capsys.readouterr().err
+
+
+def test_pedestal_keeps_the_arm_off_it_and_the_hand_above_it(obj, table):
+    """The object on the paper's 150 x 40 mm pedestal: the accepted grasp's arm proxies clear the
+    pedestal cylinder and the table (Coal, here), and the hand stays above the pedestal's top."""
+    import coal
+
+    floor = table - 0.04
+    base = np.eye(4)
+    base[:3, 3] = [-0.5, 0.0, floor]
+    a = robots.load("allegro", arm="panda", base_pose=base)
+    result = GraspSynthesis(a, obj, table_height=floor, pedestal=(0.075, 0.04)).solve(seed=1)
+    assert result.success, result.message
+    q = a.q(result.grasp.meta["arm"]["q_arm"], result.grasp.q)
+    assert _mesh_lowest_z(a, q) > floor
+    P = robots.forward_kinematics(a.hand, a.hand.data(), q, palm_pose=a.base_pose)
+    pedestal = coal.Cylinder(0.075, 0.04)
+    at = coal.Transform3s(np.eye(3), np.array([0.0, 0.0, floor + 0.02]))
+    for k, s in enumerate(a.hand.collision_shapes):
+        T = coal.Transform3s(P.shape_rotations[k], P.shape_positions[k])
+        if k < len(a.arm.shapes) and s.frame != "panda_link0":
+            assert coal.distance(s.geometry, T, pedestal, at, coal.DistanceRequest(), coal.DistanceResult()) > 0
+        if k >= len(a.arm.shapes):
+            assert s.shape.lowest_z(P.shape_positions[k], P.shape_rotations[k]) > table - 1e-4
+    with pytest.raises(ValueError, match="pedestal"):
+        ReachabilityGate(a, obj, pedestal=(0.075, 0.04))  # no table under it

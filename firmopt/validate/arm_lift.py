@@ -39,7 +39,7 @@ ROBOT_PREFIX = "robot/"
 
 
 def build_arm_rig(assembly, sim, mu: float, physics: Physics, table_height: float | None = None,
-                  gravity: float = GRAVITY):
+                  pedestal: tuple[float, float] | None = None, gravity: float = GRAVITY):
     """Compile object + table + robot; the monitor's ``mount`` frame is the canonical palm frame
     (a massless body on the flange's link). Returns the rig and the robot's MuJoCo names."""
     from ..robots.mjcf import mj_names, to_mjspec
@@ -62,6 +62,12 @@ def build_arm_rig(assembly, sim, mu: float, physics: Physics, table_height: floa
                                         rgba=[0.6, 0.55, 0.5, 1.0])
         set_contact_params(table, physics, mu)
         spec.add_exclude(bodyname1="world", bodyname2=names.bodies[0])  # the base stands on it
+        if pedestal is not None:  # (radius, height) on the table under the object
+            radius, height = (float(v) for v in pedestal)
+            geom = spec.worldbody.add_geom(name="pedestal", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[radius, height / 2, 0],
+                                           pos=[0.0, 0.0, float(table_height) + height / 2], contype=0, conaffinity=1,
+                                           rgba=[0.5, 0.5, 0.55, 1.0])
+            set_contact_params(geom, physics, mu)
     tool_bodies = sorted({flange_joint} | {j for j in range(assembly.n_arm + 1, hand.model.njoints)})
     body_names = [names.bodies[j] for j in tool_bodies]
     add_monitor_sensors(spec, body_names)
@@ -89,7 +95,7 @@ def _quat(R: np.ndarray) -> list[float]:
 
 
 def arm_lift(grasp: Grasp, obj: Any, mu: float, assembly, *, q_arm=None, table_height: float | None = None,
-             protocol: LiftProtocol | None = None, physics: Physics | None = None, closing: str = "targets",
+             pedestal: tuple[float, float] | None = None, protocol: LiftProtocol | None = None, physics: Physics | None = None, closing: str = "targets",
              close_margin: float = 0.1, close_time: float = 0.3, approach_time: float = 0.3,
              observer: Observer | None = None) -> TrialRecord:
     """Execute a grasp with the hand on its arm and lift the object with the arm (module docstring).
@@ -107,6 +113,8 @@ def arm_lift(grasp: Grasp, obj: Any, mu: float, assembly, *, q_arm=None, table_h
         The arm joints (default the record's).
     table_height : float, optional
         z (object frame) of a table plane.
+    pedestal : (radius, height), optional
+        m: a cylinder on the table under the object (as synthesized, ``meta["arm"]["pedestal"]``).
     protocol, physics, closing, close_margin, close_time, approach_time, observer
         As :func:`firmopt.validate.hand_lift`.
 
@@ -149,7 +157,7 @@ def arm_lift(grasp: Grasp, obj: Any, mu: float, assembly, *, q_arm=None, table_h
     except ValueError as exc:
         return invalid(f"the arm cannot raise the object: {exc}")
     settings.update(q_arm=q_grasp[:n].tolist(), q_raise=q_raise.tolist())
-    rig, names = build_arm_rig(assembly, sim, mu, physics, table_height)
+    rig, names = build_arm_rig(assembly, sim, mu, physics, table_height, pedestal)
     model, data = rig.model, mujoco.MjData(rig.model)
     joint_adr = [model.jnt_qposadr[model.joint(j).id] for j in names.joints]
     arm_act = np.array([model.actuator(a).id for a in names.actuators[:n]])
