@@ -6,13 +6,13 @@ the table without touching it or the object, at a manipulability above a thresho
 
 * **pre-checks** (statuses without Ipopt): the table plane above the arm's base (the table inside
   the arm base); the flange farther from the shoulder than the sum of the arm's link lengths
-  (beyond reach); link 7, which the palm pose places rigidly, in the table or the object;
+  (beyond reach);
 * **inverse kinematics**: one Ipopt NLP compiled per gate, over the arm joints within their limits,
   minimizing ``|p - p*|^2 / L^2 + |R - R*|_F^2 / 2`` (``L`` = :data:`POSE_LENGTH`; plus a 1e-6
   pull to the arm's neutral posture) with the hand joints fixed to the grasp's, subject to every
-  arm shape (links 1-7) above the table plane by ``clearance`` and links 1-6 outside the object's
-  bounding sphere by ``clearance`` (smooth rows); started from the neutral arm and seeded random
-  configurations (``n_starts``);
+  arm shape (links 1-7) above the table plane and off an optional pedestal by ``clearance`` and
+  links 1-6 outside the object's bounding sphere by ``clearance`` (smooth rows, :meth:`ReachabilityGate.arm_rows`);
+  started from the neutral arm and seeded random configurations (``n_starts``);
 * **independent checks** of each solution: the palm pose error (``position_tol``, ``rotation_tol``),
   Coal distances of every arm shape to the table half-space and to the object's collision
   geometry and of the arm-hand and arm-arm pairs (all > 0), then the manipulability.
@@ -162,8 +162,7 @@ class ReachabilityGate:
         n_arm_shapes = len(arm.shapes)
         joints = hand.attachments.shapes.joints
         self._arm_shapes = np.arange(n_arm_shapes)
-        base_joint = 0
-        self._moving = [k for k in range(n_arm_shapes) if joints[k] != base_joint]  # links 1-7
+        self._moving = [k for k in range(n_arm_shapes) if joints[k] != 0]  # links 1-7 (joint 0: the base)
         self._link7 = [k for k in range(n_arm_shapes) if joints[k] == assembly.n_arm]
         self._free = [k for k in self._moving if k not in self._link7]  # links 1-6
         self._pairs = [(i, j) for i, j in hand.self_collision_pairs if i < n_arm_shapes or j < n_arm_shapes]
