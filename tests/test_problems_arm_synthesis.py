@@ -154,3 +154,14 @@ def test_pedestal_keeps_the_arm_off_it_and_the_hand_above_it(obj, table):
             assert s.shape.lowest_z(P.shape_positions[k], P.shape_rotations[k]) > table - 1e-4
     with pytest.raises(ValueError, match="pedestal"):
         ReachabilityGate(a, obj, pedestal=(0.075, 0.04))  # no table under it
+
+
+@pytest.mark.parametrize("name", ["leap", "realhand_l6", "shadow"])
+def test_every_hand_synthesizes_on_the_arm(name, obj, table):
+    base = np.eye(4)
+    base[:3, 3] = [-0.7 if name == "shadow" else -0.5, 0.0, table]  # the Shadow's forearm is 0.34 m long
+    a = robots.load(name, arm="panda", base_pose=base)
+    result = GraspSynthesis(a, obj, table_height=table).solve(seed=0)
+    assert result.success, result.message
+    palm = a.palm_pose(a.q(result.grasp.meta["arm"]["q_arm"], result.grasp.q))
+    np.testing.assert_allclose(palm[:3, 3], result.grasp.palm_pose[:3, 3], atol=1e-3)
