@@ -15,7 +15,8 @@ Per mode and object (and ``all``): the accepted fraction (a grasp within the att
 certified fraction of the seeds (accepted, reachable and ``eps_beta > 0`` under the prior), the
 gate-reachable fraction of the accepted floating grasps, the median seconds per accepted seed
 (rejected attempts included; the floating mode's includes the gate), and certified-reachable grasps
-per second of total solve time (rejected seeds included).
+per second of total solve time (rejected seeds included); with ``--lift``, the fraction of the
+accepted arm grasps the arm lifts in MuJoCo (``held``) at mu 0.7 and 0.3.
 
     OMP_NUM_THREADS=1 python -m firmopt.studies.bench_arm --seeds 20
     OMP_NUM_THREADS=1 python -m firmopt.studies.bench_arm --seeds 10 --ycb-root DIR   # + the five YCB scans
@@ -43,6 +44,8 @@ __all__ = ["DEFAULT_OBJECTS", "MODES", "main", "run_object", "summarize"]
 
 DEFAULT_OBJECTS = ("sphere", "cube", "box", "cylinder", "tennis_ball")
 MODES = ("floating", "arm")
+#: Frictions of the arm lifts (``--lift``).
+LIFT_MUS = (0.7, 0.3)
 COLUMNS = ("mode", "object", "seeds", "accepted", "certified", "reachable", "median_s", "certified_per_s")
 
 
@@ -54,8 +57,10 @@ def _scene(obj, distance: float):
 
 
 def run_object(hand: str, obj, seeds: int, distance: float = 0.5, prior: str = "adverse", beta: float = 0.9,
-               max_attempts: int = 10) -> list[dict]:
-    """The records of both modes for one object (one per seed and mode)."""
+               max_attempts: int = 10, lift: bool = False) -> list[dict]:
+    """The records of both modes for one object (one per seed and mode); with ``lift`` each accepted
+    arm-in-the-loop grasp is also executed in MuJoCo (:func:`firmopt.validate.arm_lift` at
+    :data:`LIFT_MUS`), its outcomes in ``lift``."""
     import firmopt.robots as robots
     from firmopt.problems import GraspSynthesis
     from firmopt.problems.reach import ReachabilityGate
@@ -78,6 +83,11 @@ def run_object(hand: str, obj, seeds: int, distance: float = 0.5, prior: str = "
                 reach = gate.check(result.grasp, seed=seed)
                 rec.update(reachable=reach.reachable, gate_status=reach.status, gate_s=reach.time)
                 rec["certified"] = rec["certified"] and reach.reachable
+            if lift and mode == "arm" and result.success:
+                from firmopt.validate import arm_lift
+
+                rec["lift"] = {f"{mu:g}": arm_lift(result.grasp, obj, mu, assembly, table_height=table).outcome
+                               for mu in LIFT_MUS}
             rec["time_s"] = rec["synth_s"] + rec["gate_s"]
             records.append(rec)
             build = 0.0
@@ -102,13 +112,18 @@ def summarize(records: list[dict]) -> list[dict]:
                 "median_s": float(np.median([r["time_s"] for r in acc])) if acc else float("nan"),
                 "certified_per_s": sum(r["certified"] for r in rs) / total if total > 0 else float("nan"),
             })
+            lifted = [r["lift"] for r in acc if "lift" in r]
+            for mu in LIFT_MUS:
+                rows[-1][f"held@{mu:g}"] = (sum(x[f"{mu:g}"] == "held" for x in lifted) / len(lifted)
+                                            if lifted else float("nan"))
     return rows
 
 
 def _print(rows: list[dict]) -> None:
-    print(" ".join(f"{c:>16}" for c in COLUMNS))
+    columns = COLUMNS + tuple(f"held@{mu:g}" for mu in LIFT_MUS)
+    print(" ".join(f"{c:>16}" for c in columns))
     for r in rows:
-        print(" ".join(f"{r[c]:>16.3f}" if isinstance(r[c], float) else f"{r[c]!s:>16}" for c in COLUMNS))
+        print(" ".join(f"{r[c]:>16.3f}" if isinstance(r[c], float) else f"{r[c]!s:>16}" for c in columns))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -121,6 +136,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-attempts", type=int, default=10)
     parser.add_argument("--ycb-root", type=Path, default=None,
                         help="YCB folder: adds the five YCB scans (default FIRMOPT_SHARED_ASSETS/ycb when set)")
+    parser.add_argument("--lift", action="store_true",
+                        help="also lift every accepted arm-in-the-loop grasp in MuJoCo at mu 0.7 and 0.3")
     parser.add_argument("--out", type=Path, default=Path("bench_arm"))
     args = parser.parse_args(argv)
     from firmopt.problems.cli import resolve_object
@@ -138,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     with open(out, "a") as fh:
         for name in names:
             for rec in run_object(args.hand, resolve_object(name, root), args.seeds, args.distance,
-                                  max_attempts=args.max_attempts):
+                                  max_attempts=args.max_attempts, lift=args.lift):
                 fh.write(json.dumps(rec) + "\n")
                 records.append(rec)
             print(f"# {name} done ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
