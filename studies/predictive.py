@@ -37,7 +37,7 @@ from .stats import paired_bootstrap_auc, quartile_bins, roc_auc, spearman
 
 __all__ = [
     "TITLE", "SIZES", "run", "PREDICTORS", "adverse_mus", "lift_subset", "grasp_table", "shake_grade", "lift_grade",
-    "predictive_rows", "executability_rows", "contrast_rows", "rate_row",
+    "predictive_rows", "executability_rows", "contrast_groups", "contrast_rows", "rate_row",
 ]
 
 TITLE = "Predictive validity under dynamic perturbation (tab:predictive, tab:sim_exec, tab:hw_2x2)"
@@ -177,8 +177,9 @@ def executability_rows(cfg: StudyConfig, shake: list[dict], pick: list[dict]) ->
     return out
 
 
-def contrast_rows(cfg: StudyConfig, shake: list[dict]) -> list[dict]:
-    """``tab:hw_2x2``: high-``eps_nom`` established grasps split at the per-object ``eps_beta`` median."""
+def contrast_groups(shake: list[dict]) -> dict[str, list[dict]]:
+    """``tab:hw_2x2`` groups: per hand x object, the established grasps with ``eps_nom`` at or above
+    the median, split at the median ``eps_beta`` of that set into ``"high"`` and ``"low"``."""
     est = [r for r in shake if r["established"]]
     groups = {"high": [], "low": []}
     for key in sorted({(r["hand"], r["object"]) for r in est}):
@@ -188,6 +189,12 @@ def contrast_rows(cfg: StudyConfig, shake: list[dict]) -> list[dict]:
         beta_med = float(np.median([r["eps_beta"] for r in high_nom]))
         for r in high_nom:
             groups["high" if r["eps_beta"] >= beta_med else "low"].append(r)
+    return groups
+
+
+def contrast_rows(cfg: StudyConfig, shake: list[dict]) -> list[dict]:
+    """``tab:hw_2x2``: high-``eps_nom`` established grasps split at the per-object ``eps_beta`` median."""
+    groups = contrast_groups(shake)
     return [rate_row({"group": f"high eps_nom, {name} eps_beta"}, rs, cfg.mus, "retention", paper.HW_2X2[name])
             for name, rs in groups.items()]
 

@@ -27,6 +27,7 @@ __all__ = [
     "rankdata",
     "roc_auc",
     "bootstrap_ci",
+    "bootstrap_groups",
     "paired_bootstrap_auc",
     "AUCDifference",
     "quartile_bins",
@@ -98,20 +99,61 @@ def bootstrap_ci(values, statistic: Callable[[np.ndarray], float] = np.mean, n_b
     are ignored.
     """
     v = np.asarray(values, dtype=float).ravel()
+    if v.size == 0:
+        _check_boot(n_boot, level)
+        return float("nan"), float("nan")
+    _, lo, hi = bootstrap_groups([v], statistic, n_boot, level, seed)
+    return lo, hi
+
+
+def _check_boot(n_boot, level) -> None:
     if int(n_boot) < 1:
         raise ValueError(f"n_boot must be >= 1, got {n_boot!r}")
     if not 0.0 < level < 1.0:
         raise ValueError(f"level must be in (0, 1), got {level!r}")
-    if v.size == 0:
-        return float("nan"), float("nan")
+
+
+def _units(group) -> np.ndarray:
+    """A group as an array whose first axis indexes its units (records become a 1-D object array)."""
+    if isinstance(group, np.ndarray):
+        return group
+    units = list(group)
+    if units and all(np.isscalar(u) for u in units):
+        return np.asarray(units, dtype=float)
+    out = np.empty(len(units), dtype=object)
+    for k, u in enumerate(units):
+        out[k] = u
+    return out
+
+
+def bootstrap_groups(groups: Sequence, statistic: Callable[..., float], n_boot: int = 2000, level: float = 0.95,
+                     seed=0) -> tuple[float, float, float]:
+    """``statistic(*groups)`` and its percentile bootstrap interval, each group resampled on its own.
+
+    Each group is a sequence of units (numbers, rows of an array, records) resampled with replacement
+    to its own size, independently of the others (two arms, two sets of grasps); units that belong
+    together (a grasp's trials, the two margins of one grasp) are one unit of one group, so paired
+    statistics stay paired. Statistics that come out ``nan`` on a resample are ignored.
+
+    Returns
+    -------
+    (estimate, lo, hi) : tuple of float
+        ``statistic`` on the groups as given and the ``(1 - level) / 2`` and ``(1 + level) / 2``
+        quantiles of the resampled statistics (``nan`` when a group is empty or no resample is defined).
+    """
+    _check_boot(n_boot, level)
+    arrays = [_units(g) for g in groups]
+    if any(len(a) == 0 for a in arrays):
+        return float("nan"), float("nan"), float("nan")
+    est = float(statistic(*arrays))
     rng = _rng(seed)
-    idx = rng.integers(0, v.size, size=(int(n_boot), v.size))
-    boots = np.array([statistic(v[i]) for i in idx], dtype=float)
+    idx = [rng.integers(0, len(a), size=(int(n_boot), len(a))) for a in arrays]
+    boots = np.array([statistic(*(a[i[b]] for a, i in zip(arrays, idx))) for b in range(int(n_boot))], dtype=float)
     boots = boots[np.isfinite(boots)]
     if boots.size == 0:
-        return float("nan"), float("nan")
+        return est, float("nan"), float("nan")
     a = (1.0 - level) / 2.0
-    return float(np.quantile(boots, a)), float(np.quantile(boots, 1.0 - a))
+    return est, float(np.quantile(boots, a)), float(np.quantile(boots, 1.0 - a))
 
 
 @dataclass(frozen=True)
