@@ -195,21 +195,25 @@ def synthesize_pool(
     runner = make_executor(executor, workers)
     obj_ = objects.get(obj) if isinstance(obj, str) else obj
     spec = _problem_spec(hand, obj_, prior, objective, problem_kw)
-    problem = _build(spec)  # validates every option here, before any worker starts
     solve_kw = {"max_attempts": max_attempts, "time_limit": time_limit}
     key = settings_key(spec, solve_kw)
     out_path = None if out is None else Path(out)
+    problem = None
+    if out_path is None or not runs_path(out_path).exists():
+        problem = _build(spec)  # a new pool: every option is validated here, before the log is opened or a worker starts
     with _run_log(out_path, key) as log:
         todo = [s for s in seed_list if s not in log]
 
         def record(run: dict) -> dict:
             return dict(run, settings=key, has_grasp="grasp" in run)
 
-        bar = Progress(desc=f"{problem.hand.name}/{problem.obj.id}", unit="seed", total=len(seed_list),
-                       initial=len(seed_list) - len(todo), enabled=progress,
-                       postfix=lambda log: {"accepted": sum(r["status"] == "converged" for r in log.records())})
-        execute(_solve_seed, [(s, solve_kw) for s in todo], log, executor=runner, record=record,
-                setup=WorkerSetup(_build, (spec,)), local=problem, progress=bar)
+        if todo:  # a finished pool (same settings fingerprint, so options once validated) builds no problem
+            problem = problem or _build(spec)
+            bar = Progress(desc=f"{problem.hand.name}/{problem.obj.id}", unit="seed", total=len(seed_list),
+                           initial=len(seed_list) - len(todo), enabled=progress,
+                           postfix=lambda log: {"accepted": sum(r["status"] == "converged" for r in log.records())})
+            execute(_solve_seed, [(s, solve_kw) for s in todo], log, executor=runner, record=record,
+                    setup=WorkerSetup(_build, (spec,)), local=problem, progress=bar)
     wanted = set(seed_list)
     runs = [log.get(s) for s in seed_list if s in log]
     grasps = [Grasp.from_dict(r["grasp"]) for r in log.records() if "grasp" in r and r["seed"] in wanted]

@@ -13,7 +13,8 @@ into ``--out``, then reads what the records measured, one work unit at a time:
   the projected shaken grasps (all of the evaluated pool on the simulation objects) and lifts
   (``min(lift_per_object, accepted)`` per object);
 - the rest (cross-dataset scoring, tables, bootstrap, figures): the sample's stage wall times from
-  the summaries, scaled by full / sample seeds (an upper bound: the figures do not grow).
+  the summaries, scaled by full / sample seeds (an upper bound: the figures do not grow);
+- the pool stages' time besides the seeds (problem builds, reading pool files), measured, not scaled.
 
 The projected wall time divides the core-seconds by ``--workers`` (ideal scaling: every stage is a
 list of independent units on :func:`firmopt.runs.execute`). The table goes to stdout and
@@ -157,14 +158,19 @@ def projection(hand: str, sample: int, out: Path, workers: int = 2, ycb_root: Pa
                          sum(map(len, by_obj.values())), [t for ts in by_obj.values() for t in ts], full_units, core,
                          workers))
 
-    rest, scale = 0.0, 0.0
+    rest, scale, pool_stage = 0.0, 0.0, 0.0
     for name, cfg in cfgs.items():
         t = stage_times(cfg.study_dir / "summary.md")
         rest += t.get("analysis", 0.0) + (t.get("scores", 0.0) if name == "cross-dataset" else 0.0)
+        pool_stage += t.get("pools", 0.0)
         scale = max(scale, full_n[name] / cfg.n)
+    # the pool stages' time besides the seeds: problem builds and pool files, a fixed cost per pool and study
+    overhead = max(pool_stage - sum(syn_s), 0.0)
+    rows.append(_row("pool stages besides the seeds (problem builds, files; not scaled)", len(cfgs), [overhead],
+                     len(cfgs), overhead, 1))
     rows.append(_row("analysis + cross-dataset scores (stage times x full/sample seeds)", len(cfgs), [rest], len(cfgs),
                      rest * scale, 1))
-    total = sum(r["core_s_full"] for r in rows[:-1]) / workers + rows[-1]["core_s_full"]
+    total = sum(r["core_s_full"] for r in rows[:-2]) / workers + rows[-2]["core_s_full"] + rows[-1]["core_s_full"]
     rows.append({"stage": "total", "units_sample": "", "s_per_unit": "", "units_full": "", "core_s_full": "",
                  "wall_min_full": total / 60.0})
     return rows

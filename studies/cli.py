@@ -2,7 +2,8 @@
 
 Studies: aggregate, per-object, synthesis, predictive, lift-certification, cross-dataset (or
 "all": every study into one output folder, sharing pools and records). --quick (the default) is a
-small run of a few minutes per hand; --full uses the paper's sizes (100 seeds per object).
+small run of a few minutes per hand; --full uses the paper's sizes (100 seeds per object; the
+synthesis study's arms 8, as the paper's tab:synthesis) on every core (--workers overrides).
 Everything goes under --out (default firmopt_studies/<hands>): pools/, records/ (resumable JSONL:
 rerun the same command to continue a killed run) and <study>/ with tables (.md, .csv), figures
 (.png, .svg) and summary.md. Explicit options override the --quick/--full presets.
@@ -11,6 +12,7 @@ rerun the same command to continue a killed run) and <study>/ with tables (.md, 
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 from pathlib import Path
@@ -81,6 +83,8 @@ def run(args: argparse.Namespace) -> int:
     from .output import fmt
 
     hands = tuple(h.strip() for h in args.hand.split(",") if h.strip())
+    if args.workers is None and args.mode == "full" and args.executor == "local":
+        args.workers = os.cpu_count() or 1  # a --full run uses every core unless told otherwise
     executor, workers, address = executor_options(args)
     overrides = dict(
         objects=None if args.objects is None else tuple(args.objects), n=args.n,

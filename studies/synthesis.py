@@ -23,11 +23,16 @@ from .stats import bootstrap_ci
 
 __all__ = ["TITLE", "SIZES", "run", "arm_rows", "difference_rows", "paper_arm"]
 
+#: Seeds per hand x object of ``--full``: the paper's matched-budget comparison (``tab:synthesis``,
+#: 72/125 and 86/127 grasps over LEAP and Allegro x 8 objects) is about 8 accepted grasps per hand x object.
+PAPER_SEEDS = 8
 TITLE = "Synthesis under the risk objectives vs min-weight (tab:synthesis, fig:synthesis)"
 SIZES = {
     "quick": {"objects": ("cube", "cylinder"), "n": 3, "time_limit": QUICK_TIME_LIMIT},
+    # tab:synthesis holds 125 and 127 grasps per arm over 2 hands x 8 objects: about 8 seeds per hand x object
+    # (the min-weight arm's seeds 0..7 are the evaluated pool's, shared with the other studies)
     "full": {"objects": ("sphere", "cube", "box", "cylinder", "tennis_ball", "master_chef_can", "potted_meat_can",
-                         "mustard_bottle"), "n": 100},
+                         "mustard_bottle"), "n": PAPER_SEEDS},
 }
 
 

@@ -330,6 +330,22 @@ def test_pool_resumes(tmp_path, allegro, cylinder):
     assert len(fo.load_grasps(out)) == sum(r["status"] == "converged" for r in second.runs)
 
 
+def test_a_finished_pool_is_read_without_building_its_problem(tmp_path, allegro, cylinder, monkeypatch):
+    from firmopt.problems import pool
+
+    out = tmp_path / "pool.jsonl"
+    first = synthesize_pool(allegro, cylinder, prior=PRIOR, n=1, out=out, progress=False)
+
+    def refuse(spec):
+        raise AssertionError("built a problem")
+
+    monkeypatch.setattr(pool, "_build", refuse)
+    again = synthesize_pool(allegro, cylinder, prior=PRIOR, n=1, out=out, progress=False)
+    assert [g.id for g in again.grasps] == [g.id for g in first.grasps] and again.runs == first.runs
+    with pytest.raises(AssertionError, match="built a problem"):  # a seed left to solve needs the problem
+        synthesize_pool(allegro, cylinder, prior=PRIOR, n=2, out=out, progress=False)
+
+
 def test_pool_resume_redoes_errors_dedupes_and_refuses_other_settings(tmp_path, allegro, cylinder):
     from firmopt.problems.pool import read_runs, runs_path
 
