@@ -12,8 +12,9 @@ into ``--out``, then reads what the records measured, one work unit at a time:
 - MuJoCo: the wall time of every trial (inferred trials cost 0), per shaken / lifted grasp, times
   the projected shaken grasps (all of the evaluated pool on the simulation objects) and lifts
   (``min(lift_per_object, accepted)`` per object);
-- the rest (cross-dataset scoring, tables, bootstrap, figures): the sample's stage wall times from
-  the summaries, scaled by full / sample seeds (an upper bound: the figures do not grow);
+- the rest (cross-dataset scoring, tables, bootstraps, figures): the sample's stage wall times from
+  the summaries as measured (the figures and the bootstrap loops hardly grow with the seeds), and
+  scaled by full / sample seeds as an upper bound (not in the total);
 - the pool stages' time besides the seeds (problem builds, reading pool files), measured, not scaled.
 
 The projected wall time divides the core-seconds by ``--workers`` (ideal scaling: every stage is a
@@ -142,7 +143,9 @@ def projection(hand: str, sample: int, out: Path, workers: int = 2, ycb_root: Pa
     # MuJoCo trials, per grasp and protocol
     per = defaultdict(lambda: defaultdict(float))
     for r in _jsonl(out / "records" / "trials.jsonl"):
-        obj = r["grasp_id"].split("/")[1]
+        g_hand, obj = r["grasp_id"].split("/")[:2]
+        if g_hand != hand:
+            continue
         per[r["protocol"]][r["grasp_id"], obj] += float(r.get("wall_time", 0.0))
     for protocol, costs in sorted(per.items()):
         by_obj = defaultdict(list)
@@ -168,10 +171,12 @@ def projection(hand: str, sample: int, out: Path, workers: int = 2, ycb_root: Pa
     overhead = max(pool_stage - sum(syn_s), 0.0)
     rows.append(_row("pool stages besides the seeds (problem builds, files; not scaled)", len(cfgs), [overhead],
                      len(cfgs), overhead, 1))
-    rows.append(_row("analysis + cross-dataset scores (stage times x full/sample seeds)", len(cfgs), [rest], len(cfgs),
-                     rest * scale, 1))
-    total = sum(r["core_s_full"] for r in rows[:-2]) / workers + rows[-2]["core_s_full"] + rows[-1]["core_s_full"]
-    rows.append({"stage": "total", "units_sample": "", "s_per_unit": "", "units_full": "", "core_s_full": "",
+    rows.append(_row("analysis + cross-dataset scores (sample stage times, not scaled)", len(cfgs), [rest], len(cfgs),
+                     rest, 1))
+    rows.append(_row("  the same scaled by full / sample seeds (upper bound)", len(cfgs), [rest], len(cfgs), rest * scale, 1))
+    serial = rows[-3]["core_s_full"] + rows[-2]["core_s_full"]
+    total = sum(r["core_s_full"] for r in rows[:-3]) / workers + serial
+    rows.append({"stage": "total (analysis not scaled)", "units_sample": "", "s_per_unit": "", "units_full": "", "core_s_full": "",
                  "wall_min_full": total / 60.0})
     return rows
 
