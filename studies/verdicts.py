@@ -73,12 +73,17 @@ def load_tables(run_dir: Path) -> dict[str, dict[str, list[dict]]]:
     return out
 
 
-def _run_info(run_dir: Path) -> tuple[tuple[str, ...], str, str]:
-    """Hands, mode and command of a run folder (from any study's ``config.json``)."""
+def _run_info(run_dir: Path) -> tuple[tuple[str, ...], dict[str, tuple[str, str, int]]]:
+    """Hands of a run folder and ``{study: (mode, command, seeds per object)}`` from the ``config.json`` files."""
+    studies = {}
+    hands: tuple[str, ...] = ()
     for cfg in sorted(Path(run_dir).glob("*/config.json")):
         d = json.loads(cfg.read_text())
-        return tuple(d["hands"]), d["mode"], d.get("command", "")
-    raise ValueError(f"run_dir {run_dir} holds no study output (no <study>/config.json)")
+        hands = tuple(d["hands"])
+        studies[d["study"]] = (d["mode"], d.get("command", ""), int(d["n"]))
+    if not studies:
+        raise ValueError(f"run_dir {run_dir} holds no study output (no <study>/config.json)")
+    return hands, studies
 
 
 def evaluate(claims: Sequence[Claim], tables) -> list[dict]:
@@ -102,22 +107,28 @@ def write_results(runs: Sequence[Path], out: Path, n_boot: int = 2000) -> list[d
     """Evaluate every run folder and write ``out/README.md`` and ``out/verdicts.csv``."""
     all_rows, sections = [], []
     for run in runs:
-        hands, mode, command = _run_info(run)
+        hands, studies = _run_info(run)
         rows = evaluate(claims_for(hands, n_boot), load_tables(run))
         label = "+".join(hands)
+        modes = sorted({m for m, _, _ in studies.values()})
         for r in rows:
-            r["run"], r["mode"] = label, mode
+            r["run"], r["mode"] = label, "/".join(modes)
         all_rows += rows
         counts = {v: sum(r["verdict"] == v for r in rows) for v in VERDICTS}
-        scale = "" if mode == "full" else (f" **Not the paper's scale** (mode `{mode}`): the intervals are wide "
-                                          "and an inconclusive verdict says the sample is too small, not that the "
-                                          "claim fails.")
+        small = [f"`{k}` ({m}, {n} seeds per object)" for k, (m, _, n) in studies.items() if m != "full"]
+        scale = "" if not small else (" **Not the paper's scale**: " + ", ".join(small) + ". The intervals are "
+                                      "wider than the paper's sample would give; an inconclusive verdict says the "
+                                      "sample is too small, not that the claim fails.")
+        command = "`; `".join(dict.fromkeys(c for _, c, _ in studies.values()))
         cols = ["claim", "source", "paper", "direction", "ours", "lo", "hi", "n", "verdict", "paper_in_ci"]
         links = ", ".join(f"[{p.parent.name}]({_relative(p, out)})" for p in sorted(Path(run).glob("*/summary.md")))
-        sections.append(f"## {label} (`{Path(run).name}`, mode `{mode}`)\n\nCommand: `{command}`.{scale}\n\n"
+        sections.append(f"## {label} (`{Path(run).name}`)\n\nCommands: `{command}`.{scale}\n\n"
                         f"Study summaries (tables and figures beside each): {links}.\n\n"
                         + ", ".join(f"{k} {v}" for k, v in counts.items()) + ".\n\n"
-                        + markdown_table(rows, cols, floatfmt=".3g"))
+                        + markdown_table([r for r in rows if r["verdict"] != "not measured"], cols, floatfmt=".3g")
+                        + ("\nNot measured by this run: " + ", ".join(f"`{r['claim']}`" for r in rows
+                                                                 if r["verdict"] == "not measured") + ".\n"
+                           if counts["not measured"] else ""))
     cols = ["run", "mode", *[k for k in all_rows[0] if k not in ("run", "mode")]] if all_rows else []
     atomic_write_text(out / "verdicts.csv", csv_table(all_rows, cols))
     doc = __doc__.split("**The rule**", 1)[1].strip()
