@@ -98,7 +98,8 @@ def evaluate(claims: Sequence[Claim], tables) -> list[dict]:
             v = verdict(c.direction, c.reference, lo, hi)
         inside = (lo <= c.paper <= hi) if all(map(math.isfinite, (lo, hi, c.paper))) else None
         rows.append({"claim": c.id, "source": c.source, "statement": c.statement, "paper": c.paper,
-                     "direction": f"{'>' if c.direction > 0 else '<'} {c.reference:g}", "ours": est, "lo": lo, "hi": hi,
+                     "direction": f"{'>' if c.direction > 0 else '<'} {c.reference:g}", "ours": est,
+                     "ours_minus_paper": est - c.paper, "lo": lo, "hi": hi,
                      "n": n, "verdict": v, "paper_in_ci": inside, "how": c.how})
     return rows
 
@@ -120,7 +121,8 @@ def write_results(runs: Sequence[Path], out: Path, n_boot: int = 2000) -> list[d
                                       "wider than the paper's sample would give; an inconclusive verdict says the "
                                       "sample is too small, not that the claim fails.")
         command = "`; `".join(dict.fromkeys(c for _, c, _ in studies.values()))
-        cols = ["claim", "source", "paper", "direction", "ours", "lo", "hi", "n", "verdict", "paper_in_ci"]
+        cols = ["claim", "source", "paper", "direction", "ours", "lo", "hi", "ours_minus_paper", "n", "verdict",
+                "paper_in_ci"]
         links = ", ".join(f"[{p.parent.name}]({_relative(p, out)})" for p in sorted(Path(run).glob("*/summary.md")))
         sections.append(f"## {label} (`{Path(run).name}`)\n\nCommands: `{command}`.{scale}\n\n"
                         f"Study summaries (tables and figures beside each): {links}.\n\n"
