@@ -328,7 +328,8 @@ def _cross(hands: Sequence[str], n_boot: int) -> list[Claim]:
                              f"{dataset} {hand}: certified fraction under {prior}", value, 0.5,
                              "eps_beta > tol at beta (cross-dataset/tables/crosscorpus.csv; ours: the pool synthesized "
                              "here, theirs: a FRoGGeR pool)" if dataset != "DexGraspNet" else
-                             "eps_beta > tol of an imported DexGraspNet pool", frac(match, prior)))
+                             "eps_beta > tol of an imported DexGraspNet pool (its objects may differ from the paper's 400 "
+                             "core-bottle grasps)", frac(match, prior)))
     return out
 
 
