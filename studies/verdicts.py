@@ -128,9 +128,7 @@ def write_results(runs: Sequence[Path], out: Path, n_boot: int = 2000) -> list[d
                         f"Study summaries (tables and figures beside each): {links}.\n\n"
                         + ", ".join(f"{k} {v}" for k, v in counts.items()) + ".\n\n"
                         + markdown_table([r for r in rows if r["verdict"] != "not measured"], cols, floatfmt=".3g")
-                        + ("\nNot measured by this run: " + ", ".join(f"`{r['claim']}`" for r in rows
-                                                                 if r["verdict"] == "not measured") + ".\n"
-                           if counts["not measured"] else ""))
+                        + _not_measured(rows, studies))
     cols = ["run", "mode", *[k for k in all_rows[0] if k not in ("run", "mode")]] if all_rows else []
     atomic_write_text(out / "verdicts.csv", csv_table(all_rows, cols))
     doc = __doc__.split("**The rule**", 1)[1].strip()
@@ -146,6 +144,24 @@ def write_results(runs: Sequence[Path], out: Path, n_boot: int = 2000) -> list[d
                  " names the arms and their settings).\n\n" + factors.read_text())
     atomic_write_text(out / "README.md", text)
     return all_rows
+
+
+#: Claim id prefix -> the study whose tables it reads.
+_CLAIM_STUDY = {"aggregate": "aggregate", "synthesis": "synthesis", "predictive": "predictive", "lift": "predictive",
+                "cross": "cross-dataset", "per_object": "per-object"}
+
+
+def _not_measured(rows: list[dict], studies: dict) -> str:
+    """The not-measured claims of the studies that ran (named) and of those that did not (counted)."""
+    missing = [r for r in rows if r["verdict"] == "not measured"]
+    ran = [r["claim"] for r in missing if _CLAIM_STUDY[r["claim"].split(".")[0]] in studies]
+    text = ("\nNot measured although their study ran (e.g. an object outside the run): "
+            + ", ".join(f"`{c}`" for c in ran) + ".\n") if ran else ""
+    absent = sorted({_CLAIM_STUDY[r["claim"].split(".")[0]] for r in missing} - set(studies))
+    if absent:
+        text += (f"\n{len(missing) - len(ran)} further claims need studies this run did not make "
+                 f"({', '.join(absent)}).\n")
+    return text
 
 
 def _relative(path: Path, start: Path) -> str:

@@ -93,3 +93,13 @@ def test_claims_of_a_study_that_did_not_run_are_not_measured(tmp_path):
     # eps_beta[adverse] = -eps_nom on every grasp: r = -1, opposite to the paper's +0.32
     assert by_id["aggregate.r[eps_beta[adverse] vs eps_nom].combined"]["verdict"] == "contradicted"
     assert by_id["aggregate.r[eps_beta[nominal] vs eps_nom].combined"]["verdict"] == "reproduced in direction"
+
+
+def test_every_claim_names_a_study_and_a_direction():
+    from firmopt.studies import verdicts
+
+    claims = claims_for(("leap", "allegro", "realhand_l6"), n_boot=10)
+    assert len({c.id for c in claims}) == len(claims)
+    for c in claims:
+        assert c.id.split(".")[0] in verdicts._CLAIM_STUDY
+        assert c.direction in (1, -1), c.id
