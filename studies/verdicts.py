@@ -137,6 +137,9 @@ def write_results(runs: Sequence[Path], out: Path, n_boot: int = 2000) -> list[d
             "Every verdict is computed by `studies/verdicts.py` from the study tables; none is set by hand. "
             "Claims and how ours is computed: `studies/claims.py` (column `how` of `verdicts.csv`).\n\n"
             "**The rule**" + doc.split("\n\n")[0].replace("(:func:`verdict`)", "") + "\n\n" + "\n\n".join(sections))
+    runs_md = out / "RUNS.md"
+    if runs_md.exists():  # the commands that made the run folders, kept by hand beside the generated README
+        text += "\n\n" + runs_md.read_text().strip()
     factors = out / "factors" / "factors.md"
     if factors.exists():
         text += ("\n\n## Why are our pools less friction-sensitive? (one factor at a time)\n\n"
