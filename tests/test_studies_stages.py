@@ -53,9 +53,12 @@ def test_config_roles_and_presets(tmp_path):
     for name in STUDIES:
         quick, full = (study_module(name).SIZES[m] for m in MODES)
         assert len(quick["objects"]) <= 3 and quick["n"] <= 4
-        assert full["n"] == 100 and len(full["objects"]) == 7 + (name in ("aggregate", "synthesis", "cross-dataset"))
+        # 100 seeds per object (ssec:synth_protocol); the synthesis arms at tab:synthesis's size: 125-127 grasps
+        # per arm over 2 hands x 8 objects, 8 per hand x object
+        seeds = 8 if name == "synthesis" else 100
+        assert full["n"] == seeds and len(full["objects"]) == 7 + (name in ("aggregate", "synthesis", "cross-dataset"))
         c = config_for(name, "leap", "full", out=tmp_path)
-        assert c.mode == "full" and c.n == 100
+        assert c.mode == "full" and c.n == seeds
         assert config_for(name, "leap", "quick", n=7, out=tmp_path).mode == "custom"
     assert "sphere" not in study_module("predictive").SIZES["full"]["objects"]  # its shake directions coincide
     assert "tomato_soup_can" in study_module("per-object").SIZES["full"]["objects"]
