@@ -50,19 +50,22 @@ def _configs(hand: str, sample: int, out: Path, workers: int, ycb_root: Path | N
     return cfgs
 
 
-def sample_run(hand: str, sample: int, out: Path, workers: int = 1, ycb_root: Path | None = None) -> dict[str, float]:
-    """Run every study at the full preset with ``sample`` seeds per object; wall time per study."""
+def sample_run(hand: str, sample: int, out: Path, workers: int = 1,
+               ycb_root: Path | None = None) -> dict[str, tuple[float, float]]:
+    """Run every study at the full preset with ``sample`` seeds per object; ``(wall, cpu)`` seconds per
+    study (with one worker everything runs in this process, so ``cpu / wall`` is the share of a core
+    the run got: the records' wall times over-count a loaded machine's work by ``wall / cpu``)."""
     from . import study_module
     from .config import StudyError
 
     walls = {}
     for name, cfg in _configs(hand, sample, out, workers, ycb_root).items():
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             study_module(name).run(cfg)
         except StudyError as exc:
             print(f"{name}: {exc}", file=sys.stderr)
-        walls[name] = time.perf_counter() - t0
+        walls[name] = (time.perf_counter() - t0, time.process_time() - c0)
     return walls
 
 
@@ -204,7 +207,10 @@ def main(argv=None) -> int:
             f"Sample: {args.sample} seeds per object at the full preset (`python -m firmopt.studies.bench_study "
             f"{' '.join(sys.argv[1:] if argv is None else argv)}`).\n\n"
             + markdown_table(rows, list(rows[0]), floatfmt=".3g")
-            + ("\n\nSample wall time per study (s): " + ", ".join(f"{k} {v:.0f}" for k, v in walls.items()) if walls else ""))
+            + ("\n\nSample wall / CPU time per study (s): " + ", ".join(f"{k} {w:.0f} / {c:.0f}" for k, (w, c) in walls.items())
+               + f"; CPU / wall {sum(c for _, c in walls.values()) / max(sum(w for w, _ in walls.values()), 1e-9):.2f} "
+               "(below 1: the machine was shared, and the projection above, made of wall times, over-counts by its inverse)"
+               if walls else ""))
     print(text)
     (args.out / "profile.md").write_text(text + "\n")
     return 0
