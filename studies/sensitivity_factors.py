@@ -19,6 +19,9 @@ scores every accepted grasp under the adverse prior at beta = 0.9 (:func:`firmop
   ``l* > 0`` at convergence, no pad cone, no actuator-effort check) on our sampler, which follows
   FRoGGeR's; an approximation from the paper's text, not FRoGGeR's code.
 
+The object set is also read without new pools: our arm on the ``--quick`` objects only (cube,
+cylinder, tennis ball), where the studies first measured our pools as far less sensitive. The
+``moves_the_fraction`` column says ``lower`` / ``higher`` when the difference's interval excludes 0.
 The number of contacts is fixed by the hand (4 fingertips on LEAP and Allegro), so it is not an arm here.
 Writes ``<out>/factors.md`` and ``.csv`` and the raw pools under ``<out>/pools`` (resumable).
 """
@@ -30,10 +33,12 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["ARMS", "OBJECTS", "YCB_SCANS", "main", "run"]
+__all__ = ["ARMS", "OBJECTS", "QUICK_OBJECTS", "YCB_SCANS", "main", "run"]
 
 #: The paper's eight objects as ``firmopt study --full`` names them.
 OBJECTS = ("sphere", "cube", "box", "cylinder", "tennis_ball", "master_chef_can", "potted_meat_can", "mustard_bottle")
+#: The objects of the studies' ``--quick`` presets (where our pools first looked far less sensitive).
+QUICK_OBJECTS = ("cube", "cylinder", "tennis_ball")
 #: The YCB scans that replace the stand-ins in the ``objects`` arm.
 YCB_SCANS = {"tennis_ball": "056_tennis_ball", "master_chef_can": "002_master_chef_can",
              "potted_meat_can": "010_potted_meat_can"}
@@ -102,17 +107,24 @@ def run(hands, n: int, out: Path, arms=tuple(ARMS), workers: int = 1, ycb_root: 
                     grasps.append({"arm": arm, "hand": hand, "object": name, "force_closed": fc,
                                    "sensitive": fc and not c.certified, "eps_beta": c.eps_beta})
     rows = []
-    for arm in arms:
-        for group, rs in hand_groups(tuple(hands), [g for g in grasps if g["arm"] == arm]):
+    # the object set as its own factor without new pools: our arm on the --quick preset's objects only
+    subsets = [(arm, None) for arm in arms] + ([("ours", QUICK_OBJECTS)] if "ours" in arms else [])
+    for arm, only in subsets:
+        chosen = [g for g in grasps if g["arm"] == arm and (only is None or g["object"] in only)]
+        for group, rs in hand_groups(tuple(hands), chosen):
             fc = [float(r["sensitive"]) for r in rs if r["force_closed"]]
+            # the subset row is compared with the rest of our pool (disjoint grasps), every other arm with all of it
             base = [float(r["sensitive"]) for r in grasps if r["arm"] == "ours" and r["force_closed"]
-                    and (group == "combined" or r["hand"] == group)]
+                    and (group == "combined" or r["hand"] == group) and (only is None or r["object"] not in only)]
             est, lo, hi = bootstrap_groups([fc], np.mean, n_boot=n_boot, seed=1)
             d, dlo, dhi = (bootstrap_groups([fc, base], lambda a, b: a.mean() - b.mean(), n_boot=n_boot, seed=2)
-                           if arm != "ours" else (np.nan, np.nan, np.nan))
-            rows.append({"arm": arm, "changes": ARMS[arm][0], "hand": group, "force_closed": len(fc),
-                         "friction_sensitive": int(sum(fc)), "fraction": est, "lo": lo, "hi": hi,
-                         "minus_ours": d, "minus_ours_lo": dlo, "minus_ours_hi": dhi})
+                           if (arm, only) != ("ours", None) else (np.nan, np.nan, np.nan))
+            moves = ("" if not np.isfinite(dlo) else "lower" if dhi < 0 else "higher" if dlo > 0 else "not resolved")
+            rows.append({"arm": arm if only is None else f"{arm} ({', '.join(only)} only)",
+                         "changes": ARMS[arm][0] if only is None else "the --quick objects of our pool vs its other objects",
+                         "hand": group, "force_closed": len(fc), "friction_sensitive": int(sum(fc)), "fraction": est,
+                         "lo": lo, "hi": hi, "minus_ours": d, "minus_ours_lo": dlo, "minus_ours_hi": dhi,
+                         "moves_the_fraction": moves})
     write_table(out / "factors", rows, title=f"Friction-sensitive fraction per arm (adverse prior, beta = 0.9; "
                                              f"{n} seeds per hand x object; 95% bootstrap intervals over grasps)")
     return rows
