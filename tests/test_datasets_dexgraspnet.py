@@ -1,7 +1,7 @@
 """DexGraspNet importer: FK against MuJoCo, contacts on the mesh, COM frame, counts, policies, bad input.
 
 The property tests run on two samples: the one the tests write in DexGraspNet's layout
-(``_dexgraspnet_sample``, always) and the reference sample of ``../shared/assets`` (through the
+(``_dexgraspnet_sample``, always) and the reference sample of the test assets, ``FIRMOPT_SHARED_ASSETS`` (through the
 ``shared_assets`` fixture: skipped, and counted in the run's one asset line, where it is absent).
 The hand-checked bottle grasp and the whole-sample counts of NOTES.md need the reference sample.
 """

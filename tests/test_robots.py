@@ -302,7 +302,7 @@ def test_unsupported_joint_and_mesh_collisions(tmp_path):
 
 
 def test_package_ships_the_descriptions():
-    """Everything the four hands need is package data (no reads from ../shared at run time)."""
+    """Everything the four hands need is package data (no reads outside the package at run time)."""
     from importlib import resources
 
     root = resources.files("firmopt.robots")

@@ -1,6 +1,6 @@
 """The project's LEAP, RealHand L6 and Shadow descriptions against the reference descriptions.
 
-The references in ../shared/assets/hands/ are read here only (never at run time):
+The references (the ``hands`` folder of the test assets, ``FIRMOPT_SHARED_ASSETS``) are read here only (never at run time):
 
 * every joint frame (position and orientation) of the project's model equals the reference's at
   50 random configurations, after one rigid alignment of the base (fitted once, on the first
