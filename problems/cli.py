@@ -17,14 +17,15 @@ import numpy as np
 __all__ = ["add_arguments", "run", "default_out", "scene_options", "DEFAULT_OUT"]
 
 #: The pool file when ``--out`` is not given (one file per setting; shown as is by ``--help``).
-DEFAULT_OUT = "firmopt_out/<hand>_<object>_<objective>_<prior>_beta<beta>.jsonl"
+DEFAULT_OUT = "firmopt_out/<hand>[-on-<arm>]_<object>_<objective>_<prior>_beta<beta>.jsonl"
 
 
-def default_out(hand: str, object_name: str, objective: str, prior: str, beta: float) -> Path:
+def default_out(hand: str, object_name: str, objective: str, prior: str, beta: float, arm: str | None = None) -> Path:
     """:data:`DEFAULT_OUT` for these settings (characters other than ``A-Za-z0-9.,-`` of the prior
-    spec become ``_``)."""
+    spec become ``_``; a hand on an arm gets its own file, ``<hand>-on-<arm>``)."""
     label = re.sub(r"[^A-Za-z0-9.,-]+", "_", f"{prior}_beta{beta:g}")
-    return Path("firmopt_out") / f"{hand}_{object_name}_{objective}_{label}.jsonl"
+    who = hand if arm is None else f"{hand}-on-{arm}"
+    return Path("firmopt_out") / f"{who}_{object_name}_{objective}_{label}.jsonl"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -135,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
     first = check_int(args.seed, "--seed", low=0, high=MAX_SEED - n + 1)
     obj = resolve_object(args.object, args.ycb_root)
     prior = parse_prior(args.prior)
-    out = args.out or default_out(args.hand, obj.name, args.objective, args.prior, args.beta)
+    out = args.out or default_out(args.hand, obj.name, args.objective, args.prior, args.beta, args.arm)
     seeds = range(first, first + n)
     result = synthesize_pool(args.hand, obj, prior=prior, objective=args.objective, executor=executor_from_args(args),
                              out=out, seeds=seeds, max_attempts=args.max_attempts, time_limit=args.time_limit,

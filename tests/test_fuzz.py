@@ -531,7 +531,9 @@ def test_help_shows_the_real_default_pool_name(capsys):
     assert str(real) == "firmopt_out/allegro_cylinder_risk_min_weight_normal_0.7,0.1_beta0.9.jsonl"
     pattern = DEFAULT_OUT.replace("<hand>", "allegro").replace("<object>", "cylinder").replace(
         "<objective>", "risk_min_weight").replace("<prior>", "normal_0.7,0.1").replace("<beta>", "0.9")
-    assert str(real) == pattern
+    assert str(real) == pattern.replace("[-on-<arm>]", "")
+    on_arm = default_out("allegro", "cylinder", "risk_min_weight", "normal:0.7,0.1", 0.9, arm="panda")
+    assert str(on_arm) == pattern.replace("[-on-<arm>]", "-on-panda")  # a floating and an arm pool never share a file
 
 
 # ------------------------------------------------------------------------ real processes
