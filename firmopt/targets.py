@@ -14,9 +14,13 @@ the :class:`~firmopt.grasp.Grasp` record) are, in the hand's actuated order:
 
 The load budget: the normal forces of a pinch whose friction ``mu`` carries a load ``L`` sum to at
 least ``L / mu``; the squeeze is :data:`GRIP_BUDGET` = (weight + :data:`DISTURBANCE` weights) /
-:data:`MU_DESIGN`, cut to what the hand's effort limits allow, and a grasp whose limits do not
-allow :data:`MIN_GRIP` = weight / :data:`MU_DESIGN` is not executable (``within_limits`` False;
-synthesis then resamples).
+:data:`MU_DESIGN`, raised to what the servoed fingers need to resist a push of :data:`DISTURBANCE`
+weights along each object axis at friction :data:`MU_DISTURBANCE` (the compliant response of
+:mod:`firmopt.robots.compliance`: a finger the push moves away from unloads, so a rigid-body force
+budget is not enough), and cut to what the hand's effort limits allow. A grasp whose limits do not
+allow :data:`MIN_GRIP` = weight / :data:`MU_DESIGN` is not executable (``within_limits`` False),
+and one whose limits do not allow the push's squeeze does not resist it (``resists_disturbance``
+False); synthesis resamples both.
 
 All arrays are plain data (SI units: rad, N m, N; forces in the object frame, exerted by the
 fingers on the object), so a record keeps them without the hand model.
@@ -29,7 +33,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ExecutionTargets", "GRAVITY", "GRIP_BUDGET", "DISTURBANCE", "MIN_GRIP", "MU_DESIGN", "PREGRASP"]
+__all__ = ["ExecutionTargets", "GRAVITY", "GRIP_BUDGET", "DISTURBANCE", "MIN_GRIP", "MU_DESIGN", "MU_DISTURBANCE",
+           "PREGRASP"]
 
 #: Standard gravity (m/s^2): weights are ``m * GRAVITY``.
 GRAVITY = 9.81
@@ -38,6 +43,9 @@ GRAVITY = 9.81
 DISTURBANCE = 1.0
 #: Friction coefficient the squeeze is sized for (the lowest friction the issue-13 targets ask a hand to hold at).
 MU_DESIGN = 0.3
+#: Friction coefficient at which the squeeze must resist the :data:`DISTURBANCE` push along each
+#: object axis (the friction of issue 13's six-direction requirement).
+MU_DISTURBANCE = 0.6
 #: Sum of the contact normal forces of the squeeze, in multiples of the object's weight ``m g``.
 GRIP_BUDGET = (1.0 + DISTURBANCE) / MU_DESIGN
 #: The least squeeze (weights) an executable grasp gets within the effort limits: the weight alone.
@@ -74,7 +82,8 @@ class ExecutionTargets:
         Servo stiffness (N m/rad) the squeeze offset was computed with.
     grip : float
         Sum of the normal forces in multiples of the object's weight (the budget cut to the limits;
-        ``extras`` holds ``grip_budget`` and ``grip_limit``, the largest multiple within them).
+        ``extras`` holds ``grip_budget``, ``grip_limit``, the largest multiple within them, and
+        ``grip_disturbance``, the least multiple that resists the axis pushes, None if none does).
     weight : float
         The object's weight ``m g`` (N).
     clipped : tuple of str
@@ -119,6 +128,15 @@ class ExecutionTargets:
     def within_limits(self) -> bool:
         """Every joint torque within its effort limit."""
         return bool(np.all(self.torque_ratio <= 1.0))
+
+    @property
+    def resists_disturbance(self) -> bool:
+        """The squeeze is at least the one that resists the axis pushes (``extras["grip_disturbance"]``,
+        None when no squeeze does; True for targets computed without it)."""
+        if "grip_disturbance" not in self.extras:
+            return True
+        need = self.extras["grip_disturbance"]
+        return need is not None and float(need) <= self.grip * (1.0 + 1e-9)
 
     def to_dict(self) -> dict:
         """Plain data (lists), the record's ``targets`` field."""

@@ -11,7 +11,8 @@ parameter-driven rows (:class:`problems.collision.WitnessSlots`; no callback ins
 and the polished grasp replaces it only if it passes too. An attempt is accepted when the check
 passes, the user's constraints hold to Ipopt's ``acceptable_constr_viol_tol`` (the check does not
 know them, and Ipopt's verdict alone does not decide), the joint torques of its execution targets
-stay within the hand's effort limits (:func:`with_targets`, unless ``effort_check`` is off) and the
+stay within the hand's effort limits (:func:`with_targets`, unless ``effort_check`` is off), the
+limits allow the squeeze that resists the axis pushes (unless ``disturbance_check`` is off) and the
 certificate finds the grasp force-closed at ``mu_nom``; the first accepted attempt ends the solve.
 """
 
@@ -164,17 +165,23 @@ def user_rows(problem: GraspSynthesis, outcome: PhaseOutcome, p: np.ndarray) -> 
 
 def with_targets(problem: GraspSynthesis, grasp: Grasp) -> tuple[Grasp, list[str]]:
     """The grasp with its execution targets, and the failed check when the effort limits do not allow
-    the least squeeze (:data:`firmopt.targets.MIN_GRIP`; empty with ``problem.effort_check`` off)."""
+    the least squeeze (:data:`firmopt.targets.MIN_GRIP`; not with ``problem.effort_check`` off) or
+    the squeeze that resists the axis pushes (not with ``problem.disturbance_check`` off)."""
     from firmopt.robots import execution_targets
 
     targets = execution_targets(problem.hand, grasp, problem.obj.mass * GRAVITY)
     grasp = replace(grasp, targets=targets)
     ratio = targets.torque_ratio
-    if not problem.effort_check or targets.within_limits:
-        return grasp, []
-    k = int(ratio.argmax())
-    return grasp, [f"joint torque over the effort limit ({problem.hand.actuated_joint_names[k]}: holding the weight "
-                   f"needs {abs(targets.tau[k]):.3g} N m > {targets.effort[k]:.3g} N m)"]
+    if problem.effort_check and not targets.within_limits:
+        k = int(ratio.argmax())
+        return grasp, [(f"joint torque over the effort limit ({problem.hand.actuated_joint_names[k]}: holding the "
+                        f"weight needs {abs(targets.tau[k]):.3g} N m > {targets.effort[k]:.3g} N m)")]
+    if problem.disturbance_check and not targets.resists_disturbance:
+        need = targets.extras["grip_disturbance"]
+        needs = "no finite squeeze" if need is None else f"{need:.3g} weights"
+        return grasp, [(f"squeeze cannot resist the disturbance (the axis pushes need {needs}; the effort limits "
+                        f"allow {targets.extras['grip_limit']:.3g})")]
+    return grasp, []
 
 
 def run_attempts(problem: GraspSynthesis, seed: int, max_attempts: int, time_limit: float | None,

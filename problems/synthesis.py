@@ -149,6 +149,11 @@ class GraspSynthesis(SynthesisProgram):
         object's weight plus a disturbance, :data:`firmopt.targets.GRIP_BUDGET`). With True
         (default) a grasp whose joint torques ``tau = J^T f*`` exceed the hand's effort limits is
         rejected and the solve resamples (a post-check, like ``edge_margin``); False only records them.
+    disturbance_check : bool
+        With True (default) a grasp whose effort limits cut its squeeze below the one that resists a
+        push of :data:`firmopt.targets.DISTURBANCE` weights along each object axis
+        (``ExecutionTargets.resists_disturbance``, :mod:`firmopt.robots.compliance`) is rejected and
+        the solve resamples; False keeps it (the squeeze is then as hard as the limits allow).
 
     Attributes
     ----------
@@ -184,6 +189,7 @@ class GraspSynthesis(SynthesisProgram):
         l_target: float = L_TARGET,
         lp_solver: str | None = None,
         effort_check: bool = True,
+        disturbance_check: bool = True,
     ):
         import firmopt.objects as objects
         import firmopt.robots as robots
@@ -213,6 +219,7 @@ class GraspSynthesis(SynthesisProgram):
         self.qp_solver = check_solver(qp_solver)
         self.lp_solver = default_lp_solver(self.qp_solver) if lp_solver is None else check_solver(lp_solver)
         self.effort_check = bool(effort_check)
+        self.disturbance_check = bool(disturbance_check)
         self.v_beta = self.prior.cvar(self.beta)
         self.mu_objective = self.mu_nom if objective == "min_weight" else self.v_beta
         width = float(np.min(obj.extents))

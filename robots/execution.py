@@ -21,10 +21,11 @@ import pinocchio as pin
 
 from firmopt.grasp import Grasp
 from firmopt.grip import Grip, internal_grip
-from firmopt.targets import GRIP_BUDGET, MIN_GRIP, PREGRASP, ExecutionTargets
+from firmopt.targets import DISTURBANCE, GRIP_BUDGET, MIN_GRIP, MU_DISTURBANCE, PREGRASP, ExecutionTargets
 from firmopt.validation import check_nonnegative, check_positive
 
 from .actuation import actuation_of
+from .compliance import AXIS_DISTURBANCES, contact_stiffness, disturbance_grip, disturbance_response
 from .kinematics import fingertip_jacobians, forward_kinematics
 from .model import Hand
 
@@ -96,13 +97,17 @@ def joint_torques(jacobians: np.ndarray, forces: np.ndarray) -> np.ndarray:
 
 def execution_targets(hand: Hand, grasp: Grasp, weight: float, *, grip: float = GRIP_BUDGET,
                       min_grip: float = MIN_GRIP, pregrasp: float = PREGRASP,
-                      internal: Grip | None = None) -> ExecutionTargets:
+                      internal: Grip | None = None, disturbance: float = DISTURBANCE,
+                      mu_disturbance: float = MU_DISTURBANCE) -> ExecutionTargets:
     """The :class:`~firmopt.targets.ExecutionTargets` of a grasp record on ``hand``.
 
-    The squeeze is sized to ``grip`` weights, reduced to the largest multiple the effort limits
-    allow (the torques are linear in it); ``within_limits`` of the result is False when even
-    ``min_grip`` weights (the weight alone at :data:`~firmopt.targets.MU_DESIGN`) need more
-    torque than some joint has, and ``tau`` is then the torque ``min_grip`` needs.
+    The squeeze is sized to ``grip`` weights, raised to the least multiple whose servoed contacts
+    resist a push of ``disturbance`` weights along each object axis at friction ``mu_disturbance``
+    (:func:`firmopt.robots.compliance.disturbance_grip`), and reduced to the largest multiple the
+    effort limits allow (the torques are linear in it); ``within_limits`` of the result is False
+    when even ``min_grip`` weights (the weight alone at :data:`~firmopt.targets.MU_DESIGN`) need
+    more torque than some joint has, and ``tau`` is then the torque ``min_grip`` needs;
+    ``resists_disturbance`` is False when the limits cut the squeeze below the push's.
 
     Parameters
     ----------
@@ -120,6 +125,11 @@ def execution_targets(hand: Hand, grasp: Grasp, weight: float, *, grip: float = 
         Opening (rad) of the pregrasp at the joint that moves most, >= 0.
     internal : Grip, optional
         The internal force shares (default :func:`firmopt.grip.internal_grip` of the contacts).
+    disturbance : float
+        Push (weights, >= 0; 0: no push sizing) the squeeze must resist along each object axis
+        (default :data:`firmopt.targets.DISTURBANCE`).
+    mu_disturbance : float
+        Friction (> 0) at which it must (default :data:`firmopt.targets.MU_DISTURBANCE`).
     """
     require_pose(grasp, "execution targets")
     weight = check_positive(weight, "weight", "N")
@@ -128,6 +138,8 @@ def execution_targets(hand: Hand, grasp: Grasp, weight: float, *, grip: float = 
     if min_grip > grip:
         raise ValueError(f"min_grip ({min_grip:g}) must be <= grip ({grip:g})")
     pregrasp = check_nonnegative(pregrasp, "pregrasp", "rad")
+    disturbance = check_nonnegative(disturbance, "disturbance", "weights")
+    mu_disturbance = check_positive(mu_disturbance, "mu_disturbance")
     q = hand.clip(hand.as_q_act(grasp.q, "grasp.q"))
     tips = contact_fingertips(hand, grasp)
     shares = internal_grip(grasp.contacts) if internal is None else internal
@@ -137,6 +149,15 @@ def execution_targets(hand: Hand, grasp: Grasp, weight: float, *, grip: float = 
     act = actuation_of(hand)
     with np.errstate(divide="ignore"):
         limit = float(np.min(act.effort / np.abs(unit_tau)))  # largest grip (weights) within the limits
+    extras = {"grip_budget": grip, "grip_limit": limit}
+    if disturbance > 0:
+        pushes = disturbance * weight * AXIS_DISTURBANCES
+        response = disturbance_response(grasp.contacts, contact_stiffness(J, act.kp), pushes)
+        need = disturbance_grip(grasp.contacts, unit_forces, response, mu_disturbance)[0]
+        extras.update(grip_disturbance=need if np.isfinite(need) else None, disturbance=disturbance,
+                      mu_disturbance=mu_disturbance)
+        if np.isfinite(need) or np.isfinite(limit):  # no squeeze resists: as hard as the limits allow
+            grip = max(grip, need if np.isfinite(need) else limit)
     used = max(min(grip, limit), min_grip)
     forces, tau = used * unit_forces, used * unit_tau
     offset = tau / act.kp
@@ -148,4 +169,4 @@ def execution_targets(hand: Hand, grasp: Grasp, weight: float, *, grip: float = 
     pre = np.clip(q - pregrasp * direction, hand.lower, hand.upper)
     return ExecutionTargets(pregrasp_qpos=pre, grasp_qpos=q, squeeze_qpos=squeeze, tau=tau, forces=forces,
                             effort=act.effort, kp=act.kp, grip=used, weight=weight, clipped=clipped,
-                            grip_status=shares.status, extras={"grip_budget": grip, "grip_limit": limit})
+                            grip_status=shares.status, extras=extras)
