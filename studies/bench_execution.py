@@ -1,7 +1,8 @@
 """Benchmark of executable grasps per hand x object: synthesis, then the real hand and the pads in MuJoCo.
 
 For every hand, object and seed: synthesize (``risk_min_weight``, adverse prior, beta 0.9 by
-default; the effort-limit post-check on unless ``--no-effort-check``), then for every certified
+default; the effort-limit post-check on unless ``--no-effort-check``, the disturbance post-check
+unless ``--no-disturbance-check``), then for every certified
 grasp (``eps_beta > 0``) run
 
 * ``hand_lift`` (the raise; a lift's verdict, the graded pull is skipped) at each ``--mus`` with the grasp's execution targets (``closing="targets"``) and
@@ -42,9 +43,11 @@ MUS = (0.7, 0.5, 0.3, 0.2)
 CLOSINGS = ("targets", "preshape")
 
 
-def _context(ycb_root, objective, prior, beta, max_attempts, effort_check, mus, shake_mu):
+def _context(ycb_root, objective, prior, beta, max_attempts, effort_check, mus, shake_mu, disturbance_check=True,
+             closings=CLOSINGS):
     return {"problems": {}, "ycb_root": ycb_root, "objective": objective, "prior": prior, "beta": beta,
-            "max_attempts": max_attempts, "effort_check": effort_check, "mus": mus, "shake_mu": shake_mu}
+            "max_attempts": max_attempts, "effort_check": effort_check, "mus": mus, "shake_mu": shake_mu,
+            "disturbance_check": disturbance_check, "closings": closings}
 
 
 def _problem(ctx, hand: str, name: str):
@@ -58,7 +61,8 @@ def _problem(ctx, hand: str, name: str):
         try:
             prob = fo.problems.GraspSynthesis(hand, resolve_object(name, ctx["ycb_root"]), prior=ctx["prior"],
                                               beta=ctx["beta"], objective=ctx["objective"],
-                                              effort_check=ctx["effort_check"])
+                                              effort_check=ctx["effort_check"],
+                                              disturbance_check=ctx["disturbance_check"])
             prob.build()
             ctx["problems"][key] = (prob, time.perf_counter() - t0, "")
         except ValueError as exc:  # e.g. an object the hand cannot span: recorded, not fatal
@@ -76,12 +80,12 @@ def _force_error(trial) -> float | None:
     return float(np.median(np.abs(meas[used] - cmd[used]) / cmd[used])) if used.any() else None
 
 
-def _trials(prob, grasp, mus, shake_mu) -> dict:
+def _trials(prob, grasp, mus, shake_mu, closings=CLOSINGS) -> dict:
     import firmopt.validate as fv
 
     raise_only = fv.LiftProtocol(pull_multiples=())
     out: dict = {}
-    for closing in CLOSINGS:
+    for closing in closings:
         lifts = [fv.hand_lift(grasp, prob.obj, mu, hand=prob.hand, closing=closing, protocol=raise_only)
                  for mu in mus]
         shake = fv.hand_shake(grasp, prob.obj, shake_mu, hand=prob.hand, closing=closing)
@@ -105,29 +109,32 @@ def _run_seed(ctx, unit: tuple[str, str, int]) -> dict:
         return {**base, "status": "error", "message": error}
     r = prob.solve(seed=seed, max_attempts=ctx["max_attempts"])
     torque = sum(any(f.startswith("joint torque over") for f in a.failed_checks) for a in r.log)
-    rec = {**base, "status": r.status, "attempts": r.attempts, "torque_rejected": torque, "wall_time": r.wall_time,
+    pushed = sum(any(f.startswith("squeeze cannot resist") for f in a.failed_checks) for a in r.log)
+    rec = {**base, "status": r.status, "attempts": r.attempts, "torque_rejected": torque,
+           "disturbance_rejected": pushed, "wall_time": r.wall_time,
            "build_time": build, "message": r.message}
     if r.certificate is None:
         return rec
     grasp = r.grasp
     rec.update(eps_beta=r.certificate.eps_beta, certified=bool(r.certificate.eps_beta > r.certificate.tol),
-               torque_ratio=float(grasp.targets.torque_ratio.max()), grasp=grasp.to_dict())
+               torque_ratio=float(grasp.targets.torque_ratio.max()), grip=grasp.targets.grip, grasp=grasp.to_dict())
     if rec["certified"]:
-        rec["trials"] = _trials(prob, grasp, ctx["mus"], ctx["shake_mu"])
+        rec["trials"] = _trials(prob, grasp, ctx["mus"], ctx["shake_mu"], ctx["closings"])
     return rec
 
 
 def run_benchmark(hands, objects, seeds: int, out: Path, *, objective: str = "risk_min_weight",
                   prior: str = "adverse", beta: float = 0.9, max_attempts: int = 10, effort_check: bool = True,
                   mus=MUS, shake_mu: float = 0.6, ycb_root: Path | None = None, workers: int = 1,
-                  progress: bool = True) -> list[dict]:
+                  progress: bool = True, disturbance_check: bool = True, closings=CLOSINGS) -> list[dict]:
     """Run every (hand, object, seed) not yet in ``out`` (JSONL) and return all records of these settings."""
     from firmopt.runs import Progress, RunLog, WorkerSetup, execute, fingerprint, make_executor
     from firmopt.targets import GRIP_BUDGET
 
     settings = {"objective": objective, "prior": prior, "beta": beta, "max_attempts": max_attempts,
                 "effort_check": bool(effort_check), "mus": list(mus), "shake_mu": shake_mu, "grip": GRIP_BUDGET,
-                "bench": "execution/1", "lift": "raise only"}
+                "bench": "execution/2", "lift": "raise only", "disturbance_check": bool(disturbance_check),
+                "closings": list(closings)}
     stamp = fingerprint(settings)
     units = [(h, o, s) for h in hands for o in objects for s in range(seeds)]
     with RunLog(out, key=lambda d: (d["hand"], d["object"], d["seed"]), settings=stamp,
@@ -136,7 +143,7 @@ def run_benchmark(hands, objects, seeds: int, out: Path, *, objective: str = "ri
         execute(_run_seed, todo, log, executor=make_executor("local", workers),
                 record=lambda rec: {**rec, "settings": stamp},
                 setup=WorkerSetup(_context, (ycb_root, objective, prior, beta, max_attempts, bool(effort_check),
-                                             tuple(mus), shake_mu)),
+                                             tuple(mus), shake_mu, bool(disturbance_check), tuple(closings))),
                 progress=Progress(desc="bench_execution", unit="seed", total=len(units),
                                   initial=len(units) - len(todo), enabled=progress))
         return [log.get(u) for u in units if u in log]
@@ -163,8 +170,12 @@ def summarize(records: list[dict], mus=MUS, shake_mu: float = 0.6, by_object: bo
         row = {"hand": hand, "object": obj, "seeds": len(recs), "accepted": _fraction(r in ok for r in recs),
                "certified": _fraction(r.get("certified", False) for r in ok), "n_certified": len(cert),
                "median_s": _median(r["wall_time"] for r in ok),
-               "torque_rejects": sum(r.get("torque_rejected", 0) for r in recs)}
+               "torque_rejects": sum(r.get("torque_rejected", 0) for r in recs),
+               "push_rejects": sum(r.get("disturbance_rejected", 0) for r in recs),
+               "median_grip": _median(r.get("grip") for r in cert)}
         for closing, tag in (("targets", "new"), ("preshape", "old")):
+            if not cert or closing not in cert[0]["trials"]:
+                continue
             for k, mu in enumerate(mus):
                 row[f"lift_{tag}@{mu:g}"] = _fraction(r["trials"][closing]["hand_lift"][k] for r in cert)
             row[f"shake_{tag}@{shake_mu:g}"] = _fraction(r["trials"][closing]["hand_shake"] for r in cert)
@@ -189,6 +200,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-attempts", type=int, default=10)
     parser.add_argument("--no-effort-check", dest="effort_check", action="store_false",
                         help="accept grasps whose joint torques exceed the effort limits (only record them)")
+    parser.add_argument("--no-disturbance-check", dest="disturbance_check", action="store_false",
+                        help="keep grasps whose effort limits cannot give the squeeze that resists the axis pushes")
+    parser.add_argument("--closings", default=",".join(CLOSINGS),
+                        help="closings of the full-hand trials (targets, preshape: the earlier rule, for comparison)")
     parser.add_argument("--mus", default=",".join(f"{m:g}" for m in MUS), help="frictions of the lifts")
     parser.add_argument("--shake-mu", type=float, default=0.6)
     parser.add_argument("--ycb-root", type=Path, default=None, help="YCB folder (default FIRMOPT_YCB_DIR)")
@@ -205,7 +220,8 @@ def main(argv: list[str] | None = None) -> int:
     records = run_benchmark(hands, objects, args.seeds, args.out.with_suffix(".jsonl"), objective=args.objective,
                             prior=args.prior, beta=args.beta, max_attempts=args.max_attempts,
                             effort_check=args.effort_check, mus=mus, shake_mu=args.shake_mu, ycb_root=args.ycb_root,
-                            workers=args.workers, progress=not args.quiet)
+                            workers=args.workers, progress=not args.quiet, disturbance_check=args.disturbance_check,
+                            closings=tuple(c for c in args.closings.split(",") if c))
     title = (f"Execution benchmark: {args.objective}, prior {args.prior}, beta {args.beta:g}, {args.seeds} seeds x "
              f"{len(objects)} objects, effort check {'on' if args.effort_check else 'off'}; lift/shake fractions of "
              f"certified grasps, new = execution targets, old = close toward the closed preshape "
