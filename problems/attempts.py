@@ -11,9 +11,13 @@ parameter-driven rows (:class:`problems.collision.WitnessSlots`; no callback ins
 and the polished grasp replaces it only if it passes too. An attempt is accepted when the check
 passes, the user's constraints hold to Ipopt's ``acceptable_constr_viol_tol`` (the check does not
 know them, and Ipopt's verdict alone does not decide), the joint torques of its execution targets
-stay within the hand's effort limits (:func:`with_targets`, unless ``effort_check`` is off), the
-limits allow the squeeze that resists the axis pushes (unless ``disturbance_check`` is off) and the
-certificate finds the grasp force-closed at ``mu_nom``; the first accepted attempt ends the solve.
+stay within the hand's effort limits (:func:`with_targets`, unless ``effort_check`` is off) and the
+certificate finds the grasp force-closed at ``mu_nom``; the first accepted attempt whose limits
+also allow the squeeze that resists the axis pushes (``ExecutionTargets.resists_disturbance``) ends
+the solve. One that passes everything but that is kept, and the solve spends up to
+``disturbance_retries`` more attempts looking for one that resists; if none does, the kept grasp
+whose limits allow the largest share of its pushed squeeze is returned (``converged``, the message
+says it does not resist).
 """
 
 from __future__ import annotations
@@ -39,7 +43,7 @@ from .samplers import InitialGuess, sample_initial
 if TYPE_CHECKING:
     from .synthesis import GraspSynthesis
 
-__all__ = ["run_attempts", "with_targets", "starting_point", "solve_phase", "l1_warm_start", "check_iterate", "unpack", "user_rows",
+__all__ = ["run_attempts", "with_targets", "push_shortfall", "starting_point", "solve_phase", "l1_warm_start", "check_iterate", "unpack", "user_rows",
            "PhaseOutcome", "COLLISION_ROUNDS"]
 
 #: Re-solves with Coal-linearized collision rows after an attempt's first solve.
@@ -165,23 +169,29 @@ def user_rows(problem: GraspSynthesis, outcome: PhaseOutcome, p: np.ndarray) -> 
 
 def with_targets(problem: GraspSynthesis, grasp: Grasp) -> tuple[Grasp, list[str]]:
     """The grasp with its execution targets, and the failed check when the effort limits do not allow
-    the least squeeze (:data:`firmopt.targets.MIN_GRIP`; not with ``problem.effort_check`` off) or
-    the squeeze that resists the axis pushes (not with ``problem.disturbance_check`` off)."""
+    the least squeeze (:data:`firmopt.targets.MIN_GRIP`; not with ``problem.effort_check`` off)."""
     from firmopt.robots import execution_targets
 
     targets = execution_targets(problem.hand, grasp, problem.obj.mass * GRAVITY)
     grasp = replace(grasp, targets=targets)
-    ratio = targets.torque_ratio
-    if problem.effort_check and not targets.within_limits:
-        k = int(ratio.argmax())
-        return grasp, [(f"joint torque over the effort limit ({problem.hand.actuated_joint_names[k]}: holding the "
-                        f"weight needs {abs(targets.tau[k]):.3g} N m > {targets.effort[k]:.3g} N m)")]
-    if problem.disturbance_check and not targets.resists_disturbance:
-        need = targets.extras["grip_disturbance"]
-        needs = "no finite squeeze" if need is None else f"{need:.3g} weights"
-        return grasp, [(f"squeeze cannot resist the disturbance (the axis pushes need {needs}; the effort limits "
-                        f"allow {targets.extras['grip_limit']:.3g})")]
-    return grasp, []
+    if not problem.effort_check or targets.within_limits:
+        return grasp, []
+    k = int(targets.torque_ratio.argmax())
+    return grasp, [(f"joint torque over the effort limit ({problem.hand.actuated_joint_names[k]}: holding the "
+                    f"weight needs {abs(targets.tau[k]):.3g} N m > {targets.effort[k]:.3g} N m)")]
+
+
+def push_shortfall(grasp: Grasp) -> tuple[float, str]:
+    """How much of the squeeze that resists the axis pushes the grasp's limits allow (``grip / need``,
+    1 when it resists) and, when short, the failed check naming both."""
+    t = grasp.targets
+    if t.resists_disturbance:
+        return 1.0, ""
+    need = t.extras["grip_disturbance"]
+    if need is None:
+        return 0.0, "squeeze cannot resist the disturbance (no squeeze resists the axis pushes)"
+    return t.grip / need, (f"squeeze cannot resist the disturbance (the axis pushes need {need:.3g} weights; the "
+                           f"effort limits allow {t.grip:.3g})")
 
 
 def run_attempts(problem: GraspSynthesis, seed: int, max_attempts: int, time_limit: float | None,
@@ -194,9 +204,13 @@ def run_attempts(problem: GraspSynthesis, seed: int, max_attempts: int, time_lim
     t0 = time.perf_counter()
     log: list[AttemptRecord] = []
     iterations, certify_time = 0, 0.0
+    kept, first_kept = None, None  # (share, result, check): the best grasp short of the pushed squeeze
     for attempt in range(max_attempts):
         elapsed = time.perf_counter() - t0
         if time_limit is not None and elapsed >= time_limit:
+            if kept is not None:
+                attempt -= 1  # this one did not run
+                break
             return SynthesisResult("budget_exhausted", None, None, None, attempt, iterations, elapsed, tuple(log),
                                    seed, f"time limit of {time_limit:g} s reached", build_time, certify_time)
         rng = np.random.default_rng([seed, attempt])
@@ -233,12 +247,24 @@ def run_attempts(problem: GraspSynthesis, seed: int, max_attempts: int, time_lim
             if not (cert.eps_nom > cert.tol and problem.m * cert.l_star >= problem.accept_l_star):
                 failed.append(f"not force-closed at mu_nom (eps_nom {cert.eps_nom:.3g}, "
                               f"m*l_star {problem.m * cert.l_star:.3g})")
-        log.append(AttemptRecord(attempt, nlp.status, nlp.iterations, nlp.wall_time, not failed, tuple(failed),
-                                 rounds, rows))
+        share, short = push_shortfall(grasp) if not failed else (0.0, "")
+        log.append(AttemptRecord(attempt, nlp.status, nlp.iterations, nlp.wall_time, not failed and not short,
+                                 tuple(failed) + ((short,) if short else ()), rounds, rows))
         if not failed:
             answer = Answer(out.program.phase, out.program.x, nlp.x, out.program.p, p)
-            return SynthesisResult("converged", grasp, cert, report, attempt + 1, iterations,
-                                   time.perf_counter() - t0, tuple(log), seed, "", build_time, certify_time, answer)
+            result = SynthesisResult("converged", grasp, cert, report, attempt + 1, iterations,
+                                     time.perf_counter() - t0, tuple(log), seed, "", build_time, certify_time, answer)
+            if not short:
+                return result
+            if kept is None or share > kept[0]:
+                kept = (share, result, short)
+            first_kept = attempt if first_kept is None else first_kept
+        if kept is not None and attempt - first_kept >= problem.disturbance_retries:
+            break
+    if kept is not None:
+        return replace(kept[1], attempts=attempt + 1, iterations=iterations, wall_time=time.perf_counter() - t0,
+                       log=tuple(log), certify_time=certify_time,
+                       message=f"no attempt resisted the axis pushes; kept the closest: {kept[2]}")
     reasons = sorted({f.split(" (")[0] for rec in log for f in rec.failed_checks})
     return SynthesisResult("infeasible", None, None, None, max_attempts, iterations, time.perf_counter() - t0,
                            tuple(log), seed, f"no attempt passed the checks ({'; '.join(reasons)})", build_time,

@@ -64,6 +64,8 @@ __all__ = ["GraspSynthesis", "SynthesisResult", "AttemptRecord", "OBJECTIVES", "
            "SYNTHESIS_IPOPT_OPTIONS"]
 
 OBJECTIVES = ("min_weight", "risk_min_weight", "risk_l1")
+#: Default ``disturbance_retries`` of :class:`GraspSynthesis`.
+DISTURBANCE_RETRIES = 3
 
 #: Default ``l_target``: the min-weight objectives reward ``m l`` up to this level only. ``l`` saturates
 #: at ``1/m`` on every grasp whose normals balance, so pushing the last 30% makes Ipopt drive all m
@@ -149,11 +151,12 @@ class GraspSynthesis(SynthesisProgram):
         object's weight plus a disturbance, :data:`firmopt.targets.GRIP_BUDGET`). With True
         (default) a grasp whose joint torques ``tau = J^T f*`` exceed the hand's effort limits is
         rejected and the solve resamples (a post-check, like ``edge_margin``); False only records them.
-    disturbance_check : bool
-        With True (default) a grasp whose effort limits cut its squeeze below the one that resists a
-        push of :data:`firmopt.targets.DISTURBANCE` weights along each object axis
-        (``ExecutionTargets.resists_disturbance``, :mod:`firmopt.robots.compliance`) is rejected and
-        the solve resamples; False keeps it (the squeeze is then as hard as the limits allow).
+    disturbance_retries : int
+        Attempts (>= 0) spent, after the first grasp that passes every check but whose effort limits
+        cut its squeeze below the one that resists a push of :data:`firmopt.targets.DISTURBANCE`
+        weights along each object axis (``ExecutionTargets.resists_disturbance``,
+        :mod:`firmopt.robots.compliance`), looking for one that resists; if none does, the closest
+        is returned (squeezed as hard as the limits allow). 0 keeps the first.
 
     Attributes
     ----------
@@ -189,7 +192,7 @@ class GraspSynthesis(SynthesisProgram):
         l_target: float = L_TARGET,
         lp_solver: str | None = None,
         effort_check: bool = True,
-        disturbance_check: bool = True,
+        disturbance_retries: int = DISTURBANCE_RETRIES,
     ):
         import firmopt.objects as objects
         import firmopt.robots as robots
@@ -219,7 +222,7 @@ class GraspSynthesis(SynthesisProgram):
         self.qp_solver = check_solver(qp_solver)
         self.lp_solver = default_lp_solver(self.qp_solver) if lp_solver is None else check_solver(lp_solver)
         self.effort_check = bool(effort_check)
-        self.disturbance_check = bool(disturbance_check)
+        self.disturbance_retries = check_int(disturbance_retries, "disturbance_retries", low=0)
         self.v_beta = self.prior.cvar(self.beta)
         self.mu_objective = self.mu_nom if objective == "min_weight" else self.v_beta
         width = float(np.min(obj.extents))

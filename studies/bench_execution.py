@@ -1,8 +1,9 @@
 """Benchmark of executable grasps per hand x object: synthesis, then the real hand and the pads in MuJoCo.
 
 For every hand, object and seed: synthesize (``risk_min_weight``, adverse prior, beta 0.9 by
-default; the effort-limit post-check on unless ``--no-effort-check``, the disturbance post-check
-unless ``--no-disturbance-check``), then for every certified
+default; the effort-limit post-check on unless ``--no-effort-check``, ``--disturbance-retries``
+attempts spent looking for a grasp whose limits allow the squeeze that resists the axis pushes),
+then for every certified
 grasp (``eps_beta > 0``) run
 
 * ``hand_lift`` (the raise; a lift's verdict, the graded pull is skipped) at each ``--mus`` with the grasp's execution targets (``closing="targets"``) and
@@ -43,11 +44,11 @@ MUS = (0.7, 0.5, 0.3, 0.2)
 CLOSINGS = ("targets", "preshape")
 
 
-def _context(ycb_root, objective, prior, beta, max_attempts, effort_check, mus, shake_mu, disturbance_check=True,
+def _context(ycb_root, objective, prior, beta, max_attempts, effort_check, mus, shake_mu, disturbance_retries=3,
              closings=CLOSINGS):
     return {"problems": {}, "ycb_root": ycb_root, "objective": objective, "prior": prior, "beta": beta,
             "max_attempts": max_attempts, "effort_check": effort_check, "mus": mus, "shake_mu": shake_mu,
-            "disturbance_check": disturbance_check, "closings": closings}
+            "disturbance_retries": disturbance_retries, "closings": closings}
 
 
 def _problem(ctx, hand: str, name: str):
@@ -62,7 +63,7 @@ def _problem(ctx, hand: str, name: str):
             prob = fo.problems.GraspSynthesis(hand, resolve_object(name, ctx["ycb_root"]), prior=ctx["prior"],
                                               beta=ctx["beta"], objective=ctx["objective"],
                                               effort_check=ctx["effort_check"],
-                                              disturbance_check=ctx["disturbance_check"])
+                                              disturbance_retries=ctx["disturbance_retries"])
             prob.build()
             ctx["problems"][key] = (prob, time.perf_counter() - t0, "")
         except ValueError as exc:  # e.g. an object the hand cannot span: recorded, not fatal
@@ -117,7 +118,8 @@ def _run_seed(ctx, unit: tuple[str, str, int]) -> dict:
         return rec
     grasp = r.grasp
     rec.update(eps_beta=r.certificate.eps_beta, certified=bool(r.certificate.eps_beta > r.certificate.tol),
-               torque_ratio=float(grasp.targets.torque_ratio.max()), grip=grasp.targets.grip, grasp=grasp.to_dict())
+               torque_ratio=float(grasp.targets.torque_ratio.max()), grip=grasp.targets.grip,
+               resists=grasp.targets.resists_disturbance, grasp=grasp.to_dict())
     if rec["certified"]:
         rec["trials"] = _trials(prob, grasp, ctx["mus"], ctx["shake_mu"], ctx["closings"])
     return rec
@@ -126,14 +128,14 @@ def _run_seed(ctx, unit: tuple[str, str, int]) -> dict:
 def run_benchmark(hands, objects, seeds: int, out: Path, *, objective: str = "risk_min_weight",
                   prior: str = "adverse", beta: float = 0.9, max_attempts: int = 10, effort_check: bool = True,
                   mus=MUS, shake_mu: float = 0.6, ycb_root: Path | None = None, workers: int = 1,
-                  progress: bool = True, disturbance_check: bool = True, closings=CLOSINGS) -> list[dict]:
+                  progress: bool = True, disturbance_retries: int = 3, closings=CLOSINGS) -> list[dict]:
     """Run every (hand, object, seed) not yet in ``out`` (JSONL) and return all records of these settings."""
     from firmopt.runs import Progress, RunLog, WorkerSetup, execute, fingerprint, make_executor
     from firmopt.targets import GRIP_BUDGET
 
     settings = {"objective": objective, "prior": prior, "beta": beta, "max_attempts": max_attempts,
                 "effort_check": bool(effort_check), "mus": list(mus), "shake_mu": shake_mu, "grip": GRIP_BUDGET,
-                "bench": "execution/2", "lift": "raise only", "disturbance_check": bool(disturbance_check),
+                "bench": "execution/2", "lift": "raise only", "disturbance_retries": int(disturbance_retries),
                 "closings": list(closings)}
     stamp = fingerprint(settings)
     units = [(h, o, s) for h in hands for o in objects for s in range(seeds)]
@@ -143,7 +145,7 @@ def run_benchmark(hands, objects, seeds: int, out: Path, *, objective: str = "ri
         execute(_run_seed, todo, log, executor=make_executor("local", workers),
                 record=lambda rec: {**rec, "settings": stamp},
                 setup=WorkerSetup(_context, (ycb_root, objective, prior, beta, max_attempts, bool(effort_check),
-                                             tuple(mus), shake_mu, bool(disturbance_check), tuple(closings))),
+                                             tuple(mus), shake_mu, int(disturbance_retries), tuple(closings))),
                 progress=Progress(desc="bench_execution", unit="seed", total=len(units),
                                   initial=len(units) - len(todo), enabled=progress))
         return [log.get(u) for u in units if u in log]
@@ -172,7 +174,8 @@ def summarize(records: list[dict], mus=MUS, shake_mu: float = 0.6, by_object: bo
                "median_s": _median(r["wall_time"] for r in ok),
                "torque_rejects": sum(r.get("torque_rejected", 0) for r in recs),
                "push_rejects": sum(r.get("disturbance_rejected", 0) for r in recs),
-               "median_grip": _median(r.get("grip") for r in cert)}
+               "median_grip": _median(r.get("grip") for r in cert),
+               "resisting": _fraction(r.get("resists", True) for r in cert)}
         for closing, tag in (("targets", "new"), ("preshape", "old")):
             if not cert or closing not in cert[0]["trials"]:
                 continue
@@ -200,8 +203,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-attempts", type=int, default=10)
     parser.add_argument("--no-effort-check", dest="effort_check", action="store_false",
                         help="accept grasps whose joint torques exceed the effort limits (only record them)")
-    parser.add_argument("--no-disturbance-check", dest="disturbance_check", action="store_false",
-                        help="keep grasps whose effort limits cannot give the squeeze that resists the axis pushes")
+    parser.add_argument("--disturbance-retries", type=int, default=3,
+                        help="attempts spent looking for a grasp that resists the axis pushes (0: keep the first)")
     parser.add_argument("--closings", default=",".join(CLOSINGS),
                         help="closings of the full-hand trials (targets, preshape: the earlier rule, for comparison)")
     parser.add_argument("--mus", default=",".join(f"{m:g}" for m in MUS), help="frictions of the lifts")
@@ -220,7 +223,7 @@ def main(argv: list[str] | None = None) -> int:
     records = run_benchmark(hands, objects, args.seeds, args.out.with_suffix(".jsonl"), objective=args.objective,
                             prior=args.prior, beta=args.beta, max_attempts=args.max_attempts,
                             effort_check=args.effort_check, mus=mus, shake_mu=args.shake_mu, ycb_root=args.ycb_root,
-                            workers=args.workers, progress=not args.quiet, disturbance_check=args.disturbance_check,
+                            workers=args.workers, progress=not args.quiet, disturbance_retries=args.disturbance_retries,
                             closings=tuple(c for c in args.closings.split(",") if c))
     title = (f"Execution benchmark: {args.objective}, prior {args.prior}, beta {args.beta:g}, {args.seeds} seeds x "
              f"{len(objects)} objects, effort check {'on' if args.effort_check else 'off'}; lift/shake fractions of "

@@ -18,7 +18,8 @@ this module runs; the benchmark only sets it, for the plugins CasADi loads later
     OMP_NUM_THREADS=1 python -m firmopt.studies.bench_synthesis --hands allegro --pad-angle none --out no_pads
 
 ``--pad-angle`` (rad, ``none`` for no pad cone), ``--edge-margin`` (m), ``--d-pen`` (m) and
-``--table-height`` (m, object frame) set the synthesis options of those names (:class:`firmopt.problems.GraspSynthesis`).
+``--table-height`` (m, object frame) set the synthesis options of those names (:class:`firmopt.problems.GraspSynthesis`);
+``--disturbance-retries`` sets ``disturbance_retries``.
 
 Records (one per seed) are appended to ``<out>.jsonl`` as they finish, so an interrupted run resumes;
 records of another objective, prior, beta or options in the same file are kept apart.
@@ -167,9 +168,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--edge-margin", type=float, default=None, help="contacts' margin from edges (m)")
     parser.add_argument("--table-height", type=float, default=None, help="table plane z (m, object frame)")
     parser.add_argument("--d-pen", type=float, default=None, help="largest fingertip penetration (m)")
+    parser.add_argument("--disturbance-retries", type=int, default=None,
+                        help="attempts spent looking for a grasp that resists the axis pushes (default: GraspSynthesis's)")
     args = parser.parse_args(argv)
     options = {k: v for k, v in (("edge_margin", args.edge_margin), ("table_height", args.table_height),
                                  ("d_pen", args.d_pen)) if v is not None}
+    if args.disturbance_retries is not None:
+        options["disturbance_retries"] = args.disturbance_retries
     if args.pad_angle is not None:
         options["pad_angle"] = None if args.pad_angle.lower() == "none" else float(args.pad_angle)
     os.environ.setdefault("OMP_NUM_THREADS", "1")

@@ -142,23 +142,47 @@ def test_a_pushed_squeeze_holds_the_pinch_in_mujoco_where_the_budget_slips(hand)
     assert not slipped.success and slipped.directions_held <= 2, slipped.summary()
 
 
-def test_synthesis_refuses_a_grasp_whose_limits_cannot_give_the_pushed_squeeze():
-    from firmopt.problems.attempts import with_targets
+def test_synthesis_looks_further_for_a_grasp_whose_limits_give_the_pushed_squeeze():
+    from firmopt.problems.attempts import push_shortfall, with_targets
 
     shadow = robots.load("shadow")
     prob = fo.problems.GraspSynthesis(shadow, fo.objects.get("box"), prior="adverse", beta=0.9,
                                       objective="risk_min_weight")
     grasp = prob.solve(seed=0).grasp
     limit, need = grasp.targets.extras["grip_limit"], grasp.targets.extras["grip_disturbance"]
-    # limits that allow the weight but only half the pushed squeeze
+    assert push_shortfall(grasp) == (1.0, "")
+    # limits that allow the weight but only half this grasp's pushed squeeze
     scale = 0.5 * need / limit
     weak = dataclasses.replace(shadow, actuation=dataclasses.replace(shadow.actuation, effort=shadow.actuation.effort * scale))
     weak_prob = fo.problems.GraspSynthesis(weak, fo.objects.get("box"), prior="adverse", beta=0.9,
-                                           objective="risk_min_weight")
-    refused, failed = with_targets(weak_prob, dataclasses.replace(grasp, targets=None))
-    assert refused.targets.within_limits and not refused.targets.resists_disturbance
-    assert refused.targets.grip == pytest.approx(0.5 * need, rel=1e-6)
-    assert len(failed) == 1 and failed[0].startswith("squeeze cannot resist the disturbance")
-    off = fo.problems.GraspSynthesis(weak, fo.objects.get("box"), prior="adverse", beta=0.9,
-                                     objective="risk_min_weight", disturbance_check=False)
-    assert with_targets(off, grasp)[1] == []
+                                           objective="risk_min_weight", disturbance_retries=2)
+    short, failed = with_targets(weak_prob, dataclasses.replace(grasp, targets=None))
+    assert failed == [] and short.targets.within_limits and not short.targets.resists_disturbance
+    assert short.targets.grip == pytest.approx(0.5 * need, rel=1e-6)
+    share, check = push_shortfall(short)
+    assert share == pytest.approx(0.5, rel=1e-6) and check.startswith("squeeze cannot resist the disturbance")
+    keep_first = fo.problems.GraspSynthesis(weak, fo.objects.get("box"), prior="adverse", beta=0.9,
+                                            objective="risk_min_weight", disturbance_retries=0)
+    r0 = keep_first.solve(seed=0)
+    assert r0.status == "converged" and r0.attempts == 1 and "no attempt resisted the axis pushes" in r0.message
+    np.testing.assert_allclose(r0.grasp.q, grasp.q)  # the same first grasp, squeezed as hard as the limits allow
+    r = weak_prob.solve(seed=0, max_attempts=10)
+    assert r.status == "converged"
+    shorts = [k for k, a in enumerate(r.log) if any(f.startswith("squeeze cannot resist") for f in a.failed_checks)]
+    assert shorts[0] == 0 and r.attempts <= 3
+    if r.grasp.targets.resists_disturbance:  # found one within the two more attempts
+        assert r.message == "" and r.log[-1].accepted
+    else:  # kept the closest of the short ones
+        shares = [_share(f) for k in shorts for f in r.log[k].failed_checks if f.startswith("squeeze")]
+        got = r.grasp.targets.grip / r.grasp.targets.extras["grip_disturbance"]
+        assert got == pytest.approx(max(shares), rel=5e-3)
+    with pytest.raises(ValueError, match="disturbance_retries"):
+        fo.problems.GraspSynthesis(weak, fo.objects.get("box"), disturbance_retries=-1)
+
+
+def _share(check: str) -> float:
+    """allow / need from a 'squeeze cannot resist' check message."""
+    import re
+
+    need, allow = (float(v) for v in re.findall(r"need ([0-9.e+-]+) weights; the effort limits allow ([0-9.e+-]+)", check)[0])
+    return allow / need
