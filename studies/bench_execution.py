@@ -15,7 +15,9 @@ One record per seed is appended to ``<out>.jsonl`` through :class:`firmopt.runs.
 a rerun does only the missing seeds; other settings in the same file are refused). The tables
 (``<out>.md/.csv`` per hand, ``<out>_objects.md/.csv`` per hand x object) report the accepted
 fraction of seeds, the certified fraction of accepted grasps, the median synthesis time per
-accepted seed, the attempts rejected by the effort check, the fraction of certified grasps held
+accepted seed, the attempts rejected by the effort check and those short of the squeeze that
+resists the axis pushes (``push_rejects``), the median squeeze (weights) and the fraction of
+certified grasps whose limits give the pushed squeeze (``resisting``), the fraction of certified grasps held
 by each trial, the median deepest penetration of the hand into the object once squeezed
 (MuJoCo, full hand model) and the median relative error of the measured fingertip normal forces
 against the commanded ones.
