@@ -20,7 +20,8 @@ weights along each object axis at friction :data:`MU_DISTURBANCE` (the compliant
 budget is not enough), and cut to what the hand's effort limits allow. A grasp whose limits do not
 allow :data:`MIN_GRIP` = weight / :data:`MU_DESIGN` is not executable (``within_limits`` False),
 and one whose limits do not allow the push's squeeze does not resist it (``resists_disturbance``
-False); synthesis resamples both.
+False); synthesis resamples the first and looks a few attempts further for a grasp without the
+second (``GraspSynthesis(disturbance_retries=)``).
 
 All arrays are plain data (SI units: rad, N m, N; forces in the object frame, exerted by the
 fingers on the object), so a record keeps them without the hand model.
