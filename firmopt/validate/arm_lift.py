@@ -26,8 +26,8 @@ import numpy as np
 from ..grasp import Grasp
 from .hand_lift import closing_plan, finger_groups, ramp
 from .monitor import Observer, contact_stats, fingers_in_contact
-from .pads import check_trial_mu, lift_verdict, raise_and_pull
-from .physics import DEFAULT_PHYSICS, Physics
+from .pads import check_hand_trial, lift_verdict, raise_and_pull
+from .physics import Physics
 from .protocol import GRAVITY, LiftProtocol
 from .records import TrialRecord
 from .scene import Rig, add_monitor_sensors, add_object, finger_map, monitor_addresses, new_spec, set_contact_params, \
@@ -126,13 +126,7 @@ def arm_lift(grasp: Grasp, obj: Any, mu: float, assembly, *, q_arm=None, table_h
         trajectory's ends.
     """
     t0 = time.perf_counter()
-    protocol = LiftProtocol() if protocol is None else protocol
-    if not isinstance(protocol, LiftProtocol):
-        raise ValueError(f"protocol must be a LiftProtocol, got {type(protocol).__name__}")
-    physics = DEFAULT_PHYSICS if physics is None else physics
-    mu = check_trial_mu(mu)
-    if not isinstance(grasp, Grasp):
-        raise ValueError(f"grasp must be a firmopt.Grasp with q and palm_pose, got {type(grasp).__name__}")
+    protocol, physics, mu = check_hand_trial(grasp, mu, protocol, LiftProtocol(), physics)
     sim = sim_object(obj)
     settings = {"physics": physics.to_dict(), "protocol": protocol.to_dict(), "arm": assembly.arm.name}
     base = dict(protocol="arm_lift", grasp_id=grasp.id, object_id=sim.id, mu=mu, settings=settings)

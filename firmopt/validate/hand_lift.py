@@ -37,8 +37,8 @@ from ..grasp import Grasp
 from ..robots.execution import contact_fingertips, require_pose
 from ..validation import check_choice, check_positive
 from .monitor import Observer, contact_stats, fingers_in_contact
-from .pads import check_trial_mu, lift_verdict, raise_and_pull
-from .physics import DEFAULT_PHYSICS, Physics
+from .pads import check_hand_trial, lift_verdict, raise_and_pull
+from .physics import Physics
 from .protocol import GRAVITY, LiftProtocol, min_jerk
 from .records import TrialRecord
 from .scene import (Rig, SimObject, add_monitor_sensors, add_mount, add_object, finger_gaps, finger_map, monitor_addresses,
@@ -273,13 +273,7 @@ def hand_lift(grasp: Grasp, obj: Any, mu: float, *, hand=None, protocol: LiftPro
         the normal forces the targets command.
     """
     t0 = time.perf_counter()
-    protocol = LiftProtocol() if protocol is None else protocol
-    if not isinstance(protocol, LiftProtocol):
-        raise ValueError(f"protocol must be a LiftProtocol, got {type(protocol).__name__}")
-    physics = DEFAULT_PHYSICS if physics is None else physics
-    mu = check_trial_mu(mu)
-    if not isinstance(grasp, Grasp):
-        raise ValueError(f"grasp must be a firmopt.Grasp with q and palm_pose, got {type(grasp).__name__}")
+    protocol, physics, mu = check_hand_trial(grasp, mu, protocol, LiftProtocol(), physics)
     margin = check_closing(closing, close_margin, close_time, approach_time)
     sim = sim_object(obj)
     settings = {"physics": physics.to_dict(), "protocol": protocol.to_dict()}

@@ -21,8 +21,8 @@ from typing import Any
 from ..grasp import Grasp
 from .hand_lift import check_closing, close_hand
 from .monitor import Observer, fingers_in_contact
-from .pads import check_trial_mu, push_each_direction
-from .physics import DEFAULT_PHYSICS, Physics
+from .pads import check_hand_trial, push_each_direction
+from .physics import Physics
 from .protocol import ShakeProtocol, Tolerance
 from .records import TrialRecord
 from .scene import sim_object
@@ -55,13 +55,7 @@ def hand_shake(grasp: Grasp, obj: Any, mu: float, *, hand=None, protocol: ShakeP
         ``"no_grip"`` or ``"invalid"`` (the reason names what the record lacks).
     """
     t0 = time.perf_counter()
-    protocol = HAND_SHAKE if protocol is None else protocol
-    if not isinstance(protocol, ShakeProtocol):
-        raise ValueError(f"protocol must be a ShakeProtocol, got {type(protocol).__name__}")
-    physics = DEFAULT_PHYSICS if physics is None else physics
-    mu = check_trial_mu(mu)
-    if not isinstance(grasp, Grasp):
-        raise ValueError(f"grasp must be a firmopt.Grasp with q and palm_pose, got {type(grasp).__name__}")
+    protocol, physics, mu = check_hand_trial(grasp, mu, protocol, HAND_SHAKE, physics)
     margin = check_closing(closing, close_margin, close_time, approach_time)
     sim = sim_object(obj)
     settings = {"physics": physics.to_dict(), "protocol": protocol.to_dict()}

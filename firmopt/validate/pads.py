@@ -31,13 +31,29 @@ from .protocol import GRAVITY, SHAKE_DIRECTIONS, LiftProtocol, Protocol, ShakePr
 from .records import PhaseResult, TrialRecord
 from .scene import Rig, ScenePlacementError, SimObject, build_pad_rig, sim_object
 
-__all__ = ["lift", "shake", "check_trial_mu", "contacts_of", "pad_forces", "raise_and_pull", "lift_verdict", "push_each_direction"]
+__all__ = ["lift", "shake", "check_trial_mu", "check_hand_trial", "contacts_of", "pad_forces", "raise_and_pull", "lift_verdict", "push_each_direction"]
 
 
 def check_trial_mu(mu: Any) -> float:
     """``mu`` as a float; a trial needs a finite friction coefficient in ``(0, MU_LIMIT]`` (zero
     friction holds nothing; :data:`firmopt.friction.MU_LIMIT` bounds every friction)."""
     return check_number(mu, "mu", low=0.0, high=MU_LIMIT, low_open=True)
+
+
+def check_hand_trial(grasp: Any, mu: Any, protocol: Any, default: Protocol, physics: Physics | None) -> tuple[Any, Physics, float]:
+    """The checked inputs of a full-hand trial of a grasp record: ``(protocol, physics, mu)``.
+
+    ``protocol`` defaults to ``default`` and must be of its type; ``physics`` defaults to
+    :data:`DEFAULT_PHYSICS`; ``mu`` as :func:`check_trial_mu`; ``grasp`` must be a :class:`Grasp`.
+    """
+    protocol = default if protocol is None else protocol
+    if not isinstance(protocol, type(default)):
+        raise ValueError(f"protocol must be a {type(default).__name__}, got {type(protocol).__name__}")
+    physics = DEFAULT_PHYSICS if physics is None else physics
+    mu = check_trial_mu(mu)
+    if not isinstance(grasp, Grasp):
+        raise ValueError(f"grasp must be a firmopt.Grasp with q and palm_pose, got {type(grasp).__name__}")
+    return protocol, physics, mu
 
 
 def contacts_of(grasp: Grasp | ContactSet) -> tuple[ContactSet, str, np.ndarray | None]:
