@@ -57,9 +57,13 @@ def check_number(
     allow_inf : bool
         Accept ``+-inf`` (within the bounds); NaN is always refused.
     """
-    rng = _describe(low, high, low_open, high_open)
-    what = f"a finite number{' ' + rng if rng else ''}" if not allow_inf else f"a number{' ' + rng if rng else ''}"
-    message = f"{name} must be {what}{f' ({unit})' if unit else ''}, got {value!r}"
+    given = value
+
+    def refused() -> ValueError:  # the message is only written for a refused value
+        rng = _describe(low, high, low_open, high_open)
+        what = f"a finite number{' ' + rng if rng else ''}" if not allow_inf else f"a number{' ' + rng if rng else ''}"
+        return ValueError(f"{name} must be {what}{f' ({unit})' if unit else ''}, got {given!r}")
+
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         try:  # numpy 0-d arrays and the like
             import numpy as np
@@ -67,16 +71,16 @@ def check_number(
             if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "fiu":
                 value = value.item()
             else:
-                raise ValueError(message)
+                raise refused()
         except ImportError:  # pragma: no cover
-            raise ValueError(message) from None
+            raise refused() from None
     v = float(value)
     if math.isnan(v) or (math.isinf(v) and not allow_inf):
-        raise ValueError(message)
+        raise refused()
     if low is not None and (v < low or (low_open and v == low)):
-        raise ValueError(message)
+        raise refused()
     if high is not None and (v > high or (high_open and v == high)):
-        raise ValueError(message)
+        raise refused()
     return v
 
 
