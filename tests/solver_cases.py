@@ -30,7 +30,7 @@ from firmopt.wrench import ContactSet
 
 #: Below this a reference value counts as exactly 0 (the origin on the boundary).
 REF_ZERO = 1e-12
-#: The sign tolerance of the classification (firmopt's documented default, DESIGN.md section 3).
+#: The sign tolerance of the classification (firmopt's documented default, inscribed.DEFAULT_TOL).
 CLASSIFY_TOL = 1e-10
 
 

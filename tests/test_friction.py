@@ -1,4 +1,4 @@
-"""Friction priors against closed forms and independent implementations (DESIGN.md section 3).
+"""Friction priors against closed forms and independent implementations (firmopt/ARCHITECTURE.md, Conventions).
 
 References used here never call firmopt's own formulas: scipy.stats.truncnorm (cdf, ppf, mean and
 CVaR by quadrature of its ppf), the textbook CVaR of the normal and the uniform, partial
@@ -24,7 +24,7 @@ from firmopt import prior_specs as PS
 
 BETAS = (0.5, 0.8, 0.9, 0.95, 0.99)
 
-#: DESIGN.md section 3 reference table: beta -> (v_beta nominal, v_beta adverse).
+#: Reference values (the closed forms evaluated by hand): beta -> (v_beta nominal, v_beta adverse).
 REFERENCE_TABLE = {
     0.50: (0.62021, 0.20000),
     0.80: (0.56002, 0.14000),

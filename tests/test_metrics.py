@@ -214,7 +214,7 @@ def test_force_closed_at_tiny_friction_with_highs():
 
 @pytest.mark.parametrize("mu", [0.0, 0.1, 0.5, 2.0])
 def test_l_star_saturates_when_normals_balance(mu):
-    """sum_i [n_i; p_i x n_i] = 0 for the tripod: l_star = 1/m independently of mu (DESIGN.md 4)."""
+    """sum_i [n_i; p_i x n_i] = 0 for the tripod: l_star = 1/m independently of mu (FRoGGeR's closed form)."""
     cs = example("sphere_tripod").contacts
     assert np.allclose(cs.basis(8).W_n.sum(axis=1), 0.0, atol=1e-13)
     assert M.l_star(cs, mu) == pytest.approx(1 / 24, abs=1e-12)

@@ -301,7 +301,7 @@ def test_min_weight_takes_back_end_aliases():
 
 
 def test_min_weight_saturates_when_normals_balance():
-    """DESIGN.md section 4: l_star = 1/m whenever sum_i [n_i; p_i x n_i] = 0."""
+    """FRoGGeR's closed form: l_star = 1/m whenever sum_i [n_i; p_i x n_i] = 0."""
     c = CASES["tripod_interior"]
     assert min_weight(c.W).value == pytest.approx(1.0 / c.W.shape[1], abs=1e-12)
 

@@ -1,4 +1,4 @@
-"""Full-hand lift with the Allegro model (a demo, not a friction-exact test: see DESIGN.md §4)."""
+"""Full-hand lift with the Allegro model (a demo, not a friction-exact test: see firmopt/ARCHITECTURE.md, Decisions)."""
 
 from __future__ import annotations
 
