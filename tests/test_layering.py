@@ -20,7 +20,7 @@ FOLDERS = {"firmopt": "firmopt", "robots": "firmopt.robots", "problems": "firmop
 MAX_LINES = 400
 #: Modules allowed past MAX_LINES, each holding one concern.
 LONG_MODULES = {
-    "firmopt.friction": "the friction priors: one family of distributions with closed-form CVaR",
+    "firmopt.friction": "the friction prior distributions (each with its closed-form CVaR) and the presets",
     "firmopt.geometry.shapes": "the primitive shapes and every method the layers need of them",
     "firmopt.datasets.dexgraspnet": "the DexGraspNet importer (layout, records, projection onto the union)",
     "firmopt.problems.program": "the synthesis program: its symbols and the terms a user adds",
