@@ -34,6 +34,7 @@ import numpy as np
 
 from .targets import ExecutionTargets
 from .records import append_jsonl, atomic_write_bytes, atomic_write_text, read_jsonl, to_jsonable
+from .validation import frozen_array
 from .wrench import ContactSet
 
 __all__ = ["Grasp", "SCHEMA", "READABLE_SCHEMAS", "load_grasps", "save_grasps", "GraspFormatError"]
@@ -48,15 +49,7 @@ class GraspFormatError(ValueError):
 
 
 def _opt_array(value: Any, shape: tuple[int, ...] | None, name: str) -> np.ndarray | None:
-    if value is None:
-        return None
-    arr = np.array(value, dtype=float)
-    if shape is not None and arr.shape != shape:
-        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite")
-    arr.setflags(write=False)
-    return arr
+    return None if value is None else frozen_array(value, name, shape)
 
 
 @dataclass(frozen=True, eq=False)

@@ -30,9 +30,10 @@ fingers on the object), so a record keeps them without the hand model.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
+
+from .validation import frozen_array
 
 __all__ = ["ExecutionTargets", "GRAVITY", "GRIP_BUDGET", "DISTURBANCE", "MIN_GRIP", "MU_DESIGN", "MU_DISTURBANCE",
            "PREGRASP"]
@@ -53,16 +54,6 @@ GRIP_BUDGET = (1.0 + DISTURBANCE) / MU_DESIGN
 MIN_GRIP = 1.0 / MU_DESIGN
 #: Opening (rad) of the pregrasp at the joint that moves most.
 PREGRASP = 0.2
-
-
-def _array(value: Any, name: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
-    arr = np.array(value, dtype=float)
-    if shape is not None and arr.shape != shape:
-        raise ValueError(f"ExecutionTargets.{name} must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"ExecutionTargets.{name} must be finite")
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,13 +99,13 @@ class ExecutionTargets:
     extras: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        q = _array(self.grasp_qpos, "grasp_qpos")
+        q = frozen_array(self.grasp_qpos, "ExecutionTargets.grasp_qpos")
         if q.ndim != 1:
             raise ValueError(f"ExecutionTargets.grasp_qpos must be 1-D, got shape {q.shape}")
         object.__setattr__(self, "grasp_qpos", q)
         for name in ("pregrasp_qpos", "squeeze_qpos", "tau", "effort", "kp"):
-            object.__setattr__(self, name, _array(getattr(self, name), name, q.shape))
-        forces = _array(self.forces, "forces")
+            object.__setattr__(self, name, frozen_array(getattr(self, name), f"ExecutionTargets.{name}", q.shape))
+        forces = frozen_array(self.forces, "ExecutionTargets.forces")
         if forces.ndim != 2 or forces.shape[1] != 3:
             raise ValueError(f"ExecutionTargets.forces must have shape (n, 3), got {forces.shape}")
         object.__setattr__(self, "forces", forces)

@@ -11,7 +11,7 @@ import math
 import numbers
 from typing import Any
 
-__all__ = ["check_number", "check_positive", "check_nonnegative", "check_int", "check_choice"]
+__all__ = ["check_number", "check_positive", "check_nonnegative", "check_int", "check_choice", "frozen_array"]
 
 
 def _num(x: float) -> str:
@@ -115,3 +115,17 @@ def check_choice(value: Any, name: str, choices) -> Any:
     if not isinstance(value, (str, int, type(None))) or value not in choices:
         raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}, got {value!r}")
     return value
+
+
+def frozen_array(value: Any, name: str, shape: tuple[int, ...] | None = None):
+    """``value`` as a read-only finite float array (of ``shape`` when given), or a ``ValueError``
+    naming ``name``: the array fields of the frozen records (grasps, execution targets)."""
+    import numpy as np
+
+    arr = np.array(value, dtype=float)
+    if shape is not None and arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite")
+    arr.setflags(write=False)
+    return arr

@@ -41,3 +41,15 @@ def test_the_named_forms():
     assert check_choice("a", "mode", ("a", "b")) == "a"
     with pytest.raises(ValueError, match="mode"):
         check_choice("c", "mode", ("a", "b"))
+
+
+def test_frozen_array_is_a_read_only_finite_copy_of_the_stated_shape():
+    from firmopt.validation import frozen_array
+
+    src = [[1.0, 2.0], [3.0, 4.0]]
+    arr = frozen_array(src, "palm", (2, 2))
+    assert arr.dtype == float and not arr.flags.writeable and arr.tolist() == src
+    with pytest.raises(ValueError, match=r"^palm must have shape \(4, 4\), got \(2, 2\)$"):
+        frozen_array(src, "palm", (4, 4))
+    with pytest.raises(ValueError, match="^q must be finite$"):
+        frozen_array([0.0, np.nan], "q")
