@@ -2,18 +2,17 @@
 off the table (its own collision meshes, re-checked here), the gate accepts every grasp, and an
 object out of reach is a status."""
 
-from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
+
+from _arm_cases import mesh_lowest_z
 
 import firmopt as fo
 import firmopt.robots as robots
 from firmopt.problems import GraspSynthesis
 from firmopt.problems.arm_synthesis import ArmGraspSynthesis
 from firmopt.problems.reach import ReachabilityGate
-from firmopt.robots.description import package_file
 
 SEEDS = range(4)
 
@@ -42,21 +41,6 @@ def results(assembly, obj, table):
     return problem, [problem.solve(seed=s) for s in SEEDS]
 
 
-def _mesh_lowest_z(assembly, q_act) -> float:
-    """Lowest world z of the Panda's collision meshes (links 1-7), placed by Pinocchio."""
-    import trimesh
-
-    model, data = assembly.hand.model, assembly.hand.data()
-    pin.framesForwardKinematics(model, data, assembly.hand.q_full(q_act))
-    meshes = Path(package_file("example-robot-data", "robots/panda_description/urdf/panda.urdf")).parents[1]
-    low = np.inf
-    for link in range(1, 8):
-        v = np.asarray(trimesh.load(meshes / "meshes" / "collision" / f"link{link}.stl", force="mesh").vertices)
-        M = assembly.base_pose * data.oMf[model.getFrameId(f"panda_link{link}")]
-        low = min(low, float((v @ M.rotation.T + M.translation)[:, 2].min()))
-    return low
-
-
 def test_most_seeds_are_accepted(results):
     _, runs = results
     assert sum(r.success for r in runs) >= len(SEEDS) - 1, [r.message for r in runs]
@@ -81,7 +65,7 @@ def test_the_arm_stays_above_the_table_and_is_well_conditioned(results, assembly
     for r in runs:
         if r.success:
             q = assembly.q(r.grasp.meta["arm"]["q_arm"], r.grasp.q)
-            assert _mesh_lowest_z(assembly, q) > table
+            assert mesh_lowest_z(assembly, q) > table
             assert assembly.manipulability(q) >= 0.01
 
 
@@ -142,7 +126,7 @@ def test_pedestal_keeps_the_arm_off_it_and_the_hand_above_it(obj, table):
     result = GraspSynthesis(a, obj, table_height=floor, pedestal=(0.075, 0.04)).solve(seed=1)
     assert result.success, result.message
     q = a.q(result.grasp.meta["arm"]["q_arm"], result.grasp.q)
-    assert _mesh_lowest_z(a, q) > floor
+    assert mesh_lowest_z(a, q) > floor
     P = robots.forward_kinematics(a.hand, a.hand.data(), q, palm_pose=a.base_pose)
     pedestal = coal.Cylinder(0.075, 0.04)
     at = coal.Transform3s(np.eye(3), np.array([0.0, 0.0, floor + 0.02]))

@@ -1,17 +1,17 @@
 """The arm-reachability gate: poses the arm reached by construction, poses beyond its reach,
 table contact re-checked on the Panda's own collision meshes, and bad base poses as statuses."""
 
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
+from _arm_cases import mesh_lowest_z
+
 import firmopt as fo
 import firmopt.robots as robots
 from firmopt.grasp import ContactSet, Grasp
 from firmopt.problems.reach import REACH_STATUSES, ReachabilityGate, filter_reachable
-from firmopt.robots.description import package_file
 
 TABLE = -0.05
 #: a reachable, well-conditioned arm configuration (the neutral posture moved on every joint)
@@ -35,25 +35,9 @@ def gate(assembly, obj):
     return ReachabilityGate(assembly, obj, table_height=TABLE)
 
 
-def _mesh_lowest_z(assembly, q_act) -> float:
-    """Lowest world z of the Panda's collision meshes (links 1-7) at ``q_act``: the URDF's STL
-    vertices placed by Pinocchio, independent of the capsule proxies the gate uses."""
-    import trimesh
-
-    model, data = assembly.hand.model, assembly.hand.data()
-    pin.framesForwardKinematics(model, data, assembly.hand.q_full(q_act))
-    meshes = Path(package_file("example-robot-data", "robots/panda_description/urdf/panda.urdf")).parents[1]
-    low = np.inf
-    for link in range(1, 8):
-        vertices = np.asarray(trimesh.load(meshes / "meshes" / "collision" / f"link{link}.stl", force="mesh").vertices)
-        M = assembly.base_pose * data.oMf[model.getFrameId(f"panda_link{link}")]
-        low = min(low, float((vertices @ M.rotation.T + M.translation)[:, 2].min()))
-    return low
-
-
 def test_a_pose_from_a_known_arm_configuration_is_reachable(assembly, gate):
     q = assembly.q(Q_ARM, assembly.tool.q_open)
-    assert assembly.manipulability(q) > gate.min_manipulability and _mesh_lowest_z(assembly, q) > TABLE
+    assert assembly.manipulability(q) > gate.min_manipulability and mesh_lowest_z(assembly, q) > TABLE
     target = assembly.palm_pose(q)
     result = gate(target, assembly.tool.q_open)
     assert result.status == "reachable", result.reason
@@ -92,7 +76,7 @@ def test_accepted_configurations_clear_the_table_on_the_meshes(assembly, obj):
             continue
         accepted += 1
         q_ok = assembly.q(result.q_arm, assembly.tool.q_open)
-        assert _mesh_lowest_z(assembly, q_ok) > table
+        assert mesh_lowest_z(assembly, q_ok) > table
         P = robots.forward_kinematics(assembly.hand, assembly.hand.data(), q_ok, palm_pose=assembly.base_pose)
         plane = coal.Halfspace(np.array([0.0, 0.0, 1.0]), table)
         for i, s in enumerate(assembly.hand.collision_shapes[:len(assembly.arm.shapes)]):
