@@ -42,6 +42,17 @@ def _frames(hand, q, palm_pose=np.eye(4)):
     return data, [root * data.oMf[hand.model.getFrameId(t.frame)] for t in hand.fingertips]
 
 
+def _accepted(prob, seeds=range(3)) -> list:
+    """``(seed, grasp)`` of every seed ``prob`` accepts."""
+    return [(seed, r.grasp) for seed in seeds if (r := prob.solve(seed=seed)).status == "converged"]
+
+
+def _tip_frames(hand, grasp):
+    """Each fingertip's frame (object frame, Pinocchio) at the grasp, and its sphere centre."""
+    _, frames = _frames(hand, grasp.q, grasp.palm_pose)
+    return frames, np.array([M.act(t.offset) for t, M in zip(hand.fingertips, frames)])
+
+
 def _box_inward_normals(half, centres):
     """Closed form: from each sphere centre (outside the box) to its closest box point."""
     closest = np.clip(centres, -half, half)
@@ -71,19 +82,14 @@ def test_pad_cone_holds_on_every_accepted_grasp(hand, box):
     box) within ``pad_angle`` of the pad axis placed by Pinocchio's fingertip frame."""
     prob = GraspSynthesis(hand, box, prior=PRIOR)
     assert prob.pad_angle == DEFAULT_PAD_ANGLE
-    accepted = 0
-    for seed in range(3):
-        r = prob.solve(seed=seed)
-        if r.status != "converged":
-            continue
-        accepted += 1
-        _, frames = _frames(hand, r.grasp.q, r.grasp.palm_pose)
-        centres = np.array([M.act(t.offset) for t, M in zip(hand.fingertips, frames)])
+    accepted = _accepted(prob)
+    for seed, grasp in accepted:
+        frames, centres = _tip_frames(hand, grasp)
         normals, _ = _box_inward_normals(box.half_extents, centres)
         pads = np.array([M.rotation @ t.pad_axis for t, M in zip(hand.fingertips, frames)])
         angles = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", pads, normals), -1, 1)))
         assert np.all(angles <= np.degrees(DEFAULT_PAD_ANGLE) + 1.0), (seed, angles)
-    assert accepted >= 2
+    assert len(accepted) >= 2
 
 
 def test_check_refuses_a_contact_off_the_pad():
@@ -144,13 +150,10 @@ def test_table_under_the_object_is_honoured(hand, box):
     for k in range(8):
         guess = sample_initial(hand, box, np.random.default_rng([5, k]), prob.sampler, prob.approach_axes, table)
         assert _below_table(hand, guess.q, guess.palm_pose, table) >= -1e-9, k
-    accepted = 0
-    for seed in range(3):
-        r = prob.solve(seed=seed)
-        if r.status == "converged":
-            accepted += 1
-            assert _below_table(hand, r.grasp.q, r.grasp.palm_pose, table) >= -2e-4, seed
-    assert accepted >= 2
+    accepted = _accepted(prob)
+    for seed, grasp in accepted:
+        assert _below_table(hand, grasp.q, grasp.palm_pose, table) >= -2e-4, seed
+    assert len(accepted) >= 2
 
 
 # --------------------------------------------------------------------------------------------- edges
@@ -168,18 +171,13 @@ def test_box_contacts_keep_the_edge_margin(hand, box):
     margin = 0.005
     prob = GraspSynthesis(hand, box, prior=PRIOR, edge_margin=margin)
     assert prob.edge_rows is not None and prob.edge_rows.shape[0] == 3 * hand.n_tips
-    accepted = 0
-    for seed in range(3):
-        r = prob.solve(seed=seed)
-        if r.status != "converged":
-            continue
-        accepted += 1
-        _, frames = _frames(hand, r.grasp.q, r.grasp.palm_pose)
-        centres = np.array([M.act(t.offset) for t, M in zip(hand.fingertips, frames)])
+    accepted = _accepted(prob)
+    for seed, grasp in accepted:
+        _, centres = _tip_frames(hand, grasp)
         normals, points = _box_inward_normals(box.half_extents, centres)
         assert np.all(np.abs(normals).max(axis=1) > 1 - 1e-6), (seed, normals)  # on a face, not an edge
         assert np.all(_box_edge_distance(box.half_extents, points, normals) >= margin - 2e-4), seed
-    assert accepted >= 2
+    assert len(accepted) >= 2
 
 
 def test_cylinder_contacts_keep_off_the_rims():
@@ -187,18 +185,14 @@ def test_cylinder_contacts_keep_off_the_rims():
     contacts at least the margin inside the rim (closed form)."""
     allegro, cylinder, margin = fo.robots.load("allegro"), fo.objects.get("cylinder"), 0.006
     prob = GraspSynthesis(allegro, cylinder, prior=PRIOR, edge_margin=margin)
-    accepted = 0
-    for seed in range(3):
-        r = prob.solve(seed=seed)
-        if r.status != "converged":
-            continue
-        accepted += 1
-        for p in r.grasp.contacts.points:
+    accepted = _accepted(prob)
+    for _, grasp in accepted:
+        for p in grasp.contacts.points:
             rho, z = np.hypot(p[0], p[1]), abs(p[2])
             on_side = abs(rho - cylinder.radius) < 2e-4
             assert on_side or abs(z - cylinder.height / 2) < 2e-4, p
             assert (cylinder.height / 2 - z if on_side else cylinder.radius - rho) >= margin - 2e-4, p
-    assert accepted >= 2
+    assert len(accepted) >= 2
 
 
 def test_edge_margin_bad_input(box):
