@@ -226,10 +226,11 @@ def certify(
     v_beta = prior.cvar(beta)
     if not radii:
         return _sign_only(contacts_or_grasp, B, prior, beta, mu_nom, v_beta, method, qp, lp, tol, t0)
-    r_nom = metrics.eps_result(B, mu_nom, **radius_kw)
-    r_beta = metrics.eps_result(B, v_beta, **radius_kw)
     l_nom = metrics.l_star(B, mu_nom, lp_solver=lp)
     l_beta = metrics.l_star(B, v_beta, lp_solver=lp)
+    # a positive min-weight LP says the origin is very likely inside: build the hull first
+    r_nom = metrics.eps_result(B, mu_nom, expect_interior=bool(l_nom > 0.0), **radius_kw)
+    r_beta = metrics.eps_result(B, v_beta, expect_interior=bool(l_beta > 0.0), **radius_kw)
     # the one mu_star code path (metrics.mu_star, on LPs alone): the same answer as a direct call
     ms = metrics.mu_star(B, lp_solver=lp, qp_solver=qp)
     bc = metrics.beta_c_from_mu_star(prior, ms)

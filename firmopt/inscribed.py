@@ -145,6 +145,7 @@ def signed_radius(
     max_lps: int = 5000,
     wrench_space: str = "l1",
     n_contacts: int | None = None,
+    expect_interior: bool = False,
 ) -> RadiusResult:
     """Signed inscribed radius of the wrench space of ``W`` about the origin: ``conv(columns of W)``
     (L1), or their Minkowski sum over contacts (L-infinity; 0 outside force closure, see the module).
@@ -169,9 +170,16 @@ def signed_radius(
         The wrench space (:data:`firmopt.wrench.WRENCH_SPACES`).
     n_contacts : int, optional
         Number of contacts (equal contact-major column blocks), required for ``"linf"``.
+    expect_interior : bool
+        Order of the work only, never the answer: True builds the hull before the
+        simplex-distance QP (L1, ``method="qhull"``), which the QP is then spared when the hull
+        contains the origin. For callers that already know the origin is very likely inside (e.g.
+        a positive min-weight LP at this friction); the QP still runs whenever the hull does not
+        settle the case.
     """
     check_choice(method, "method", METHODS)
     check_choice(wrench_space, "wrench_space", WRENCH_SPACES)
+    check_choice(expect_interior, "expect_interior", (True, False))
     tol = check_positive(tol, "tol")
     qp = check_solver(qp_solver)
     lp = default_lp_solver(qp) if lp_solver is None else check_solver(lp_solver)
@@ -205,6 +213,11 @@ def signed_radius(
         upper = -lower_dist if lower_dist > 0.0 else inside_upper
         return result(min(-d.distance, upper), upper, -d.distance, method_used)  # round-off may cross them
 
+    hull_first = expect_interior and wrench_space == "l1" and method == "qhull" and sigma6 > tol
+    eq = _facets(Wu) if hull_first else None
+    if eq is not None and eq[:, -1].max() <= 0.0:  # origin inside the closed hull: no QP needed
+        worst = float(eq[:, -1].max())
+        return result(-worst, -worst, -worst, "qhull")
     # The QP first: a separating hyperplane certifies the exterior case without any hull.
     d = simplex_distance(Wu, qp)
     if wrench_space == "linf":
@@ -216,7 +229,8 @@ def signed_radius(
         return exterior(d, method)
 
     if method == "qhull":
-        eq = _facets(Wu)
+        if eq is None and not hull_first:
+            eq = _facets(Wu)
         if eq is not None:
             offsets = eq[:, -1]
             worst = float(offsets.max())

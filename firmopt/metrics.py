@@ -136,13 +136,16 @@ def eps_result(
     lp_solver: str | None = None,
     tol: float = DEFAULT_TOL,
     wrench_space: str | None = None,
+    expect_interior: bool = False,
 ) -> RadiusResult:
     """Signed Ferrari-Canny margin at friction ``mu`` with its provenance (method, back ends,
     certified interval, classification); see :func:`firmopt.inscribed.signed_radius`.
-    ``wrench_space`` (``"l1"`` or ``"linf"``; None: a basis's own, else ``"l1"``) picks the space."""
+    ``wrench_space`` (``"l1"`` or ``"linf"``; None: a basis's own, else ``"l1"``) picks the space;
+    ``expect_interior`` only orders the work (hull before the exterior QP), never the answer."""
     B = basis_of(contacts, n_edges, normalization, torque_scale, wrench_space)
     return signed_radius(B.W(mu), method=method, qp_solver=qp_solver, lp_solver=lp_solver, tol=tol,
-                         wrench_space=B.convention.wrench_space, n_contacts=B.n_contacts)
+                         wrench_space=B.convention.wrench_space, n_contacts=B.n_contacts,
+                         expect_interior=expect_interior)
 
 
 def eps(contacts: Any, mu: float, n_edges: int = 8, on_uncertain: str = "warn", **kwargs) -> float:

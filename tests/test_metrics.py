@@ -495,6 +495,7 @@ def test_q_beta_positive_certifies_too():
     (lambda: M.q_beta(example("cube_five"), F.ADVERSE, 0.9, method="quad"), "method"),
     (lambda: M.q_beta(example("cube_five"), F.ADVERSE, 0.9, method="mc", n_samples=0), "n_samples"),
     (lambda: M.l_star_beta(example("cube_five"), F.ADVERSE, -0.1), "beta"),
+    (lambda: M.eps_result(example("cube_five"), 0.5, expect_interior="yes"), "expect_interior"),
 ])
 def test_bad_input(call, match):
     with pytest.raises(ValueError, match=match):

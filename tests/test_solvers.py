@@ -72,11 +72,15 @@ def test_reference_classes_cover_every_regime():
 
 # -- signed radius on every back end ---------------------------------------------------------
 
+@pytest.mark.parametrize("expect_interior", [False, True])
 @pytest.mark.parametrize("solver", available_solvers)
 @pytest.mark.parametrize("name", sc.CASE_NAMES)
-def test_signed_radius(name, solver):
+def test_signed_radius(name, solver, expect_interior):
+    """Every case on every back end, with the exterior QP first and with the hull first
+    (``expect_interior`` orders the work only: a wrong hint, on the exterior, boundary and flat
+    cases, must give the same certified answer)."""
     c = CASES[name]
-    r = signed_radius(c.W, qp_solver=solver)
+    r = signed_radius(c.W, qp_solver=solver, expect_interior=expect_interior)
     assert r.qp_solver == solver and r.method in METHODS and r.lp_solver == default_lp_solver(solver)
     # the certified interval always contains the truth
     assert r.lower - ROUND <= c.eps <= r.upper + ROUND, (r.lower, c.eps, r.upper)
