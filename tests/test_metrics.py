@@ -251,7 +251,11 @@ def test_mu_star_brackets_the_sign_change(cs):
         assert M.eps(cs, 100.0) <= TOL
         return
     d = max(1e-6, 1e-6 * ms)
-    assert M.eps(cs, ms - d) <= 0.0 < M.eps(cs, ms + d)
+    # the certified sign classes (the value just below is a distance of ~1e-8, certified only to
+    # ~1e-8 by the QP's separating hyperplane: the sign is what the bracket is about)
+    below, above = M.eps_result(cs, ms - d), M.eps_result(cs, ms + d)
+    assert below.status in ("exterior", "boundary") and below.upper <= TOL, below
+    assert above.status == "interior" and above.value > 0.0, above
     assert not M.force_closed(cs, ms - d) and M.force_closed(cs, ms + d)
 
 
