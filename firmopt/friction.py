@@ -389,7 +389,9 @@ class FromScipy(Prior):
     """Wrap any frozen continuous ``scipy.stats`` distribution whose support is ``mu >= 0``.
 
     The CVaR has no closed form in general; it is computed as ``1/(1-beta) int_0^{1-beta} ppf``
-    with adaptive quadrature (tolerances 1e-13 absolute, 1e-12 relative), i.e. numerically exact.
+    with adaptive quadrature (tolerances 1e-13 absolute, 1e-12 relative), i.e. numerically exact;
+    for ``1 - beta > 1/2`` as the mean minus the upper tail ``int_q^inf x pdf(x) dx``, where ``ppf``
+    is singular.
 
     Examples
     --------
@@ -422,8 +424,14 @@ class FromScipy(Prior):
         p = float(self.dist.cdf(q))
         if p <= 0.0:
             return 0.0, 0.0
-        val, _ = integrate.quad(lambda u: float(self.dist.ppf(u)), 0.0, p, epsabs=1e-13, epsrel=1e-12, limit=200)
-        return p, val
+        if p <= 0.5:
+            val, _ = integrate.quad(lambda u: float(self.dist.ppf(u)), 0.0, p, epsabs=1e-13, epsrel=1e-12, limit=200)
+            return p, val
+        # near p = 1 the quantile function is singular: E[mu; mu < q] = E[mu] - E[mu; mu >= q], the
+        # upper tail integrated in mu (x pdf(x) decays), which stays accurate as beta -> 0
+        upper, _ = integrate.quad(lambda x: x * float(self.dist.pdf(x)), q, np.inf, epsabs=1e-13, epsrel=1e-12,
+                                  limit=200)
+        return p, float(self.dist.mean()) - upper
 
     def _expect_below(self, g, q, breakpoints):
         lo = float(self.dist.ppf(0.0))

@@ -292,11 +292,12 @@ def test_mixture_with_atoms_hand_values():
     (stats.lognorm(s=0.25, scale=0.6),
      lambda q: 0.6 * math.exp(0.25 ** 2 / 2) * stats.norm.cdf((math.log(q) - math.log(0.6) - 0.25 ** 2) / 0.25)),
 ])
+@pytest.mark.filterwarnings("error::scipy.integrate.IntegrationWarning")
 def test_from_scipy_against_partial_expectations(dist, partial_expectation):
     p = F.FromScipy(dist)
     assert p.mean == pytest.approx(dist.mean(), rel=1e-12)
     assert p.ess_inf == 0.0
-    for beta in (0.1, 0.5, 0.9, 0.99):
+    for beta in (1e-6, 0.1, 0.5, 0.9, 0.99):  # 1e-6: the tail's ppf is singular near 1
         alpha = 1 - beta
         q = dist.ppf(alpha)
         assert p.var(beta) == pytest.approx(q, rel=1e-12)
@@ -364,6 +365,7 @@ def test_cvar_below_var_and_monotone(name):
 
 
 @pytest.mark.parametrize("name", sorted(ALL_PRIORS))
+@pytest.mark.filterwarnings("error::scipy.integrate.IntegrationWarning")  # the quadratures converge
 def test_limits(name):
     """beta -> 0: the mean; beta -> 1: the essential infimum."""
     p = ALL_PRIORS[name]
