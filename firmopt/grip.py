@@ -34,7 +34,7 @@ from .solvers import Problem, check_solver, solve_problem
 from .validation import check_number
 from .wrench import ContactSet
 
-__all__ = ["Grip", "internal_grip", "GRIP_STATUSES", "GRIP_QP_SOLVER"]
+__all__ = ["Grip", "internal_grip", "grasp_matrix", "GRIP_STATUSES", "GRIP_QP_SOLVER"]
 
 #: How the shares were found (the module docstring says when each applies).
 GRIP_STATUSES = ("balanced", "friction", "unbalanced")
@@ -89,12 +89,24 @@ class Grip:
         return {"shares": self.shares.tolist(), "mu_grip": self.mu_grip, "status": self.status, "solver": self.solver}
 
 
+def grasp_matrix(contacts: ContactSet) -> np.ndarray:
+    """``(6, 3n)`` grasp matrix: contact force ``f_i`` at ``p_i`` -> force and torque about ``contacts.center``."""
+    r = contacts.points - contacts.center
+    n = contacts.n
+    G = np.zeros((6, 3 * n))
+    for i in range(n):
+        G[:3, 3 * i:3 * i + 3] = np.eye(3)
+        G[3:, 3 * i:3 * i + 3] = [[0.0, -r[i, 2], r[i, 1]], [r[i, 2], 0.0, -r[i, 0]], [-r[i, 1], r[i, 0], 0.0]]
+    return G
+
+
 def _grasp_matrices(contacts: ContactSet) -> tuple[np.ndarray, np.ndarray]:
     """Normal (6 x n) and tangential (6 x 2n) unit-force wrench matrices, torque rows scaled to O(1)."""
-    r = contacts.points - contacts.center
-    length = max(float(np.linalg.norm(r, axis=1).max()), 1e-9)
+    G = grasp_matrix(contacts).reshape(6, contacts.n, 3)
+    length = max(float(np.linalg.norm(contacts.points - contacts.center, axis=1).max()), 1e-9)
     def wrench(f):
-        return np.vstack([f.T, np.cross(r, f).T / length])
+        w = (G * f[None]).sum(axis=2)
+        return np.vstack([w[:3], w[3:] / length])
     G_n = wrench(contacts.normals)
     G_t = np.stack([wrench(contacts.tx), wrench(contacts.ty)], axis=2).reshape(6, -1)  # columns (i, x/y)
     return G_n, G_t

@@ -32,10 +32,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from firmopt.grip import grasp_matrix
 from firmopt.wrench import ContactSet
 
-__all__ = ["AXIS_DISTURBANCES", "CONTACT_COMPLIANCE", "contact_stiffness", "disturbance_grip", "disturbance_response",
-           "grasp_matrix"]
+__all__ = ["AXIS_DISTURBANCES", "CONTACT_COMPLIANCE", "contact_stiffness", "disturbance_grip", "disturbance_response"]
 
 #: Compliance (m/N) of a fingertip pad in series with its finger: 0.2 mm per newton (a stiffness of
 #: 5 kN/m, the order of a rubber-covered fingertip and of MuJoCo's soft contact under the validation
@@ -45,17 +45,6 @@ CONTACT_COMPLIANCE = 2e-4
 
 #: Unit forces along +-x, +-y, +-z of the object frame, no torque (the six-direction test's pushes).
 AXIS_DISTURBANCES = np.array([np.r_[s * np.eye(3)[k], np.zeros(3)] for k in range(3) for s in (1.0, -1.0)])
-
-
-def grasp_matrix(contacts: ContactSet) -> np.ndarray:
-    """``(6, 3n)`` grasp matrix: contact force ``f_i`` at ``p_i`` -> force and torque about ``contacts.center``."""
-    r = contacts.points - contacts.center
-    n = contacts.n
-    G = np.zeros((6, 3 * n))
-    for i in range(n):
-        G[:3, 3 * i:3 * i + 3] = np.eye(3)
-        G[3:, 3 * i:3 * i + 3] = [[0.0, -r[i, 2], r[i, 1]], [r[i, 2], 0.0, -r[i, 0]], [-r[i, 1], r[i, 0], 0.0]]
-    return G
 
 
 def contact_stiffness(jacobians: np.ndarray, kp: np.ndarray, contact_compliance: float = CONTACT_COMPLIANCE) -> np.ndarray:

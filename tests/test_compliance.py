@@ -22,9 +22,9 @@ from test_execution import BALL, MASS, TIP_R, L, pinch_grasp, pinch_hand
 import firmopt as fo
 import firmopt.robots as robots
 import firmopt.validate as fv
-from firmopt.grip import internal_grip
+from firmopt.grip import grasp_matrix, internal_grip
 from firmopt.robots.compliance import (AXIS_DISTURBANCES, CONTACT_COMPLIANCE, contact_stiffness, disturbance_grip,
-                                       disturbance_response, grasp_matrix)
+                                       disturbance_response)
 from firmopt.targets import GRAVITY, GRIP_BUDGET
 
 
