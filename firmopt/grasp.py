@@ -28,16 +28,16 @@ import json
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Iterator, Sequence
 
 import numpy as np
 
 from .targets import ExecutionTargets
-from .records import append_jsonl, atomic_write_bytes, atomic_write_text, read_jsonl, to_jsonable
+from .records import append_jsonl, atomic_write_bytes, atomic_write_text, jsonl_entries, to_jsonable
 from .validation import frozen_array
 from .wrench import ContactSet
 
-__all__ = ["Grasp", "SCHEMA", "READABLE_SCHEMAS", "load_grasps", "save_grasps", "GraspFormatError"]
+__all__ = ["Grasp", "SCHEMA", "READABLE_SCHEMAS", "load_grasps", "iter_grasps", "save_grasps", "GraspFormatError"]
 
 SCHEMA = "firmopt.grasp/2"
 #: Every schema this firmopt reads (older versions load with the fields they lack left empty).
@@ -270,17 +270,33 @@ def _from_record(d: Any, path: Path, index: int, where: str = "") -> Grasp:
         raise GraspFormatError(f"{path}: record {index}: {exc}{where}") from None
 
 
-def _load_jsonl(path: Path) -> list[Grasp]:
-    # record k is the k-th non-blank line (read_jsonl skips blanks; bytes, so that read_jsonl is
-    # the one to report a file that is not UTF-8)
-    with open(path, "rb") as fh:
-        lines = [n + 1 for n, raw in enumerate(fh) if raw.strip()]
-    try:
-        return [_from_record(d, path, k, f" (line {lines[k]} of the file)") for k, d in enumerate(read_jsonl(path))]
-    except GraspFormatError:
-        raise
-    except ValueError as exc:  # a malformed line (read_jsonl names the file and the line)
-        raise GraspFormatError(str(exc)) from None
+def _iter_jsonl(path: Path) -> Iterator[Grasp]:
+    # record k is the k-th non-blank line (jsonl_entries skips blanks, reads bytes and reports a
+    # file that is not UTF-8 or a malformed line by its number)
+    entries = jsonl_entries(path)
+    k = 0
+    while True:
+        try:
+            item = next(entries, None)
+        except ValueError as exc:  # a malformed line (jsonl_entries names the file and the line)
+            raise GraspFormatError(str(exc)) from None
+        if item is None:
+            return
+        line, _, d = item
+        yield _from_record(d, path, k, f" (line {line} of the file)")
+        k += 1
+
+
+def iter_grasps(path: str | os.PathLike) -> Iterator[Grasp]:
+    """The grasp records of a file, one at a time (the formats and errors of :func:`load_grasps`).
+
+    A JSONL file is read line by line, so a pool of ``10^5`` grasps streams through a command in
+    flat memory; the other formats are loaded whole first.
+    """
+    path = Path(path)
+    if path.suffix.lower() == ".jsonl" and path.is_file():
+        return _iter_jsonl(path)
+    return iter(load_grasps(path))
 
 
 def load_grasps(path: str | os.PathLike) -> list[Grasp]:
@@ -307,7 +323,7 @@ def load_grasps(path: str | os.PathLike) -> list[Grasp]:
         rows = pq.read_table(path).to_pylist()
         return [_from_record(json.loads(r["record"]), path, k) for k, r in enumerate(rows)]
     if suffix == ".jsonl":
-        return _load_jsonl(path)
+        return list(_iter_jsonl(path))
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
@@ -315,7 +331,7 @@ def load_grasps(path: str | os.PathLike) -> list[Grasp]:
     try:
         data = json.loads(text)
     except json.JSONDecodeError:
-        return _load_jsonl(path)  # JSON Lines with another extension
+        return list(_iter_jsonl(path))  # JSON Lines with another extension
     items = data if isinstance(data, list) else data.get("grasps", [data]) if isinstance(data, dict) else None
     if items is None:
         raise GraspFormatError(f"{path}: expected a grasp record or a list of records")

@@ -16,6 +16,7 @@ second run on the same file while the first is writing is refused (:class:`firmo
 from __future__ import annotations
 
 import os
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Sequence
@@ -204,14 +205,18 @@ def synthesize_pool(
     with _run_log(out_path, key) as log:
         todo = [s for s in seed_list if s not in log]
 
+        accepted = Counter()  # the bar's count, kept as records come (the log streams them from its file)
+
         def record(run: dict) -> dict:
+            accepted.update(converged=run["status"] == "converged")
             return dict(run, settings=key, has_grasp="grasp" in run)
 
         if todo:  # a finished pool (same settings fingerprint, so options once validated) builds no problem
             problem = problem or _build(spec)
+            accepted.update(converged=sum(r["status"] == "converged" for r in log.records()))
             bar = Progress(desc=f"{problem.hand.name}/{problem.obj.id}", unit="seed", total=len(seed_list),
                            initial=len(seed_list) - len(todo), enabled=progress,
-                           postfix=lambda log: {"accepted": sum(r["status"] == "converged" for r in log.records())})
+                           postfix=lambda log: {"accepted": accepted["converged"]})
             execute(_solve_seed, [(s, solve_kw) for s in todo], log, executor=runner, record=record,
                     setup=WorkerSetup(_build, (spec,)), local=problem, progress=bar)
     wanted = set(seed_list)

@@ -4,18 +4,28 @@ Without a file, the built-in example grasps are certified. One row per grasp and
 summary of certified fractions follows. ``--records`` keeps every certificate as JSONL and makes
 long runs resumable (certificates already in the file, made with the same settings, are not
 recomputed).
+
+A pool streams through the command: the file is read lazily (a JSONL pool line by line, in one
+pass to count and check it, one to certify, one for the table), the certificates go to the
+executor in a bounded window and to the record file as they finish, and the table and summary
+are written from the record file row by row, so memory stays flat from ``10^3`` to ``10^5``
+grasps (``firmopt.studies.bench_certify_pool``). Without ``--records`` the certificates go to a
+temporary record file, deleted at the end.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
+from collections import Counter, deque
 from pathlib import Path
+from typing import Callable, Iterable, Iterator
 
 from ..certificate import Certificate, certify
 from ..friction import check_beta
 from ..prior_specs import parse_prior, parse_priors, split_prior_specs
-from ..grasp import Grasp, load_grasps
+from ..grasp import Grasp, iter_grasps
 from ..records import markdown_table, write_table
 from ..runs import Progress, RunLog, execute, fingerprint
 from ..runs.cli import add_executor_arguments, executor_from_args
@@ -71,49 +81,62 @@ def _record_key(rec: dict) -> tuple:
     return rec.get("grasp_id"), rec.get("prior_name"), rec.get("settings")
 
 
-def certificate_rows(grasps: list[Grasp], certs: list[Certificate], prior_names: list[str]) -> list[dict]:
+def certificate_rows(grasps: Iterable[Grasp], certs: Iterable[Certificate], prior_names: list[str]) -> list[dict]:
     """Table rows (``TABLE_COLUMNS``) for certificates listed grasp-major, prior-minor."""
-    rows = []
-    k = 0
+    return list(_rows(grasps, iter(certs), prior_names))
+
+
+def _rows(grasps: Iterable[Grasp], certs: Iterator[Certificate], prior_names: list[str]) -> Iterator[dict]:
     for g in grasps:
         for pname in prior_names:
-            c = certs[k]
-            k += 1
+            c = next(certs)
             row = {"grasp": g.id, "object": g.object or "", "hand": g.hand or "", "n_c": g.n_contacts, "prior": pname}
             row.update({f: getattr(c, f) for f in TABLE_COLUMNS if f not in row and hasattr(c, f)})
-            rows.append(row)
-    return rows
+            yield row
 
 
-def _summary(rows: list[dict], prior_names: list[str], beta: float) -> str:
-    lines = [f"\nCertified at beta = {beta:g} (eps_beta > 0):"]
-    for p in prior_names:
-        sub = [r for r in rows if r["prior"] == p]
-        n = len(sub)
-        cert = sum(bool(r["certified"]) for r in sub)
-        fc = sum(r["eps_nom"] > 0 for r in sub)
-        sens = sum(r["eps_nom"] > 0 and not r["certified"] for r in sub)
-        lines.append(f"  {p:<10} {cert}/{n} certified ({100.0 * cert / max(n, 1):.1f}%), "
-                     f"{fc}/{n} force-closed at mu_nom, {sens} friction-sensitive")
-    return "\n".join(lines)
+class _Summary:
+    """The certified fractions per prior, counted row by row."""
+
+    def __init__(self, prior_names: list[str]):
+        self.prior_names = prior_names
+        self.counts = {p: Counter() for p in prior_names}
+
+    def add(self, row: dict) -> dict:
+        c = self.counts[row["prior"]]
+        fc = row["eps_nom"] > 0
+        c.update(n=1, cert=bool(row["certified"]), fc=fc, sens=fc and not row["certified"])
+        return row
+
+    def text(self, beta: float) -> str:
+        lines = [f"\nCertified at beta = {beta:g} (eps_beta > 0):"]
+        for p in self.prior_names:
+            c = self.counts[p]
+            n, cert = c["n"], c["cert"]
+            lines.append(f"  {p:<10} {cert}/{n} certified ({100.0 * cert / max(n, 1):.1f}%), "
+                         f"{c['fc']}/{n} force-closed at mu_nom, {c['sens']} friction-sensitive")
+        return "\n".join(lines)
+
+
+def _pool(files: list[Path]) -> Callable[[], Iterator[Grasp]]:
+    """A function that reads the grasps of ``files`` again, lazily, at each call (default: the examples)."""
+    if not files:
+        from ..examples import example_grasps
+
+        return lambda: iter(example_grasps())
+    return lambda: (g for f in files for g in iter_grasps(f))
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.files:
-        grasps: list[Grasp] = []
-        for f in args.files:
-            grasps.extend(load_grasps(f))
-        if not grasps:
-            raise ValueError(f"no grasp records in {', '.join(map(str, args.files))}")
-    else:
-        from ..examples import example_grasps
-
-        grasps = example_grasps()
+    grasps = _pool(args.files)
+    n_grasps = sum(1 for _ in grasps())  # every record read and checked before any long run
+    if args.files and not n_grasps:
+        raise ValueError(f"no grasp records in {', '.join(map(str, args.files))}")
     prior_names = split_prior_specs(args.prior)
     priors = parse_priors(prior_names, "--prior")
     q_beta = args.q_beta
     if q_beta == "auto":
-        q_beta = "exact" if len(grasps) <= AUTO_Q_BETA_LIMIT else "none"
+        q_beta = "exact" if n_grasps <= AUTO_Q_BETA_LIMIT else "none"
     executor = executor_from_args(args)
     kw = dict(beta=args.beta, mu_nom=args.mu_nom, n_edges=args.n_edges, normalization=args.normalization,
               qp_solver=args.qp_solver, lp_solver=args.lp_solver, method=args.method,
@@ -129,18 +152,37 @@ def run(args: argparse.Namespace) -> int:
         check_solver(args.lp_solver)
 
     settings = {pname: _settings_key(prior.to_dict(), kw) for pname, prior in zip(prior_names, priors)}
-    # one file may hold the certificates of several settings: the fingerprint is part of the key
-    with RunLog(args.records, key=_record_key) as log:
-        jobs = [(g.to_dict(), prior.to_dict(), kw, pname, settings[pname]) for g in grasps
-                for pname, prior in zip(prior_names, priors) if (g.id, pname, settings[pname]) not in log]
-        execute(_certify_one, jobs, log, executor=executor, chunksize=8, ordered=True,
-                progress=Progress(desc="certify", unit="cert", total=len(jobs), enabled=len(jobs) >= 20))
-    certs = [Certificate.from_dict(log.get((g.id, p, settings[p]))) for g in grasps for p in prior_names]
-    rows = certificate_rows(grasps, certs, prior_names)
-    if args.out is not None:
-        md, csv = write_table(args.out, rows, TABLE_COLUMNS, title=f"firmopt certificates (beta = {args.beta:g})")
-        print(f"wrote {md} and {csv}", file=sys.stderr)
-    if len(rows) <= 60:
-        print(markdown_table(rows, TABLE_COLUMNS), end="")
-    print(_summary(rows, prior_names, args.beta))
+    dicts = [prior.to_dict() for prior in priors]
+    with tempfile.TemporaryDirectory(prefix="firmopt-certify-") as scratch:
+        records = args.records if args.records is not None else Path(scratch) / "certificates.jsonl"
+        # one file may hold the certificates of several settings: the fingerprint is part of the key
+        with RunLog(records, key=_record_key) as log:
+            def missing() -> Iterator[tuple]:
+                """(grasp, prior) units not in the log, each once (a repeated grasp id is certified once)."""
+                queued: set[tuple] = set()
+                for g in grasps():
+                    for pname, prior in zip(prior_names, dicts):
+                        key = (g.id, pname, settings[pname])
+                        if key not in log and key not in queued:
+                            queued.add(key)
+                            yield g, pname, prior
+
+            total = sum(1 for _ in missing())
+            jobs = ((g.to_dict(), prior, kw, pname, settings[pname]) for g, pname, prior in missing())
+            execute(_certify_one, jobs, log, executor=executor, chunksize=8, ordered=True,
+                    progress=Progress(desc="certify", unit="cert", total=total, enabled=total >= 20))
+            summary = _Summary(prior_names)
+            certs = (Certificate.from_dict(log.get((g.id, p, settings[p]))) for g in grasps() for p in prior_names)
+            rows: Iterable[dict] = map(summary.add, _rows(grasps(), certs, prior_names))
+            shown = n_grasps * len(prior_names) <= 60
+            if shown:
+                rows = list(rows)  # few enough to print too
+            if args.out is not None:
+                md, csv = write_table(args.out, rows, TABLE_COLUMNS, title=f"firmopt certificates (beta = {args.beta:g})")
+                print(f"wrote {md} and {csv}", file=sys.stderr)
+            if shown:
+                print(markdown_table(rows, TABLE_COLUMNS), end="")
+            else:
+                deque(rows, maxlen=0)  # the summary counts every row (written to the table, if any)
+    print(summary.text(args.beta))
     return 0

@@ -12,6 +12,10 @@ Worker processes die with the run that started them: a killed ``firmopt synthesi
 worker behind to finish its seeds unseen (on Linux the kernel kills them, ``PR_SET_PDEATHSIG``; a
 watchdog thread on the parent's pid covers the other systems and start methods).
 
+Units stream: an executor reads its units lazily (an iterator is never turned into a list) and
+keeps a bounded window of chunks in flight (:data:`WINDOW_PER_WORKER` per worker), so a run of
+``10^5`` units holds a few dozen of them, and their results, at any time.
+
 Work that needs an expensive per-process context (a compiled synthesis problem, the meshes of a
 sweep) passes a :class:`WorkerSetup`: each worker process builds the context once and the
 function is called as ``fn(context, unit)``.
@@ -19,7 +23,9 @@ function is called as ``fn(context, unit)``.
 
 from __future__ import annotations
 
+import collections
 import ctypes
+import itertools
 import os
 import signal
 import sys
@@ -118,8 +124,52 @@ def _call(fn: Callable, setup: WorkerSetup | None, chunk: Sequence) -> list:
     return [fn(ctx, u) for u in chunk]
 
 
-def _chunks(units: Sequence, size: int) -> list[tuple[int, list]]:
-    return [(k, list(units[k:k + size])) for k in range(0, len(units), size)]
+#: Chunks in flight per worker (submitted, or finished and waiting for the caller in input order).
+WINDOW_PER_WORKER = 4
+
+
+def _chunks(units: Iterable, size: int) -> Iterator[tuple[int, list]]:
+    """``(index of its first unit, chunk)`` of ``size`` consecutive units, read lazily."""
+    it = iter(units)
+    start = 0
+    while chunk := list(itertools.islice(it, size)):
+        yield start, chunk
+        start += len(chunk)
+
+
+def _windowed(chunks: Iterator[tuple[int, list]], window: int, submit: Callable[[list], Any],
+              wait_any: Callable[[list], Iterable], result: Callable[[Any], list],
+              ordered: bool) -> Iterator[tuple[int, Any]]:
+    """Run chunks with at most ``window`` of them in flight; yield ``(index, result)`` per unit.
+
+    A chunk counts as in flight from its submission until its results are yielded, so in input
+    order (``ordered``) the chunks that finish before an earlier one count too: the units read
+    ahead of the caller stay bounded however unequal the chunks' run times.
+    """
+    pending: dict[Any, int] = {}   # handle -> index of the chunk's first unit
+    held: dict[int, list] = {}     # finished chunks waiting for an earlier one (ordered)
+    starts: collections.deque[int] = collections.deque()  # submitted chunks in input order (ordered)
+    exhausted = False
+    while True:
+        while not exhausted and len(pending) + len(held) < window:
+            nxt = next(chunks, None)
+            if nxt is None:
+                exhausted = True
+                break
+            pending[submit(nxt[1])] = nxt[0]
+            starts.append(nxt[0])
+        if not pending:
+            return
+        for handle in wait_any(list(pending)):
+            start = pending.pop(handle)
+            out = result(handle)
+            if not ordered:
+                yield from enumerate(out, start=start)
+                continue
+            held[start] = out
+            while starts and starts[0] in held:
+                first = starts.popleft()
+                yield from enumerate(held.pop(first), start=first)
 
 
 class Executor:
@@ -128,30 +178,26 @@ class Executor:
     name = "executor"
     workers = 1
 
-    def run(self, fn: Callable, units: Sequence, *, setup: WorkerSetup | None = None, local: Any = None,
-            chunksize: int = 1) -> Iterator[tuple[int, Any]]:  # pragma: no cover
-        """Yield ``(index, result)`` for every unit as it finishes.
+    def run(self, fn: Callable, units: Iterable, *, setup: WorkerSetup | None = None, local: Any = None,
+            chunksize: int = 1, ordered: bool = False) -> Iterator[tuple[int, Any]]:  # pragma: no cover
+        """Yield ``(index, result)`` for every unit as it finishes (in input order with ``ordered``).
 
         ``fn(unit)``, or ``fn(context, unit)`` with a ``setup``; ``local`` is the context to use
         when the units run in the calling process (default: ``setup`` builds one there).
-        ``chunksize`` units travel to a worker together.
+        ``chunksize`` units travel to a worker together. ``units`` are read lazily, a bounded
+        window of chunks ahead of the results yielded.
         """
         raise NotImplementedError
 
     def map_unordered(self, fn: Callable, units: Iterable, **kw) -> Iterator[Any]:
         """``fn`` of every unit, as each finishes."""
-        for _, result in self.run(fn, list(units), **kw):
+        for _, result in self.run(fn, units, **kw):
             yield result
 
     def map_ordered(self, fn: Callable, units: Iterable, **kw) -> Iterator[Any]:
         """``fn`` of every unit, in input order (each as soon as those before it are done)."""
-        held: dict[int, Any] = {}
-        nxt = 0
-        for k, result in self.run(fn, list(units), **kw):
-            held[k] = result
-            while nxt in held:
-                yield held.pop(nxt)
-                nxt += 1
+        for _, result in self.run(fn, units, ordered=True, **kw):
+            yield result
 
 
 class LocalExecutor(Executor):
@@ -162,22 +208,24 @@ class LocalExecutor(Executor):
     def __init__(self, workers: int = 1):
         self.workers = check_int(workers, "workers", low=1)
 
-    def run(self, fn, units, *, setup=None, local=None, chunksize=1):
+    def run(self, fn, units, *, setup=None, local=None, chunksize=1, ordered=False):
         size = check_int(chunksize, "chunksize", low=1)
-        if self.workers == 1 or len(units) <= 1:
+        head: list = []
+        if self.workers > 1:
+            it = iter(units)
+            head = list(itertools.islice(it, 2))  # a single unit runs here: no pool to start
+            units = itertools.chain(head, it)
+        if self.workers == 1 or len(head) <= 1:
             ctx = local if local is not None or setup is None else setup.build(*setup.args)
             for k, u in enumerate(units):
                 yield k, (fn(u) if setup is None else fn(ctx, u))
             return
         pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_init_worker, initargs=(setup, os.getpid()))
-        pending = {pool.submit(_call, fn, setup, chunk): start for start, chunk in _chunks(units, size)}
         try:
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    start = pending.pop(fut)
-                    for k, result in enumerate(fut.result(), start=start):
-                        yield k, result
+            yield from _windowed(_chunks(units, size), WINDOW_PER_WORKER * self.workers,
+                                 submit=lambda chunk: pool.submit(_call, fn, setup, chunk),
+                                 wait_any=lambda handles: wait(handles, return_when=FIRST_COMPLETED)[0],
+                                 result=lambda fut: fut.result(), ordered=ordered)
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
 
@@ -191,7 +239,8 @@ class RayExecutor(Executor):
         Cluster address for ``ray.init`` (default ``$RAY_ADDRESS``; none: a local instance). Ignored
         when Ray is already initialized in this process.
     workers : int
-        Largest number of tasks in flight (0: all at once; the cluster schedules them).
+        Largest number of tasks in flight (0: no limit, every chunk submitted at once and the
+        cluster schedules them; the units are then all read up front).
     """
 
     name = "ray"
@@ -203,23 +252,26 @@ class RayExecutor(Executor):
             self.ray.init(address=address or os.environ.get("RAY_ADDRESS") or None, ignore_reinit_error=True,
                           log_to_driver=False, include_dashboard=False)
 
-    def run(self, fn, units, *, setup=None, local=None, chunksize=1):
+    def run(self, fn, units, *, setup=None, local=None, chunksize=1, ordered=False):
         ray = self.ray
         task = ray.remote(num_cpus=1)(_call)
         setup_ref = ray.put(setup)
-        queue = _chunks(units, check_int(chunksize, "chunksize", low=1))
-        limit = self.workers or len(queue)
-        pending: dict[Any, int] = {}
+        pending: list = []  # the refs in flight, so that an interrupted run cancels them
+        chunks = _chunks(units, check_int(chunksize, "chunksize", low=1))
+
+        def submit(chunk: list) -> Any:
+            ref = task.remote(fn, setup_ref, chunk)
+            pending.append(ref)
+            return ref
+
+        def result(ref: Any) -> list:
+            pending.remove(ref)
+            return ray.get(ref)
+
         try:
-            while queue or pending:
-                while queue and len(pending) < limit:
-                    start, chunk = queue.pop(0)
-                    pending[task.remote(fn, setup_ref, chunk)] = start
-                done, _ = ray.wait(list(pending), num_returns=1)
-                for ref in done:
-                    start = pending.pop(ref)
-                    for k, result in enumerate(ray.get(ref), start=start):
-                        yield k, result
+            yield from _windowed(chunks, self.workers or sys.maxsize, submit,
+                                 wait_any=lambda refs: ray.wait(refs, num_returns=1)[0], result=result,
+                                 ordered=ordered)
         finally:
             for ref in pending:
                 ray.cancel(ref)

@@ -22,16 +22,30 @@ newline, or not at all. Opening the log
 Logs that several settings share (``settings=None``; e.g. the certificates of several priors in
 one ``--records`` file) put the fingerprint into each record's key instead, and still refuse an
 older scheme. Without a path the log keeps its records in memory only (no file, no lock).
+
+A log with a file holds no records in memory, only the key and byte offset of each finished
+record's line (its memory grows by one key per unit, not one record): :meth:`RunLog.get` reads
+a record back from the file, :meth:`RunLog.records` streams them, and opening the log reads the
+file line by line, so a run of ``10^5`` units resumes and appends in flat memory.
 """
 
 from __future__ import annotations
 
 import os
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Hashable, Iterable, Iterator, Mapping
 
-from ..records import append_jsonl, atomic_write_text, jsonl_line, read_jsonl, repair_torn_tail, to_jsonable
+from ..records import (
+    append_jsonl,
+    atomic_file,
+    jsonl_entries,
+    jsonl_line,
+    read_jsonl_at,
+    repair_torn_tail,
+    to_jsonable,
+)
 from .fingerprint import FINGERPRINT_SCHEME, is_current_fingerprint
 from .lock import acquire, release
 
@@ -101,7 +115,9 @@ class RunLog:
         self._finished = finished or (lambda record: True)
         self._schema = schema
         self._mismatch = mismatch
-        self._done: dict[Hashable, dict] = {}
+        # finished units: key -> byte offset of the record's line (a file), or the record (in memory)
+        self._done: dict[Hashable, Any] = {}
+        self._reader = None  # the file opened for reading records back
         self._lock: int | None = None
         self._open = False
 
@@ -114,12 +130,13 @@ class RunLog:
         try:
             if self.path is not None and self.path.exists():
                 repair_torn_tail(self.path)
-                for line, record in enumerate(read_jsonl(self.path, committed_only=True), start=1):
+                entries = jsonl_entries(self.path, committed_only=True)
+                for count, (line, offset, record) in enumerate(entries, start=1):
                     if not isinstance(record, dict):
-                        raise ValueError(f"{self.path}: line {line} must be a JSON object (a record), got "
+                        raise ValueError(f"{self.path}: line {count} must be a JSON object (a record), got "
                                          f"{type(record).__name__}")
-                    self._check(record, line)
-                    self._keep(record)
+                    self._check(record, count)
+                    self._keep(record, offset)
             if self.view is not None and self.path is not None:
                 self._reconcile()
         except BaseException:
@@ -130,6 +147,9 @@ class RunLog:
 
     def close(self) -> None:
         """Release the lock (appending needs :meth:`open` again)."""
+        if self._reader is not None:
+            self._reader.close()
+            self._reader = None
         release(self._lock)
         self._lock = None
         self._open = False
@@ -156,22 +176,24 @@ class RunLog:
             raise RunMismatch(f"{self.path} holds {self._mismatch} (line {line}): resuming would mix two runs in one "
                               f"file; resume it with the same settings, or choose another file")
 
-    def _keep(self, record: dict) -> None:
+    def _keep(self, record: dict, offset: int | None) -> None:
         if self._finished(record):
-            key = self._key(record)
+            key = _compact(self._key(record))
             self._done.pop(key, None)  # a superseding record moves to its own line's place
-            self._done[key] = record
+            self._done[key] = record if offset is None else offset
 
     def _reconcile(self) -> None:
         path = self.view.path
-        want = "".join(jsonl_line(v) for v in map(self.view.line, self._done.values()) if v is not None)
-        have = path.read_bytes().decode("utf-8", errors="replace") if path.exists() else ""  # garbage differs too
-        if have == want:
+        want = (jsonl_line(v).encode("utf-8") for v in map(self.view.line, self.records()) if v is not None)
+        if _same_lines(path, want):
             return
-        if have.strip() and not self.path.exists():
+        if path.exists() and path.read_bytes().strip() and not self.path.exists():
             raise RunMismatch(f"{path} exists without its run log {self.path} (another program's file, or its log was "
                               "deleted); choose another output, or move the file away")
-        atomic_write_text(path, want)  # the lines a kill kept the view from writing (or a torn one)
+        with atomic_file(path) as fh:  # the lines a kill kept the view from writing (or a torn one)
+            for v in map(self.view.line, self.records()):
+                if v is not None:
+                    fh.write(jsonl_line(v).encode("utf-8"))
 
     # ------------------------------------------------------------------ queries
     def __contains__(self, key: Hashable) -> bool:
@@ -181,12 +203,29 @@ class RunLog:
         return len(self._done)
 
     def get(self, key: Hashable, default: Any = None) -> Any:
-        """The finished record of ``key`` (``default`` if there is none)."""
-        return self._done.get(key, default)
+        """The finished record of ``key`` (``default`` if there is none), read back from the file."""
+        if key not in self._done:
+            return default
+        entry = self._done[key]
+        return entry if self.path is None else self._read(entry)
 
     def records(self) -> Iterator[dict]:
-        """The finished records, one per key, in the order of their lines."""
-        return iter(self._done.values())
+        """The finished records, one per key, in the order of their lines (streamed from the file)."""
+        entries = list(self._done.values())  # in line order (a superseding line moved to its place)
+        if self.path is None or not entries:
+            yield from entries
+            return
+        with open(self.path, "rb") as fh:
+            for offset in entries:
+                yield read_jsonl_at(fh, offset)
+
+    def _read(self, offset: int) -> dict:
+        if not self._open:  # a closed log is still read (its file is append-only), without a lasting handle
+            with open(self.path, "rb") as fh:
+                return read_jsonl_at(fh, offset)
+        if self._reader is None:
+            self._reader = open(self.path, "rb")  # noqa: SIM115 (closed by close())
+        return read_jsonl_at(self._reader, offset)
 
     # ------------------------------------------------------------------ writing
     def append(self, records: Mapping | Iterable[Mapping]) -> list[dict]:
@@ -197,12 +236,36 @@ class RunLog:
         if not self._open:
             raise RuntimeError("open() the run log before appending to it")
         rows = [to_jsonable(dict(r)) for r in ([records] if isinstance(records, Mapping) else records)]
+        offsets: list[int | None] = [None] * len(rows)
         if self.path is not None and rows:
-            append_jsonl(self.path, rows)
+            offset = append_jsonl(self.path, rows)
+            for k, r in enumerate(rows):
+                offsets[k] = offset
+                offset += len(jsonl_line(r).encode("utf-8"))
             if self.view is not None:
                 lines = [v for v in (self.view.line(r) for r in rows if self._finished(r)) if v is not None]
                 if lines:
                     append_jsonl(self.view.path, lines)
-        for r in rows:
-            self._keep(r)
+        for r, offset in zip(rows, offsets):
+            self._keep(r, offset)
         return rows
+
+
+def _compact(key: Hashable) -> Hashable:
+    """``key`` with its strings interned: a run's keys repeat their settings fingerprints unit after unit."""
+    if isinstance(key, str):
+        return sys.intern(key)
+    if isinstance(key, tuple):
+        return tuple(sys.intern(k) if isinstance(k, str) else k for k in key)
+    return key
+
+
+def _same_lines(path: Path, lines: Iterator[bytes]) -> bool:
+    """Whether the file at ``path`` (missing: empty) holds exactly ``lines``, compared line by line."""
+    if not path.exists():
+        return next(lines, None) is None
+    with open(path, "rb") as fh:
+        for want in lines:
+            if fh.readline() != want:
+                return False
+        return fh.read(1) == b""
