@@ -58,6 +58,8 @@ def _check_unit_interval(u: Any) -> np.ndarray:
 MU_LIMIT = 1e4
 #: Most friction samples one call draws (:meth:`Prior.sample`, the Monte Carlo ``Q_beta``).
 MAX_SAMPLES = 100_000_000
+#: Values of :meth:`Prior.cvar` kept on a prior (the most recent betas).
+CVAR_MEMO = 8
 
 
 def check_friction(value: Any, name: str) -> float:
@@ -139,12 +141,21 @@ class Prior:
         quantile ``q = var(beta)`` as ``(E[mu; mu < q] + q (1 - beta - P[mu < q])) / (1 - beta)``.
         """
         b = check_beta(beta)
+        # a prior is immutable: the last few values are kept on it (a pool certifies every grasp
+        # at the same beta; beta_c's root search asks for many once each, hence the bound)
+        memo = self.__dict__.setdefault("_cvar_memo", {}) if hasattr(self, "__dict__") else {}
+        if b in memo:
+            return memo[b]
         alpha = 1.0 - b
         q = self.var(b)
         p_below, pe_below = self._tail(q)
         value = (pe_below + q * (alpha - p_below)) / alpha
         # The tail mean lies between the infimum and the quantile; clip round-off only.
-        return float(min(max(value, self.ess_inf), q))
+        value = float(min(max(value, self.ess_inf), q))
+        if len(memo) >= CVAR_MEMO:
+            del memo[next(iter(memo))]
+        memo[b] = value
+        return value
 
     def tail_mean(self, g: Callable[[float], float], beta: float, breakpoints: Sequence[float] = ()) -> float:
         """Lower-tail CVaR of ``g(mu)`` for a **non-decreasing** function ``g``.

@@ -297,11 +297,8 @@ class WrenchBasis:
         fn = nrm.reshape(-1, 3)
         ft = t.reshape(-1, 3)
         rr = np.repeat(r, conv.n_edges, axis=0)
-        s = conv.torque_scale
-        W_n = np.vstack([fn.T, s * np.cross(rr, fn).T])
-        W_t = np.vstack([ft.T, s * np.cross(rr, ft).T])
-        for arr in (W_n, W_t):
-            arr.setflags(write=False)
+        W_n = _wrench_rows(rr, fn, conv.torque_scale)
+        W_t = _wrench_rows(rr, ft, conv.torque_scale)
         return cls(W_n=W_n, W_t=W_t, convention=conv, n_contacts=contacts.n)
 
     @property
@@ -323,6 +320,23 @@ class WrenchBasis:
         """Primitive wrench matrix ``W(mu)`` of shape (6, m) at friction ``mu >= 0``."""
         mu = check_mu(mu)
         return self.scale(mu) * (self.W_n + mu * self.W_t)
+
+
+def _wrench_rows(r: np.ndarray, f: np.ndarray, s: float) -> np.ndarray:
+    """The read-only ``(6, k)`` wrenches ``[f; s (r x f)]`` of forces ``f`` at lever arms ``r`` (``(k, 3)`` each).
+
+    The cross product is ``numpy.cross``'s products and differences in its order (the same bits),
+    without its axis handling, which cost more than the arithmetic on a certificate's 32 columns.
+    """
+    W = np.empty((6, f.shape[0]))
+    W[:3] = f.T
+    (r0, r1, r2), (f0, f1, f2) = r.T, f.T
+    W[3] = r1 * f2 - r2 * f1
+    W[4] = r2 * f0 - r0 * f2
+    W[5] = r0 * f1 - r1 * f0
+    W[3:] *= s
+    W.setflags(write=False)
+    return W
 
 
 def check_mu(mu: Any, name: str = "mu") -> float:
