@@ -1,7 +1,7 @@
 """Benchmark of resumability under SIGKILL: random kills of running commands, resumed, checked.
 
 Each *trial* runs a command (a workload: ``firmopt synthesize`` of a pool, ``firmopt validate`` of
-its grasps) into a fresh folder, SIGKILLs it at a random moment (the parent process only, as a
+its grasps, ``firmopt certify`` of a random pool) into a fresh folder, SIGKILLs it at a random moment (the parent process only, as a
 crash or the OOM killer would), restarts it, and so on until a run finishes by itself; the files
 it leaves are then compared with those of one uninterrupted run. Per kill it also records the
 worker processes alive just before the kill and whether any outlived the parent by more than
@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-__all__ = ["Workload", "KillReport", "workloads", "reference", "kill_trials", "strip_timings", "TIMINGS", "main"]
+__all__ = ["Workload", "KillReport", "workloads", "certify_workload", "reference", "kill_trials", "strip_timings", "TIMINGS", "main"]
 
 #: Seconds a worker may take to exit after its parent was killed before it counts as an orphan.
 ORPHAN_GRACE = 10.0
@@ -63,6 +63,14 @@ def workloads(pool: Path, n: int = 6, workers: int = 2) -> list[Workload]:
                                                  "--workers", str(workers), "--out", str(d / "v"), "--quiet"],
                      {"v/trials.jsonl": lambda r: (r["grasp_id"], r["protocol"], r["mu"])})
     return [synth, sweep]
+
+
+def certify_workload(pool: Path, workers: int = 2) -> Workload:
+    """``firmopt certify`` of the grasps in ``pool`` under both presets into a record file (no Q_beta)."""
+    py = [sys.executable, "-m", "firmopt.cli"]
+    return Workload("certify", lambda d: py + ["certify", str(pool), "--prior", "adverse,nominal", "--q-beta", "none",
+                                               "--workers", str(workers), "--records", str(d / "certs.jsonl")],
+                    {"certs.jsonl": lambda r: (r["grasp_id"], r["prior_name"], r["settings"])})
 
 
 @dataclass
@@ -245,7 +253,12 @@ def main(argv: list[str] | None = None) -> int:
     rng = random.Random(args.seed)
     synth_ref_dir = args.out / "reference-synthesize"
     reports = []
-    works = workloads(synth_ref_dir / "pool.jsonl")
+    from firmopt.grasp import save_grasps
+
+    from .bench_certify_pool import random_pool  # (it imports this module)
+
+    certify_pool = save_grasps(args.out / "certify-pool.jsonl", random_pool(200, seed=1))
+    works = [*workloads(synth_ref_dir / "pool.jsonl"), certify_workload(certify_pool)]
     for k, work in enumerate(works):
         ref, duration = reference(work, args.out / f"reference-{work.name}")
         share = args.kills // len(works) + (k < args.kills % len(works))

@@ -44,6 +44,23 @@ def test_random_kills_of_a_pool_and_a_sweep_lose_and_duplicate_nothing(tmp_path,
         assert r.clean, (summary[r.workload], r.notes)
 
 
+def test_random_kills_of_a_pool_certification_lose_and_duplicate_nothing(tmp_path, bench):
+    """``firmopt certify POOL --workers 2 --records``: the streamed run resumes to the uninterrupted one's records."""
+    from firmopt.grasp import save_grasps
+    from firmopt.studies.bench_certify_pool import random_pool
+
+    pool = save_grasps(tmp_path / "pool.jsonl", random_pool(150, seed=2))
+    work = bench.certify_workload(pool, workers=2)
+    ref, duration = bench.reference(work, tmp_path / "reference")
+    assert len(ref["certs.jsonl"]) == 300
+    r = bench.kill_trials(work, ref, duration, kills=8, root=tmp_path, rng=random.Random(7), max_kills_per_trial=4)
+    summary = {f: getattr(r, f) for f in ("kills", "with_workers", "trials", "lost", "duplicated", "differing",
+                                          "orphans", "refused")}
+    print(json.dumps(summary))
+    assert r.kills >= 8 and r.with_workers, summary
+    assert r.clean, (summary, r.notes)
+
+
 def test_a_second_synthesize_on_one_pool_is_refused_naming_the_first(tmp_path, bench):
     out = tmp_path / "pool.jsonl"
     argv = [sys.executable, "-m", "firmopt.cli", "synthesize", "--hand", "realhand_l6", "--object", "cube", "--out", str(out),
