@@ -46,8 +46,9 @@ def test_random_kills_of_a_pool_and_a_sweep_lose_and_duplicate_nothing(tmp_path,
 
 def test_random_kills_of_a_pool_certification_lose_and_duplicate_nothing(tmp_path, bench):
     """``firmopt certify POOL --workers 2 --records``: the streamed run resumes to the uninterrupted one's records."""
-    from firmopt.grasp import save_grasps
     from firmopt.studies.bench_certify_pool import random_pool
+
+    from firmopt.grasp import save_grasps
 
     pool = save_grasps(tmp_path / "pool.jsonl", random_pool(150, seed=2))
     work = bench.certify_workload(pool, workers=2)

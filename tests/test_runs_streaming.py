@@ -9,6 +9,7 @@ import time
 import tracemalloc
 
 import pytest
+from firmopt.studies.bench_certify_pool import random_pool
 
 from firmopt import friction as F
 from firmopt.certificate import Certificate, certify
@@ -18,7 +19,6 @@ from firmopt.grasp import GraspFormatError, iter_grasps, load_grasps, save_grasp
 from firmopt.records import csv_table, markdown_table, write_table
 from firmopt.runs import LocalExecutor, RunLog, execute, fingerprint
 from firmopt.runs.executors import WINDOW_PER_WORKER
-from firmopt.studies.bench_certify_pool import random_pool
 
 FP = fingerprint({"test": "streaming"})
 
