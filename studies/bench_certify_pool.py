@@ -84,7 +84,7 @@ def measure(n: int, workers: int, prior: str = "adverse", folder: Path | None = 
     log = folder / f"certify{n}.log"
     with open(log, "w") as err:  # a file, not a pipe: the progress bar must never block the run
         proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=err, env=env)
-    marks, row = [0.25, 0.5, 0.75], {"n": n, "workers": workers}
+    marks, row = [0.25, 0.5, 0.75, 1.0], {"n": n, "workers": workers}
     parent_peak = worker_peak = 0.0
     while proc.poll() is None:
         parent = _rss_mb(proc.pid)

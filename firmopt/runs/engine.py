@@ -62,7 +62,9 @@ def execute(fn: Callable, units: Iterable, log: RunLog, *, executor: Executor | 
     fn : callable
         A module-level function: ``fn(unit)``, or ``fn(context, unit)`` with ``setup``.
     units : iterable
-        The units still to do.
+        The units still to do, read lazily: an iterator (a generator over a pool file) is consumed
+        a bounded window ahead of the records appended, so a run of any length holds a few dozen
+        units and results at a time (:data:`firmopt.runs.executors.WINDOW_PER_WORKER`).
     log : RunLog
         The opened log the records go to.
     executor : Executor, optional
