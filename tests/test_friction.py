@@ -484,6 +484,19 @@ def test_random_empirical_cvar(samples, beta):
     assert p.cvar(beta) == pytest.approx(empirical_cvar(samples, beta), abs=1e-12)
 
 
+@settings(max_examples=20, deadline=None)
+@given(p=mixture(), betas=st.lists(st.floats(0.01, 0.99), min_size=1, max_size=12))
+def test_a_prior_keeps_its_cvar_values_without_changing_any(p, betas):
+    """A prior remembers its last CVaR values: each is the one an equal fresh prior computes, and
+    the prior still equals, hashes and serializes as that fresh one."""
+    parts = list(p.components)
+    p = F.Mixture(parts)
+    for beta in betas + betas[::-1] + betas:
+        fresh = F.Mixture(parts)
+        assert p.cvar(beta) == fresh.cvar(beta)
+        assert p == fresh and hash(p) == hash(fresh) and p.to_dict() == fresh.to_dict()
+
+
 # -- serialization and parsing ----------------------------------------------------------------
 
 @pytest.mark.parametrize("name", sorted(ALL_PRIORS))
