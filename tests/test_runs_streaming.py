@@ -166,3 +166,17 @@ def test_a_pool_streams_through_certify_with_the_answers_of_certify(tmp_path, ca
     assert main(["certify", str(pool), "--prior", "adverse,nominal", "--q-beta", "none",
                  "--out", str(tmp_path / "again")]) == 0
     assert (tmp_path / "again.md").read_text() == before
+
+
+def test_a_grasp_listed_twice_is_certified_once(tmp_path, capsys):
+    pool = tmp_path / "pool.jsonl"
+    grasps = random_pool(5, seed=3)
+    save_grasps(pool, grasps)
+    records = tmp_path / "certs.jsonl"
+    code = main(["certify", str(pool), str(pool), "--prior", "adverse", "--q-beta", "none", "--workers", "2",
+                 "--records", str(records)])
+    out, _ = capsys.readouterr()
+    assert code == 0
+    assert [json.loads(x)["grasp_id"] for x in records.read_text().splitlines()] == [g.id for g in grasps]
+    rows = [x.split(" | ")[0][2:] for x in out.splitlines() if x.startswith("| ")][1:]
+    assert rows == [g.id for g in grasps] * 2  # the table still lists every input row

@@ -157,19 +157,25 @@ def run(args: argparse.Namespace) -> int:
         records = args.records if args.records is not None else Path(scratch) / "certificates.jsonl"
         # one file may hold the certificates of several settings: the fingerprint is part of the key
         with RunLog(records, key=_record_key) as log:
-            def missing() -> Iterator[tuple]:
-                """(grasp, prior) units not in the log, each once (a repeated grasp id is certified once)."""
-                queued: set[tuple] = set()
+            inflight: set[tuple] = set()  # units handed to the executor, their records not yet appended
+
+            def missing(skip_inflight: bool) -> Iterator[tuple]:
+                """(grasp, prior) units not in the log (nor in flight: a repeated grasp id is certified once)."""
                 for g in grasps():
                     for pname, prior in zip(prior_names, dicts):
                         key = (g.id, pname, settings[pname])
-                        if key not in log and key not in queued:
-                            queued.add(key)
+                        if key not in log and not (skip_inflight and key in inflight):
+                            if skip_inflight:
+                                inflight.add(key)
                             yield g, pname, prior
 
-            total = sum(1 for _ in missing())
-            jobs = ((g.to_dict(), prior, kw, pname, settings[pname]) for g, pname, prior in missing())
-            execute(_certify_one, jobs, log, executor=executor, chunksize=8, ordered=True,
+            def landed(record: dict) -> dict:
+                inflight.discard(_record_key(record))
+                return record
+
+            total = sum(1 for _ in missing(False))
+            jobs = ((g.to_dict(), prior, kw, pname, settings[pname]) for g, pname, prior in missing(True))
+            execute(_certify_one, jobs, log, executor=executor, chunksize=8, ordered=True, record=landed,
                     progress=Progress(desc="certify", unit="cert", total=total, enabled=total >= 20))
             summary = _Summary(prior_names)
             certs = (Certificate.from_dict(log.get((g.id, p, settings[p]))) for g in grasps() for p in prior_names)
