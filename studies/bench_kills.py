@@ -32,7 +32,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-__all__ = ["Workload", "KillReport", "workloads", "certify_workload", "reference", "kill_trials", "strip_timings", "TIMINGS", "main"]
+__all__ = ["Workload", "KillReport", "workloads", "certify_workload", "reference", "kill_trials", "strip_timings",
+           "TIMINGS", "main"]
 
 #: Seconds a worker may take to exit after its parent was killed before it counts as an orphan.
 ORPHAN_GRACE = 10.0

@@ -140,7 +140,8 @@ def test_a_pool_streams_through_certify_with_the_answers_of_certify(tmp_path, ca
     out, _ = capsys.readouterr()
     assert code == 0
     lines = [json.loads(x) for x in records.read_text().splitlines()]
-    assert [(r["grasp_id"], r["prior_name"]) for r in lines] == [(g.id, p) for g in grasps for p in ("adverse", "nominal")]
+    want_keys = [(g.id, p) for g in grasps for p in ("adverse", "nominal")]
+    assert [(r["grasp_id"], r["prior_name"]) for r in lines] == want_keys
     want = {}
     for g in grasps:
         for p in ("adverse", "nominal"):

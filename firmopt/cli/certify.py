@@ -184,7 +184,8 @@ def run(args: argparse.Namespace) -> int:
             if shown:
                 rows = list(rows)  # few enough to print too
             if args.out is not None:
-                md, csv = write_table(args.out, rows, TABLE_COLUMNS, title=f"firmopt certificates (beta = {args.beta:g})")
+                md, csv = write_table(args.out, rows, TABLE_COLUMNS,
+                                      title=f"firmopt certificates (beta = {args.beta:g})")
                 print(f"wrote {md} and {csv}", file=sys.stderr)
             if shown:
                 print(markdown_table(rows, TABLE_COLUMNS), end="")

@@ -131,7 +131,7 @@ class RunLog:
             if self.path is not None and self.path.exists():
                 repair_torn_tail(self.path)
                 entries = jsonl_entries(self.path, committed_only=True)
-                for count, (line, offset, record) in enumerate(entries, start=1):
+                for count, (_, offset, record) in enumerate(entries, start=1):  # messages count records
                     if not isinstance(record, dict):
                         raise ValueError(f"{self.path}: line {count} must be a JSON object (a record), got "
                                          f"{type(record).__name__}")
