@@ -43,7 +43,7 @@ for _ in range(n):
 def _count(args: list[str], folder: Path) -> int:
     out = folder / "callgrind.out"
     cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable, "-c", _CHILD, *args]
-    proc = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, OMP_NUM_THREADS="1"))
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, OMP_NUM_THREADS="1"), check=False)
     found = re.search(r"Collected : (\d+)", proc.stderr)
     if proc.returncode != 0 or found is None:
         raise RuntimeError(f"valgrind failed ({proc.returncode}): {proc.stderr[-400:]}")
