@@ -17,7 +17,8 @@ least ``L / mu``; the squeeze is :data:`GRIP_BUDGET` = (weight + :data:`DISTURBA
 :data:`MU_DESIGN`, raised to what the servoed fingers need to resist a push of :data:`DISTURBANCE`
 weights along each object axis at friction :data:`MU_DISTURBANCE` (the compliant response of
 :mod:`firmopt.robots.compliance`: a finger the push moves away from unloads, so a rigid-body force
-budget is not enough), and cut to what the hand's effort limits allow. A grasp whose limits do not
+budget is not enough) times the safety factor :data:`DISTURBANCE_MARGIN`, and cut to what the
+hand's effort limits allow. A grasp whose limits do not
 allow :data:`MIN_GRIP` = weight / :data:`MU_DESIGN` is not executable (``within_limits`` False),
 and one whose limits do not allow the push's squeeze does not resist it (``resists_disturbance``
 False); synthesis resamples the first and looks a few attempts further for a grasp without the
@@ -35,8 +36,8 @@ import numpy as np
 
 from .validation import frozen_array
 
-__all__ = ["ExecutionTargets", "GRAVITY", "GRIP_BUDGET", "DISTURBANCE", "MIN_GRIP", "MU_DESIGN", "MU_DISTURBANCE",
-           "PREGRASP"]
+__all__ = ["ExecutionTargets", "GRAVITY", "GRIP_BUDGET", "DISTURBANCE", "DISTURBANCE_MARGIN", "MIN_GRIP", "MU_DESIGN",
+           "MU_DISTURBANCE", "PREGRASP"]
 
 #: Standard gravity (m/s^2): weights are ``m * GRAVITY``.
 GRAVITY = 9.81
@@ -48,6 +49,14 @@ MU_DESIGN = 0.3
 #: Friction coefficient at which the squeeze must resist the :data:`DISTURBANCE` push along each
 #: object axis (the friction of issue 13's six-direction requirement).
 MU_DISTURBANCE = 0.6
+#: Safety factor on the squeeze that resists the :data:`DISTURBANCE` push (the squeeze is raised to
+#: this multiple of the least one, as far as the effort limits allow). The sizing is quasi-static,
+#: but the six-direction test's push ramps up within about one period of the object oscillating on
+#: the grip's springs, and a load applied that fast deflects a spring-mass system by up to twice its
+#: static deflection (the dynamic amplification of a suddenly applied load); the linear model also
+#: leaves out the fingertips rolling and the normals turning. Whether the grasp resists at all
+#: (``ExecutionTargets.resists_disturbance``) is still judged at the least squeeze.
+DISTURBANCE_MARGIN = 2.0
 #: Sum of the contact normal forces of the squeeze, in multiples of the object's weight ``m g``.
 GRIP_BUDGET = (1.0 + DISTURBANCE) / MU_DESIGN
 #: The least squeeze (weights) an executable grasp gets within the effort limits: the weight alone.
@@ -75,7 +84,8 @@ class ExecutionTargets:
     grip : float
         Sum of the normal forces in multiples of the object's weight (the budget cut to the limits;
         ``extras`` holds ``grip_budget``, ``grip_limit``, the largest multiple within them, and
-        ``grip_disturbance``, the least multiple that resists the axis pushes, None if none does).
+        ``grip_disturbance``, the least multiple that resists the axis pushes, None if none does, and
+        ``disturbance_margin``, the factor the squeeze was raised to above it).
     weight : float
         The object's weight ``m g`` (N).
     clipped : tuple of str

@@ -21,8 +21,9 @@ import pinocchio as pin
 
 from firmopt.grasp import Grasp
 from firmopt.grip import Grip, internal_grip
-from firmopt.targets import DISTURBANCE, GRIP_BUDGET, MIN_GRIP, MU_DISTURBANCE, PREGRASP, ExecutionTargets
-from firmopt.validation import check_nonnegative, check_positive
+from firmopt.targets import (DISTURBANCE, DISTURBANCE_MARGIN, GRIP_BUDGET, MIN_GRIP, MU_DISTURBANCE, PREGRASP,
+                             ExecutionTargets)
+from firmopt.validation import check_nonnegative, check_number, check_positive
 
 from .actuation import actuation_of
 from .compliance import AXIS_DISTURBANCES, contact_stiffness, disturbance_grip, disturbance_response
@@ -98,16 +99,16 @@ def joint_torques(jacobians: np.ndarray, forces: np.ndarray) -> np.ndarray:
 def execution_targets(hand: Hand, grasp: Grasp, weight: float, *, grip: float = GRIP_BUDGET,
                       min_grip: float = MIN_GRIP, pregrasp: float = PREGRASP,
                       internal: Grip | None = None, disturbance: float = DISTURBANCE,
-                      mu_disturbance: float = MU_DISTURBANCE) -> ExecutionTargets:
+                      mu_disturbance: float = MU_DISTURBANCE, margin: float = DISTURBANCE_MARGIN) -> ExecutionTargets:
     """The :class:`~firmopt.targets.ExecutionTargets` of a grasp record on ``hand``.
 
-    The squeeze is sized to ``grip`` weights, raised to the least multiple whose servoed contacts
-    resist a push of ``disturbance`` weights along each object axis at friction ``mu_disturbance``
-    (:func:`firmopt.robots.compliance.disturbance_grip`), and reduced to the largest multiple the
+    The squeeze is sized to ``grip`` weights, raised to ``margin`` times the least multiple whose
+    servoed contacts resist a push of ``disturbance`` weights along each object axis at friction
+    ``mu_disturbance`` (:func:`firmopt.robots.compliance.disturbance_grip`), and reduced to the largest multiple the
     effort limits allow (the torques are linear in it); ``within_limits`` of the result is False
     when even ``min_grip`` weights (the weight alone at :data:`~firmopt.targets.MU_DESIGN`) need
     more torque than some joint has, and ``tau`` is then the torque ``min_grip`` needs;
-    ``resists_disturbance`` is False when the limits cut the squeeze below the push's.
+    ``resists_disturbance`` is False when the limits cut the squeeze below the push's least one.
 
     Parameters
     ----------
@@ -130,6 +131,8 @@ def execution_targets(hand: Hand, grasp: Grasp, weight: float, *, grip: float = 
         (default :data:`firmopt.targets.DISTURBANCE`).
     mu_disturbance : float
         Friction (> 0) at which it must (default :data:`firmopt.targets.MU_DISTURBANCE`).
+    margin : float
+        Factor (>= 1) on that least squeeze (default :data:`firmopt.targets.DISTURBANCE_MARGIN`).
     """
     require_pose(grasp, "execution targets")
     weight = check_positive(weight, "weight", "N")
@@ -140,6 +143,7 @@ def execution_targets(hand: Hand, grasp: Grasp, weight: float, *, grip: float = 
     pregrasp = check_nonnegative(pregrasp, "pregrasp", "rad")
     disturbance = check_nonnegative(disturbance, "disturbance", "weights")
     mu_disturbance = check_positive(mu_disturbance, "mu_disturbance")
+    margin = check_number(margin, "margin", low=1.0)
     q = hand.clip(hand.as_q_act(grasp.q, "grasp.q"))
     tips = contact_fingertips(hand, grasp)
     shares = internal_grip(grasp.contacts) if internal is None else internal
@@ -155,9 +159,9 @@ def execution_targets(hand: Hand, grasp: Grasp, weight: float, *, grip: float = 
         response = disturbance_response(grasp.contacts, contact_stiffness(J, act.kp), pushes)
         need = disturbance_grip(grasp.contacts, unit_forces, response, mu_disturbance)[0]
         extras.update(grip_disturbance=need if np.isfinite(need) else None, disturbance=disturbance,
-                      mu_disturbance=mu_disturbance)
+                      mu_disturbance=mu_disturbance, disturbance_margin=margin)
         if np.isfinite(need) or np.isfinite(limit):  # no squeeze resists: as hard as the limits allow
-            grip = max(grip, need if np.isfinite(need) else limit)
+            grip = max(grip, margin * need if np.isfinite(need) else limit)
     used = max(min(grip, limit), min_grip)
     forces, tau = used * unit_forces, used * unit_tau
     offset = tau / act.kp

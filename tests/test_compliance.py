@@ -25,7 +25,7 @@ import firmopt.validate as fv
 from firmopt.grip import internal_grip
 from firmopt.robots.compliance import (AXIS_DISTURBANCES, CONTACT_COMPLIANCE, contact_stiffness, disturbance_grip,
                                        disturbance_response, grasp_matrix)
-from firmopt.targets import GRAVITY, GRIP_BUDGET
+from firmopt.targets import DISTURBANCE_MARGIN, GRAVITY, GRIP_BUDGET
 
 
 @pytest.fixture(scope="module")
@@ -64,10 +64,14 @@ def test_the_pinch_needs_its_closed_form_squeeze(hand, mu):
 def test_execution_targets_raise_the_squeeze_to_the_push_and_say_so(hand):
     t = robots.execution_targets(hand, pinch_grasp(), MASS * GRAVITY, mu_disturbance=0.1)
     need = pinch_closed_form(hand, 0.1)
-    assert t.grip == pytest.approx(need, rel=1e-9) and t.resists_disturbance and need > GRIP_BUDGET
+    assert DISTURBANCE_MARGIN * need < t.extras["grip_limit"]  # the limits do not cut it here
+    assert t.grip == pytest.approx(DISTURBANCE_MARGIN * need, rel=1e-9) and t.resists_disturbance and need > GRIP_BUDGET
     assert t.extras["grip_disturbance"] == pytest.approx(need, rel=1e-9) and t.extras["grip_budget"] == GRIP_BUDGET
+    assert t.extras["disturbance_margin"] == DISTURBANCE_MARGIN
+    least = robots.execution_targets(hand, pinch_grasp(), MASS * GRAVITY, mu_disturbance=0.1, margin=1.0)
+    assert least.grip == pytest.approx(need, rel=1e-9) and least.resists_disturbance
     plain = robots.execution_targets(hand, pinch_grasp(), MASS * GRAVITY)  # the budget already resists at 0.6
-    assert plain.grip == pytest.approx(GRIP_BUDGET)
+    assert DISTURBANCE_MARGIN * pinch_closed_form(hand, 0.6) < GRIP_BUDGET and plain.grip == pytest.approx(GRIP_BUDGET)
     assert plain.extras["grip_disturbance"] == pytest.approx(pinch_closed_form(hand, 0.6), rel=1e-9)
     off = robots.execution_targets(hand, pinch_grasp(), MASS * GRAVITY, disturbance=0.0, mu_disturbance=0.1)
     assert off.grip == pytest.approx(GRIP_BUDGET) and "grip_disturbance" not in off.extras and off.resists_disturbance
@@ -75,6 +79,8 @@ def test_execution_targets_raise_the_squeeze_to_the_push_and_say_so(hand):
         robots.execution_targets(hand, pinch_grasp(), 1.0, disturbance=-1.0)
     with pytest.raises(ValueError, match="mu_disturbance"):
         robots.execution_targets(hand, pinch_grasp(), 1.0, mu_disturbance=0.0)
+    with pytest.raises(ValueError, match="margin"):
+        robots.execution_targets(hand, pinch_grasp(), 1.0, margin=0.5)
 
 
 def test_the_limits_cut_a_pushed_squeeze_and_the_targets_say_it_does_not_resist(tmp_path):
@@ -82,6 +88,12 @@ def test_the_limits_cut_a_pushed_squeeze_and_the_targets_say_it_does_not_resist(
     weak = pinch_hand(tmp_path, effort=f"{L * 8.0 * weight / 2:.6f}")  # allows 8 weights; the push at mu 0.1 needs 10.1
     t = robots.execution_targets(weak, pinch_grasp(), weight, mu_disturbance=0.1)
     assert t.within_limits and not t.resists_disturbance and t.grip == pytest.approx(8.0, rel=1e-5)
+    # limits between the least pushed squeeze (10.1) and its margin: cut, but it still resists
+    need = pinch_closed_form(weak, 0.1)
+    (tmp_path / "between").mkdir()
+    between = pinch_hand(tmp_path / "between", effort=f"{L * 1.5 * need * weight / 2:.6f}")
+    t = robots.execution_targets(between, pinch_grasp(), weight, mu_disturbance=0.1)
+    assert t.within_limits and t.resists_disturbance and t.grip == pytest.approx(1.5 * need, rel=1e-5)
 
 
 def test_the_response_is_the_least_complementary_energy_distribution():
@@ -128,17 +140,22 @@ def test_the_least_squeeze_is_tight():
     assert all_hold(need * (1 + 1e-6)) and not all_hold(need * 0.99)
 
 
-def test_a_pushed_squeeze_holds_the_pinch_in_mujoco_where_the_budget_slips(hand):
+def test_a_pushed_squeeze_holds_the_pinch_in_mujoco_where_the_budget_and_the_least_squeeze_slip(hand):
     """At mu 0.1 the budget's 6.67 weights carry at most 0.67 weights of friction across the pinch
-    line (the push is one weight): it slips; sized for mu 0.08 (12.6 weights) it holds."""
+    line (the push is one weight): it slips. The least quasi-static squeeze for mu 0.1 (10.1
+    weights) leaves the contacts on their cones' boundary, and the push's fast ramp slips them too;
+    with the safety factor ``DISTURBANCE_MARGIN`` it holds in every direction."""
     grasp = pinch_grasp()
     weight = MASS * GRAVITY
-    sized = robots.execution_targets(hand, grasp, weight, mu_disturbance=0.08)
+    sized = robots.execution_targets(hand, grasp, weight, mu_disturbance=0.1)
+    least = robots.execution_targets(hand, grasp, weight, mu_disturbance=0.1, margin=1.0)
     plain = robots.execution_targets(hand, grasp, weight, disturbance=0.0)
-    assert sized.grip == pytest.approx(pinch_closed_form(hand, 0.08), rel=1e-9)
+    assert sized.grip == pytest.approx(DISTURBANCE_MARGIN * pinch_closed_form(hand, 0.1), rel=1e-9)
     held = fv.hand_shake(dataclasses.replace(grasp, targets=sized), BALL, 0.1, hand=hand)
+    marginal = fv.hand_shake(dataclasses.replace(grasp, targets=least), BALL, 0.1, hand=hand)
     slipped = fv.hand_shake(dataclasses.replace(grasp, targets=plain), BALL, 0.1, hand=hand)
     assert held.success and held.directions_held == 6, held.summary()
+    assert not marginal.success and marginal.directions_held <= 4, marginal.summary()
     assert not slipped.success and slipped.directions_held <= 2, slipped.summary()
 
 
