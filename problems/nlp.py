@@ -6,7 +6,8 @@ Phases (:data:`PHASES`):
     FRoGGeR's lifted min-weight LP at the program's friction ``mu``, in slack form:
     ``W alpha = 0`` rows, ``slack`` in ``[0, 2]``, objective ``-m l`` rewarded up to ``l_target``
     only (a row ``m l <= l_target``: every grasp whose normals balance reaches ``l = 1/m``, and
-    pushing there drives all m weights to one value for little change of the grasp).
+    pushing there drives all m weights to one value for little change of the grasp), plus the
+    centring cost :func:`centroid_cost` when the problem sets one.
 ``"l1"``
     The largest L1 ball (torques scaled by :func:`l1_scale`) inscribed in the wrench space,
     ``max r  s.t.  r d_k in conv W(mu)`` for the 12 directions ``d_k`` of :func:`l1_directions`,
@@ -39,7 +40,7 @@ from .ipopt import NLPResult, ipopt_solver, solve_nlp
 from .program import Rows, SynthesisProgram
 from .standins import finger_gap_rows, palm_plane_rows, tip_plane_rows
 
-__all__ = ["CompiledNLP", "compile_phase", "table_rows", "pad_rows", "l1_scale", "l1_directions", "PHASES",
+__all__ = ["CompiledNLP", "compile_phase", "table_rows", "pad_rows", "l1_scale", "l1_directions", "centroid_cost", "PHASES",
            "SYNTHESIS_IPOPT_OPTIONS", "ROUND_MAX_ITER", "L1_MAX_ITER"]
 
 PHASES = ("min_weight", "l1")
@@ -149,6 +150,21 @@ def _standin_rows(program: SynthesisProgram, self_margin: float, d_min: float) -
             if rows.shape[0]]
 
 
+def centroid_cost(program: SynthesisProgram, weight: float) -> ca.SX:
+    """``weight * |c|^2 / L^2``: the squared distance of the contacts' centroid ``c`` from the object's
+    centre of mass (the object frame's origin), in units of ``L``, half the object's smallest extent.
+
+    A disturbance acting at the centre of mass (the six-direction test's pushes, the weight in a
+    lift) exerts a moment ``F x c`` about contacts centred at ``c``; a grip resists it only by
+    shifting load between its contacts, so the fingers on one side unload and the object turns
+    about the thumb's opposition axis. Contacts around the centre of mass take the push without
+    that moment.
+    """
+    c = ca.sum2(program.contact_points) / program.contact_points.shape[1]
+    half = 0.5 * float(np.min(program.obj.extents))
+    return float(weight) * ca.sumsqr(c) / half**2
+
+
 def _phase_terms(program: SynthesisProgram, phase: str, l_target: float):
     """The phase's weights (variables), rows, objective and the weights' bounds."""
     m = program.m
@@ -170,7 +186,7 @@ def _phase_terms(program: SynthesisProgram, phase: str, l_target: float):
 def compile_phase(program: SynthesisProgram, phase: str, *, slots: bool, witness: WitnessSlots, d_pen: float,
                   l_target: float, table_height: float | None, self_margin: float, d_min: float,
                   ipopt_options: dict, pad_angle: float | None = None, edge: ca.SX | None = None,
-                  verbose: bool = False) -> CompiledNLP:
+                  centroid: ca.SX | None = None, verbose: bool = False) -> CompiledNLP:
     """Assemble and compile the NLP of ``phase`` (see the module docstring).
 
     Parameters
@@ -183,6 +199,9 @@ def compile_phase(program: SynthesisProgram, phase: str, *, slots: bool, witness
         The problem's settings (see :class:`problems.synthesis.GraspSynthesis`).
     edge : casadi.SX, optional
         Rows ``>= 0`` keeping the contacts off edges (:func:`problems.edges.edge_rows`).
+    centroid : casadi.SX, optional
+        The centring cost (:func:`centroid_cost`), added to the min-weight phase's built-in objective
+        (not to a user objective, nor to the L1 polish, whose radius it would outweigh).
     ipopt_options : dict
         Ipopt options (iteration caps :data:`ROUND_MAX_ITER`, :data:`L1_MAX_ITER` applied on top).
     verbose : bool
@@ -210,6 +229,8 @@ def compile_phase(program: SynthesisProgram, phase: str, *, slots: bool, witness
     if slots:
         rows.append(Rows(witness.rows, np.zeros(witness.n_slots), np.full(witness.n_slots, np.inf)))
     rows += program.constraints
+    if centroid is not None and phase == "min_weight":
+        objective = objective + centroid
     if program.user_objective is not None:
         objective = program.user_objective
     objective = objective + sum(program.costs, ca.SX(0))

@@ -57,17 +57,24 @@ from .attempts import run_attempts
 from .checks import object_clearances, object_distance
 from .collision import WitnessSlots
 from .edges import edge_rows
-from .nlp import SYNTHESIS_IPOPT_OPTIONS, CompiledNLP, compile_phase
+from .nlp import SYNTHESIS_IPOPT_OPTIONS, CompiledNLP, centroid_cost, compile_phase
 from .program import SynthesisProgram
 from .result import STATUSES, AttemptRecord, SynthesisResult
 from .samplers import InitialGuess, SamplerConfig, principal_axes, sampler_for
 
 __all__ = ["GraspSynthesis", "SynthesisResult", "AttemptRecord", "OBJECTIVES", "STATUSES", "L_TARGET", "DEFAULT_PAD_ANGLE",
+           "CENTROID_WEIGHT",
            "SYNTHESIS_IPOPT_OPTIONS"]
 
 OBJECTIVES = ("min_weight", "risk_min_weight", "risk_l1")
 #: Default ``disturbance_retries`` of :class:`GraspSynthesis`.
 DISTURBANCE_RETRIES = 3
+
+#: Default ``centroid_weight``: the centring cost (:func:`problems.nlp.centroid_cost`) is of the order
+#: of the min-weight objective (``m l`` in [0, l_target]) when the contacts' centroid is half the
+#: object's smallest extent off its centre of mass (``python -m firmopt.studies.bench_execution
+#: --centroid-weight``).
+CENTROID_WEIGHT = 1.0
 
 #: Default ``l_target``: the min-weight objectives reward ``m l`` up to this level only. ``l`` saturates
 #: at ``1/m`` on every grasp whose normals balance, so pushing the last 30% makes Ipopt drive all m
@@ -161,6 +168,12 @@ class GraspSynthesis(SynthesisProgram):
         weights along each object axis (``ExecutionTargets.resists_disturbance``,
         :mod:`firmopt.robots.compliance`), looking for one that resists; if none does, the closest
         is returned (squeezed as hard as the limits allow). 0 keeps the first.
+    centroid_weight : float
+        Weight (>= 0; 0: off) of the cost pulling the contacts' centroid onto the object's centre of
+        mass in the min-weight phase (:func:`problems.nlp.centroid_cost`): a push at the centre of
+        mass then has no moment about the grip, which the fingers of a servoed hand, at their effort
+        limits, otherwise meet by unloading on one side while the object turns. Default
+        :data:`CENTROID_WEIGHT`.
 
     Attributes
     ----------
@@ -208,6 +221,7 @@ class GraspSynthesis(SynthesisProgram):
         lp_solver: str | None = None,
         effort_check: bool = True,
         disturbance_retries: int = DISTURBANCE_RETRIES,
+        centroid_weight: float = CENTROID_WEIGHT,
     ):
         import firmopt.objects as objects
         import firmopt.robots as robots
@@ -238,6 +252,7 @@ class GraspSynthesis(SynthesisProgram):
         self.lp_solver = default_lp_solver(self.qp_solver) if lp_solver is None else check_solver(lp_solver)
         self.effort_check = bool(effort_check)
         self.disturbance_retries = check_int(disturbance_retries, "disturbance_retries", low=0)
+        self.centroid_weight = check_nonnegative(centroid_weight, "centroid_weight")
         self.v_beta = self.prior.cvar(self.beta)
         self.mu_objective = self.mu_nom if objective == "min_weight" else self.v_beta
         width = float(np.min(obj.extents))
@@ -251,6 +266,8 @@ class GraspSynthesis(SynthesisProgram):
         self.edge_rows = edge_rows(obj, self.tip_positions, self.normals, [t.radius for t in hand.fingertips],
                                    self.edge_margin) \
             if self.edge_margin > 0 else None
+        #: the centring cost of the min-weight phase (None when ``centroid_weight`` is 0)
+        self.centroid_cost = centroid_cost(self, self.centroid_weight) if self.centroid_weight > 0 else None
         #: the sampler's approach axes (the object's principal axes), once per problem
         self.approach_axes = principal_axes(obj.mesh.vertices)
         others = [k for k, s in enumerate(hand.collision_shapes) if not s.is_fingertip]
@@ -278,7 +295,7 @@ class GraspSynthesis(SynthesisProgram):
                 self, phase, slots=bool(slots), witness=self.witness, d_pen=self.d_pen, l_target=self.l_target,
                 table_height=self.table_height, self_margin=self.self_margin, d_min=self.d_min,
                 ipopt_options=self.ipopt_options, pad_angle=self.pad_angle, edge=self.edge_rows,
-                verbose=self._verbose)
+                centroid=self.centroid_cost, verbose=self._verbose)
             self.compilations += 1
         return self._compiled[key]
 

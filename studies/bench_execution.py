@@ -2,7 +2,8 @@
 
 For every hand, object and seed: synthesize (``risk_min_weight``, adverse prior, beta 0.9 by
 default; the effort-limit post-check on unless ``--no-effort-check``, ``--disturbance-retries``
-attempts spent looking for a grasp whose limits allow the squeeze that resists the axis pushes),
+attempts spent looking for a grasp whose limits allow the squeeze that resists the axis pushes,
+``--centroid-weight`` the weight of the cost centring the contacts on the centre of mass),
 then for every certified
 grasp (``eps_beta > 0``) run
 
@@ -47,10 +48,10 @@ CLOSINGS = ("targets", "preshape")
 
 
 def _context(ycb_root, objective, prior, beta, max_attempts, effort_check, mus, shake_mu, disturbance_retries=3,
-             closings=CLOSINGS):
+             closings=CLOSINGS, centroid_weight=None):
     return {"problems": {}, "ycb_root": ycb_root, "objective": objective, "prior": prior, "beta": beta,
             "max_attempts": max_attempts, "effort_check": effort_check, "mus": mus, "shake_mu": shake_mu,
-            "disturbance_retries": disturbance_retries, "closings": closings}
+            "disturbance_retries": disturbance_retries, "closings": closings, "centroid_weight": centroid_weight}
 
 
 def _problem(ctx, hand: str, name: str):
@@ -65,7 +66,9 @@ def _problem(ctx, hand: str, name: str):
             prob = fo.problems.GraspSynthesis(hand, resolve_object(name, ctx["ycb_root"]), prior=ctx["prior"],
                                               beta=ctx["beta"], objective=ctx["objective"],
                                               effort_check=ctx["effort_check"],
-                                              disturbance_retries=ctx["disturbance_retries"])
+                                              disturbance_retries=ctx["disturbance_retries"],
+                                              **({} if ctx["centroid_weight"] is None
+                                                 else {"centroid_weight": ctx["centroid_weight"]}))
             prob.build()
             ctx["problems"][key] = (prob, time.perf_counter() - t0, "")
         except ValueError as exc:  # e.g. an object the hand cannot span: recorded, not fatal
@@ -130,15 +133,19 @@ def _run_seed(ctx, unit: tuple[str, str, int]) -> dict:
 def run_benchmark(hands, objects, seeds: int, out: Path, *, objective: str = "risk_min_weight",
                   prior: str = "adverse", beta: float = 0.9, max_attempts: int = 10, effort_check: bool = True,
                   mus=MUS, shake_mu: float = 0.6, ycb_root: Path | None = None, workers: int = 1,
-                  progress: bool = True, disturbance_retries: int = 3, closings=CLOSINGS) -> list[dict]:
-    """Run every (hand, object, seed) not yet in ``out`` (JSONL) and return all records of these settings."""
+                  progress: bool = True, disturbance_retries: int = 3, closings=CLOSINGS,
+                  centroid_weight: float | None = None) -> list[dict]:
+    """Run every (hand, object, seed) not yet in ``out`` (JSONL) and return all records of these settings
+    (``centroid_weight`` None: the synthesis default)."""
+    from firmopt.problems.synthesis import CENTROID_WEIGHT
     from firmopt.runs import Progress, RunLog, WorkerSetup, execute, fingerprint, make_executor
-    from firmopt.targets import GRIP_BUDGET
+    from firmopt.targets import DISTURBANCE_MARGIN, GRIP_BUDGET
 
     settings = {"objective": objective, "prior": prior, "beta": beta, "max_attempts": max_attempts,
                 "effort_check": bool(effort_check), "mus": list(mus), "shake_mu": shake_mu, "grip": GRIP_BUDGET,
-                "bench": "execution/2", "lift": "raise only", "disturbance_retries": int(disturbance_retries),
-                "closings": list(closings)}
+                "bench": "execution/3", "lift": "raise only", "disturbance_retries": int(disturbance_retries),
+                "closings": list(closings), "disturbance_margin": DISTURBANCE_MARGIN,
+                "centroid_weight": CENTROID_WEIGHT if centroid_weight is None else float(centroid_weight)}
     stamp = fingerprint(settings)
     units = [(h, o, s) for h in hands for o in objects for s in range(seeds)]
     with RunLog(out, key=lambda d: (d["hand"], d["object"], d["seed"]), settings=stamp,
@@ -147,7 +154,8 @@ def run_benchmark(hands, objects, seeds: int, out: Path, *, objective: str = "ri
         execute(_run_seed, todo, log, executor=make_executor("local", workers),
                 record=lambda rec: {**rec, "settings": stamp},
                 setup=WorkerSetup(_context, (ycb_root, objective, prior, beta, max_attempts, bool(effort_check),
-                                             tuple(mus), shake_mu, int(disturbance_retries), tuple(closings))),
+                                             tuple(mus), shake_mu, int(disturbance_retries), tuple(closings),
+                                             centroid_weight)),
                 progress=Progress(desc="bench_execution", unit="seed", total=len(units),
                                   initial=len(units) - len(todo), enabled=progress))
         return [log.get(u) for u in units if u in log]
@@ -207,6 +215,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="accept grasps whose joint torques exceed the effort limits (only record them)")
     parser.add_argument("--disturbance-retries", type=int, default=3,
                         help="attempts spent looking for a grasp that resists the axis pushes (0: keep the first)")
+    parser.add_argument("--centroid-weight", type=float, default=None,
+                        help="weight of the synthesis cost centring the contacts on the centre of mass (0: off; "
+                             "default: GraspSynthesis's)")
     parser.add_argument("--closings", default=",".join(CLOSINGS),
                         help="closings of the full-hand trials (targets, preshape: the earlier rule, for comparison)")
     parser.add_argument("--mus", default=",".join(f"{m:g}" for m in MUS), help="frictions of the lifts")
@@ -226,7 +237,8 @@ def main(argv: list[str] | None = None) -> int:
                             prior=args.prior, beta=args.beta, max_attempts=args.max_attempts,
                             effort_check=args.effort_check, mus=mus, shake_mu=args.shake_mu, ycb_root=args.ycb_root,
                             workers=args.workers, progress=not args.quiet, disturbance_retries=args.disturbance_retries,
-                            closings=tuple(c for c in args.closings.split(",") if c))
+                            closings=tuple(c for c in args.closings.split(",") if c),
+                            centroid_weight=args.centroid_weight)
     title = (f"Execution benchmark: {args.objective}, prior {args.prior}, beta {args.beta:g}, {args.seeds} seeds x "
              f"{len(objects)} objects, effort check {'on' if args.effort_check else 'off'}; lift/shake fractions of "
              f"certified grasps, new = execution targets, old = close toward the closed preshape "
