@@ -170,11 +170,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--d-pen", type=float, default=None, help="largest fingertip penetration (m)")
     parser.add_argument("--disturbance-retries", type=int, default=None,
                         help="attempts spent looking for a grasp that resists the axis pushes (default: GraspSynthesis's)")
+    parser.add_argument("--centroid-weight", type=float, default=None,
+                        help="weight of the cost centring the contacts on the centre of mass (0: off; default: "
+                             "GraspSynthesis's)")
     args = parser.parse_args(argv)
     options = {k: v for k, v in (("edge_margin", args.edge_margin), ("table_height", args.table_height),
                                  ("d_pen", args.d_pen)) if v is not None}
     if args.disturbance_retries is not None:
         options["disturbance_retries"] = args.disturbance_retries
+    if args.centroid_weight is not None:
+        options["centroid_weight"] = args.centroid_weight
     if args.pad_angle is not None:
         options["pad_angle"] = None if args.pad_angle.lower() == "none" else float(args.pad_angle)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
