@@ -118,8 +118,9 @@ def test_the_response_is_the_least_complementary_energy_distribution():
 def test_the_least_squeeze_is_tight():
     """At the returned multiple every contact holds under every push; 1 % less and some contact fails."""
     hand = robots.load("shadow")
+    # uncentred (centroid_weight 0): a grasp whose pushes need more squeeze than the weight budget
     prob = fo.problems.GraspSynthesis(hand, fo.objects.get("box"), prior="adverse", beta=0.9,
-                                      objective="risk_min_weight")
+                                      objective="risk_min_weight", centroid_weight=0.0)
     grasp = prob.solve(seed=0).grasp
     weight = prob.obj.mass * GRAVITY
     C = grasp.contacts
@@ -163,8 +164,9 @@ def test_synthesis_looks_further_for_a_grasp_whose_limits_give_the_pushed_squeez
     from firmopt.problems.attempts import push_shortfall, with_targets
 
     shadow = robots.load("shadow")
+    # uncentred (centroid_weight 0): the seed's grasp needs more than twice the least squeeze MIN_GRIP
     prob = fo.problems.GraspSynthesis(shadow, fo.objects.get("box"), prior="adverse", beta=0.9,
-                                      objective="risk_min_weight")
+                                      objective="risk_min_weight", centroid_weight=0.0)
     grasp = prob.solve(seed=0).grasp
     limit, need = grasp.targets.extras["grip_limit"], grasp.targets.extras["grip_disturbance"]
     assert push_shortfall(grasp) == (1.0, "")
@@ -172,14 +174,16 @@ def test_synthesis_looks_further_for_a_grasp_whose_limits_give_the_pushed_squeez
     scale = 0.5 * need / limit
     weak = dataclasses.replace(shadow, actuation=dataclasses.replace(shadow.actuation, effort=shadow.actuation.effort * scale))
     weak_prob = fo.problems.GraspSynthesis(weak, fo.objects.get("box"), prior="adverse", beta=0.9,
-                                           objective="risk_min_weight", disturbance_retries=2)
+                                           objective="risk_min_weight", disturbance_retries=2,
+                                           centroid_weight=0.0)
     short, failed = with_targets(weak_prob, dataclasses.replace(grasp, targets=None))
     assert failed == [] and short.targets.within_limits and not short.targets.resists_disturbance
     assert short.targets.grip == pytest.approx(0.5 * need, rel=1e-6)
     share, check = push_shortfall(short)
     assert share == pytest.approx(0.5, rel=1e-6) and check.startswith("squeeze cannot resist the disturbance")
     keep_first = fo.problems.GraspSynthesis(weak, fo.objects.get("box"), prior="adverse", beta=0.9,
-                                            objective="risk_min_weight", disturbance_retries=0)
+                                            objective="risk_min_weight", disturbance_retries=0,
+                                            centroid_weight=0.0)
     r0 = keep_first.solve(seed=0)
     assert r0.status == "converged" and r0.attempts == 1 and "no attempt resisted the axis pushes" in r0.message
     np.testing.assert_allclose(r0.grasp.q, grasp.q)  # the same first grasp, squeezed as hard as the limits allow

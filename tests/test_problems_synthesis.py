@@ -181,7 +181,8 @@ def test_collision_rounds_repair_colliding_first_solves(allegro):
     """Seeds whose first solve collides (the log counts re-solves) end as grasps that independent
     code finds collision-free."""
     box = fo.objects.get("box")
-    prob = GraspSynthesis(allegro, box, prior=PRIOR)
+    # without the centring cost: centred contacts make first solves that collide rare on the box
+    prob = GraspSynthesis(allegro, box, prior=PRIOR, centroid_weight=0.0)
     repaired = 0
     for seed in range(30):
         r = prob.solve(seed=seed, max_attempts=1)
