@@ -137,7 +137,6 @@ def run_benchmark(hands, objects, seeds: int, out: Path, *, objective: str = "ri
                   centroid_weight: float | None = None) -> list[dict]:
     """Run every (hand, object, seed) not yet in ``out`` (JSONL) and return all records of these settings
     (``centroid_weight`` None: the synthesis default)."""
-    from firmopt.problems.synthesis import CENTROID_WEIGHT
     from firmopt.runs import Progress, RunLog, WorkerSetup, execute, fingerprint, make_executor
     from firmopt.targets import DISTURBANCE_MARGIN, GRIP_BUDGET
 
@@ -145,7 +144,7 @@ def run_benchmark(hands, objects, seeds: int, out: Path, *, objective: str = "ri
                 "effort_check": bool(effort_check), "mus": list(mus), "shake_mu": shake_mu, "grip": GRIP_BUDGET,
                 "bench": "execution/3", "lift": "raise only", "disturbance_retries": int(disturbance_retries),
                 "closings": list(closings), "disturbance_margin": DISTURBANCE_MARGIN,
-                "centroid_weight": CENTROID_WEIGHT if centroid_weight is None else float(centroid_weight)}
+                "centroid_weight": "per hand" if centroid_weight is None else float(centroid_weight)}
     stamp = fingerprint(settings)
     units = [(h, o, s) for h in hands for o in objects for s in range(seeds)]
     with RunLog(out, key=lambda d: (d["hand"], d["object"], d["seed"]), settings=stamp,

@@ -15,7 +15,7 @@ import pytest
 
 import firmopt as fo
 import firmopt.validate as fv
-from firmopt.problems.synthesis import CENTROID_WEIGHT
+from firmopt.problems.synthesis import CENTROID_WEIGHT, HAND_CENTROID_WEIGHTS
 
 
 def _solve(weight: float, seed: int = 3):
@@ -32,8 +32,10 @@ def _offset(grasp) -> float:
 
 
 def test_centred_l6_grasp_holds_the_six_direction_test_where_the_uncentred_one_turns():
-    assert CENTROID_WEIGHT > 0  # on by default
-    prob, centred = _solve(CENTROID_WEIGHT)
+    assert HAND_CENTROID_WEIGHTS["realhand_l6"] > 0  # on by default for the L6, off for the others
+    assert fo.problems.GraspSynthesis("realhand_l6", "box").centroid_weight == HAND_CENTROID_WEIGHTS["realhand_l6"]
+    assert fo.problems.GraspSynthesis("allegro", "box").centroid_weight == 0.0
+    prob, centred = _solve(HAND_CENTROID_WEIGHTS["realhand_l6"])
     _, plain = _solve(0.0)
     half = 0.5 * float(np.min(prob.obj.extents))
     assert _offset(centred.grasp) < 0.5 * _offset(plain.grasp) and _offset(centred.grasp) < half
