@@ -7,7 +7,8 @@ Phases (:data:`PHASES`):
     ``W alpha = 0`` rows, ``slack`` in ``[0, 2]``, objective ``-m l`` rewarded up to ``l_target``
     only (a row ``m l <= l_target``: every grasp whose normals balance reaches ``l = 1/m``, and
     pushing there drives all m weights to one value for little change of the grasp), plus the
-    centring cost :func:`centroid_cost` when the problem sets one.
+    centring cost :func:`centroid_cost` when the problem sets one (both in the program's
+    ``builtin_objective``; the L1 polish goes without it, its radius would be outweighed).
 ``"l1"``
     The largest L1 ball (torques scaled by :func:`l1_scale`) inscribed in the wrench space,
     ``max r  s.t.  r d_k in conv W(mu)`` for the 12 directions ``d_k`` of :func:`l1_directions`,
@@ -186,7 +187,7 @@ def _phase_terms(program: SynthesisProgram, phase: str, l_target: float):
 def compile_phase(program: SynthesisProgram, phase: str, *, slots: bool, witness: WitnessSlots, d_pen: float,
                   l_target: float, table_height: float | None, self_margin: float, d_min: float,
                   ipopt_options: dict, pad_angle: float | None = None, edge: ca.SX | None = None,
-                  centroid: ca.SX | None = None, verbose: bool = False) -> CompiledNLP:
+                  verbose: bool = False) -> CompiledNLP:
     """Assemble and compile the NLP of ``phase`` (see the module docstring).
 
     Parameters
@@ -199,9 +200,6 @@ def compile_phase(program: SynthesisProgram, phase: str, *, slots: bool, witness
         The problem's settings (see :class:`problems.synthesis.GraspSynthesis`).
     edge : casadi.SX, optional
         Rows ``>= 0`` keeping the contacts off edges (:func:`problems.edges.edge_rows`).
-    centroid : casadi.SX, optional
-        The centring cost (:func:`centroid_cost`), added to the min-weight phase's built-in objective
-        (not to a user objective, nor to the L1 polish, whose radius it would outweigh).
     ipopt_options : dict
         Ipopt options (iteration caps :data:`ROUND_MAX_ITER`, :data:`L1_MAX_ITER` applied on top).
     verbose : bool
@@ -229,8 +227,6 @@ def compile_phase(program: SynthesisProgram, phase: str, *, slots: bool, witness
     if slots:
         rows.append(Rows(witness.rows, np.zeros(witness.n_slots), np.full(witness.n_slots, np.inf)))
     rows += program.constraints
-    if centroid is not None and phase == "min_weight":
-        objective = objective + centroid
     if program.user_objective is not None:
         objective = program.user_objective
     objective = objective + sum(program.costs, ca.SX(0))

@@ -290,6 +290,14 @@ class GraspSynthesis(SynthesisProgram):
         self._compiled_for: tuple[int, bool] = (self.revision, False)
         self._verbose = False
 
+    @property
+    def builtin_objective(self):
+        """The min-weight phase's own objective: ``-m l`` plus the centring cost when
+        ``centroid_weight`` is set (what :meth:`add_cost` adds to)."""
+        base = super().builtin_objective
+        cost = getattr(self, "centroid_cost", None)  # None until __init__ has set it
+        return base if cost is None else base + cost
+
     # ------------------------------------------------------------------ compilation
     def compiled(self, phase: str, slots: bool = False) -> CompiledNLP:
         """The compiled NLP of ``phase`` (:mod:`problems.nlp`), built on first use and again only
@@ -303,7 +311,7 @@ class GraspSynthesis(SynthesisProgram):
                 self, phase, slots=bool(slots), witness=self.witness, d_pen=self.d_pen, l_target=self.l_target,
                 table_height=self.table_height, self_margin=self.self_margin, d_min=self.d_min,
                 ipopt_options=self.ipopt_options, pad_angle=self.pad_angle, edge=self.edge_rows,
-                centroid=self.centroid_cost, verbose=self._verbose)
+                verbose=self._verbose)
             self.compilations += 1
         return self._compiled[key]
 
