@@ -6,7 +6,9 @@ Phases (:data:`PHASES`):
     FRoGGeR's lifted min-weight LP at the program's friction ``mu``, in slack form:
     ``W alpha = 0`` rows, ``slack`` in ``[0, 2]``, objective ``-m l`` rewarded up to ``l_target``
     only (a row ``m l <= l_target``: every grasp whose normals balance reaches ``l = 1/m``, and
-    pushing there drives all m weights to one value for little change of the grasp).
+    pushing there drives all m weights to one value for little change of the grasp), plus the
+    centring cost :func:`centroid_cost` when the problem sets one (both in the program's
+    ``builtin_objective``; the L1 polish goes without it, its radius would be outweighed).
 ``"l1"``
     The largest L1 ball (torques scaled by :func:`l1_scale`) inscribed in the wrench space,
     ``max r  s.t.  r d_k in conv W(mu)`` for the 12 directions ``d_k`` of :func:`l1_directions`,
@@ -39,7 +41,7 @@ from .ipopt import NLPResult, ipopt_solver, solve_nlp
 from .program import Rows, SynthesisProgram
 from .standins import finger_gap_rows, palm_plane_rows, tip_plane_rows
 
-__all__ = ["CompiledNLP", "compile_phase", "table_rows", "pad_rows", "l1_scale", "l1_directions", "PHASES",
+__all__ = ["CompiledNLP", "compile_phase", "table_rows", "pad_rows", "l1_scale", "l1_directions", "centroid_cost", "PHASES",
            "SYNTHESIS_IPOPT_OPTIONS", "ROUND_MAX_ITER", "L1_MAX_ITER"]
 
 PHASES = ("min_weight", "l1")
@@ -147,6 +149,21 @@ def _standin_rows(program: SynthesisProgram, self_margin: float, d_min: float) -
     ]
     return [Rows(rows, np.full(rows.shape[0], low), np.full(rows.shape[0], np.inf)) for rows, low in terms
             if rows.shape[0]]
+
+
+def centroid_cost(program: SynthesisProgram, weight: float) -> ca.SX:
+    """``weight * |c|^2 / L^2``: the squared distance of the contacts' centroid ``c`` from the object's
+    centre of mass (the object frame's origin), in units of ``L``, half the object's smallest extent.
+
+    A disturbance acting at the centre of mass (the six-direction test's pushes, the weight in a
+    lift) exerts a moment ``F x c`` about contacts centred at ``c``; a grip resists it only by
+    shifting load between its contacts, so the fingers on one side unload and the object turns
+    about the thumb's opposition axis. Contacts around the centre of mass take the push without
+    that moment.
+    """
+    c = ca.sum2(program.contact_points) / program.contact_points.shape[1]
+    half = 0.5 * float(np.min(program.obj.extents))
+    return float(weight) * ca.sumsqr(c) / half**2
 
 
 def _phase_terms(program: SynthesisProgram, phase: str, l_target: float):

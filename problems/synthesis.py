@@ -57,17 +57,31 @@ from .attempts import run_attempts
 from .checks import object_clearances, object_distance
 from .collision import WitnessSlots
 from .edges import edge_rows
-from .nlp import SYNTHESIS_IPOPT_OPTIONS, CompiledNLP, compile_phase
+from .nlp import SYNTHESIS_IPOPT_OPTIONS, CompiledNLP, centroid_cost, compile_phase
 from .program import SynthesisProgram
 from .result import STATUSES, AttemptRecord, SynthesisResult
 from .samplers import InitialGuess, SamplerConfig, principal_axes, sampler_for
 
 __all__ = ["GraspSynthesis", "SynthesisResult", "AttemptRecord", "OBJECTIVES", "STATUSES", "L_TARGET", "DEFAULT_PAD_ANGLE",
+           "CENTROID_WEIGHT", "HAND_CENTROID_WEIGHTS",
            "SYNTHESIS_IPOPT_OPTIONS"]
 
 OBJECTIVES = ("min_weight", "risk_min_weight", "risk_l1")
 #: Default ``disturbance_retries`` of :class:`GraspSynthesis`.
 DISTURBANCE_RETRIES = 3
+
+#: Weight of the centring cost (:func:`problems.nlp.centroid_cost`) for the hands that need it: the
+#: cost is of the order of the min-weight objective (``m l`` in [0, l_target]) when the contacts'
+#: centroid is half the object's smallest extent off its centre of mass.
+CENTROID_WEIGHT = 1.0
+#: Default ``centroid_weight`` per hand (hands not listed: 0, off). The RealHand L6's thumb opposes
+#: all four fingers and reaches its effort limit first, so a push's moment about an off-centre grip
+#: turns the object however hard the limits let it squeeze; centring is what makes its grasps
+#: hold the six-direction test. Allegro, LEAP and Shadow resist the pushes by squeezing (their
+#: limits leave room), and on them the cost multiplies Ipopt's iterations and the collision repair
+#: rounds (``python -m firmopt.studies.bench_synthesis --centroid-weight``,
+#: ``python -m firmopt.studies.bench_execution --centroid-weight``).
+HAND_CENTROID_WEIGHTS: dict[str, float] = {"realhand_l6": CENTROID_WEIGHT}
 
 #: Default ``l_target``: the min-weight objectives reward ``m l`` up to this level only. ``l`` saturates
 #: at ``1/m`` on every grasp whose normals balance, so pushing the last 30% makes Ipopt drive all m
@@ -161,6 +175,12 @@ class GraspSynthesis(SynthesisProgram):
         weights along each object axis (``ExecutionTargets.resists_disturbance``,
         :mod:`firmopt.robots.compliance`), looking for one that resists; if none does, the closest
         is returned (squeezed as hard as the limits allow). 0 keeps the first.
+    centroid_weight : float
+        Weight (>= 0; 0: off) of the cost pulling the contacts' centroid onto the object's centre of
+        mass in the min-weight phase (:func:`problems.nlp.centroid_cost`): a push at the centre of
+        mass then has no moment about the grip, which the fingers of a servoed hand, at their effort
+        limits, otherwise meet by unloading on one side while the object turns. Default (None):
+        the hand's entry in :data:`HAND_CENTROID_WEIGHTS`, else 0.
 
     Attributes
     ----------
@@ -208,6 +228,7 @@ class GraspSynthesis(SynthesisProgram):
         lp_solver: str | None = None,
         effort_check: bool = True,
         disturbance_retries: int = DISTURBANCE_RETRIES,
+        centroid_weight: float | None = None,
     ):
         import firmopt.objects as objects
         import firmopt.robots as robots
@@ -238,6 +259,8 @@ class GraspSynthesis(SynthesisProgram):
         self.lp_solver = default_lp_solver(self.qp_solver) if lp_solver is None else check_solver(lp_solver)
         self.effort_check = bool(effort_check)
         self.disturbance_retries = check_int(disturbance_retries, "disturbance_retries", low=0)
+        self.centroid_weight = HAND_CENTROID_WEIGHTS.get(hand.name, 0.0) if centroid_weight is None \
+            else check_nonnegative(centroid_weight, "centroid_weight")
         self.v_beta = self.prior.cvar(self.beta)
         self.mu_objective = self.mu_nom if objective == "min_weight" else self.v_beta
         width = float(np.min(obj.extents))
@@ -251,6 +274,8 @@ class GraspSynthesis(SynthesisProgram):
         self.edge_rows = edge_rows(obj, self.tip_positions, self.normals, [t.radius for t in hand.fingertips],
                                    self.edge_margin) \
             if self.edge_margin > 0 else None
+        #: the centring cost of the min-weight phase (None when ``centroid_weight`` is 0)
+        self.centroid_cost = centroid_cost(self, self.centroid_weight) if self.centroid_weight > 0 else None
         #: the sampler's approach axes (the object's principal axes), once per problem
         self.approach_axes = principal_axes(obj.mesh.vertices)
         others = [k for k, s in enumerate(hand.collision_shapes) if not s.is_fingertip]
@@ -264,6 +289,14 @@ class GraspSynthesis(SynthesisProgram):
         self._compiled: dict[tuple[str, bool], CompiledNLP] = {}
         self._compiled_for: tuple[int, bool] = (self.revision, False)
         self._verbose = False
+
+    @property
+    def builtin_objective(self):
+        """The min-weight phase's own objective: ``-m l`` plus the centring cost when
+        ``centroid_weight`` is set (what :meth:`add_cost` adds to)."""
+        base = super().builtin_objective
+        cost = getattr(self, "centroid_cost", None)  # None until __init__ has set it
+        return base if cost is None else base + cost
 
     # ------------------------------------------------------------------ compilation
     def compiled(self, phase: str, slots: bool = False) -> CompiledNLP:
