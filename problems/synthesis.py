@@ -63,25 +63,11 @@ from .result import STATUSES, AttemptRecord, SynthesisResult
 from .samplers import InitialGuess, SamplerConfig, principal_axes, sampler_for
 
 __all__ = ["GraspSynthesis", "SynthesisResult", "AttemptRecord", "OBJECTIVES", "STATUSES", "L_TARGET", "DEFAULT_PAD_ANGLE",
-           "CENTROID_WEIGHT", "HAND_CENTROID_WEIGHTS",
            "SYNTHESIS_IPOPT_OPTIONS"]
 
 OBJECTIVES = ("min_weight", "risk_min_weight", "risk_l1")
 #: Default ``disturbance_retries`` of :class:`GraspSynthesis`.
 DISTURBANCE_RETRIES = 3
-
-#: Weight of the centring cost (:func:`problems.nlp.centroid_cost`) for the hands that need it: the
-#: cost is of the order of the min-weight objective (``m l`` in [0, l_target]) when the contacts'
-#: centroid is half the object's smallest extent off its centre of mass.
-CENTROID_WEIGHT = 1.0
-#: Default ``centroid_weight`` per hand (hands not listed: 0, off). The RealHand L6's thumb opposes
-#: all four fingers and reaches its effort limit first, so a push's moment about an off-centre grip
-#: turns the object however hard the limits let it squeeze; centring is what makes its grasps
-#: hold the six-direction test. Allegro, LEAP and Shadow resist the pushes by squeezing (their
-#: limits leave room), and on them the cost multiplies Ipopt's iterations and the collision repair
-#: rounds (``python -m firmopt.studies.bench_synthesis --centroid-weight``,
-#: ``python -m firmopt.studies.bench_execution --centroid-weight``).
-HAND_CENTROID_WEIGHTS: dict[str, float] = {"realhand_l6": CENTROID_WEIGHT}
 
 #: Default ``l_target``: the min-weight objectives reward ``m l`` up to this level only. ``l`` saturates
 #: at ``1/m`` on every grasp whose normals balance, so pushing the last 30% makes Ipopt drive all m
@@ -180,7 +166,8 @@ class GraspSynthesis(SynthesisProgram):
         mass in the min-weight phase (:func:`problems.nlp.centroid_cost`): a push at the centre of
         mass then has no moment about the grip, which the fingers of a servoed hand, at their effort
         limits, otherwise meet by unloading on one side while the object turns. Default (None):
-        the hand's entry in :data:`HAND_CENTROID_WEIGHTS`, else 0.
+        the hand description's ``centroid_weight`` (``[synthesis]`` of its ``hand.toml``: 1 on the
+        RealHand L6, whose thumb reaches its effort limit first; 0 on the other built-in hands).
 
     Attributes
     ----------
@@ -259,7 +246,7 @@ class GraspSynthesis(SynthesisProgram):
         self.lp_solver = default_lp_solver(self.qp_solver) if lp_solver is None else check_solver(lp_solver)
         self.effort_check = bool(effort_check)
         self.disturbance_retries = check_int(disturbance_retries, "disturbance_retries", low=0)
-        self.centroid_weight = HAND_CENTROID_WEIGHTS.get(hand.name, 0.0) if centroid_weight is None \
+        self.centroid_weight = hand.centroid_weight if centroid_weight is None \
             else check_nonnegative(centroid_weight, "centroid_weight")
         self.v_beta = self.prior.cvar(self.beta)
         self.mu_objective = self.mu_nom if objective == "min_weight" else self.v_beta

@@ -1,8 +1,9 @@
 """Builder: the built-in hands' ``hand.toml`` descriptions (format documented in ``robots/README.md``).
 
 A ``hand.toml`` names a URDF (a file beside it, or one installed by a PyPI package) and adds the
-fingertips, the palm frame, the preshapes, the collision primitives, the excluded pairs and the
-actuation (effort limits, servo gains: :mod:`firmopt.robots.actuation`);
+fingertips, the palm frame, the preshapes, the collision primitives, the excluded pairs, the
+actuation (effort limits, servo gains: :mod:`firmopt.robots.actuation`) and the synthesis defaults
+(``[synthesis]``: :data:`SYNTHESIS_DEFAULTS`);
 :func:`load_description` reads it and builds the Hand with :func:`firmopt.robots.from_urdf`.
 """
 
@@ -16,6 +17,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from firmopt.validation import check_nonnegative
+
 from .actuation import parse_actuation
 from .model import Hand
 from .urdf import from_urdf
@@ -25,7 +28,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["load_description", "package_file", "palm_from_axes"]
+__all__ = ["load_description", "package_file", "palm_from_axes", "SYNTHESIS_DEFAULTS"]
 
 
 def package_file(distribution: str, relative: str) -> Path:
@@ -72,4 +75,19 @@ def load_description(path: Path) -> Hand:
         collision_shapes=shapes,
         exclude_pairs=[tuple(p) for p in spec.get("exclude_pairs", [])],
     )
-    return dataclasses.replace(hand, actuation=parse_actuation(hand, spec.get("actuation")))
+    return dataclasses.replace(hand, actuation=parse_actuation(hand, spec.get("actuation")),
+                               centroid_weight=_synthesis_defaults(spec.get("synthesis", {}), path)["centroid_weight"])
+
+
+#: Keys of a ``hand.toml``'s ``[synthesis]`` table (the hand's synthesis defaults) and their values when absent.
+SYNTHESIS_DEFAULTS = {"centroid_weight": 0.0}
+
+
+def _synthesis_defaults(table: dict, path: Path) -> dict:
+    """The ``[synthesis]`` table, checked (unknown keys and bad values name the file)."""
+    unknown = sorted(set(table) - set(SYNTHESIS_DEFAULTS))
+    if unknown:
+        raise ValueError(f"{path}: unknown [synthesis] keys {unknown}; allowed: {sorted(SYNTHESIS_DEFAULTS)}")
+    out = {**SYNTHESIS_DEFAULTS, **table}
+    out["centroid_weight"] = check_nonnegative(out["centroid_weight"], f"{path}: [synthesis] centroid_weight")
+    return out

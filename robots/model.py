@@ -185,6 +185,9 @@ class Hand:
     actuation : Actuation or None
         Effort limits and servo gains from the description (``[actuation]`` of a ``hand.toml``);
         :func:`firmopt.robots.actuation_of` derives them when None.
+    centroid_weight : float
+        Default weight of synthesis's centring cost (``[synthesis]`` of a ``hand.toml``; 0: off),
+        see :class:`firmopt.problems.GraspSynthesis`.
     """
 
     name: str
@@ -203,6 +206,7 @@ class Hand:
     max_aperture: float
     source: str = ""
     actuation: "Actuation | None" = None
+    centroid_weight: float = 0.0
 
     def __post_init__(self):
         for name in ("coupling", "coupling_offset", "lower", "upper", "q_open", "q_closed"):

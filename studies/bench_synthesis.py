@@ -172,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="attempts spent looking for a grasp that resists the axis pushes (default: GraspSynthesis's)")
     parser.add_argument("--centroid-weight", type=float, default=None,
                         help="weight of the cost centring the contacts on the centre of mass (0: off; default: "
-                             "the hand's, problems.synthesis.HAND_CENTROID_WEIGHTS)")
+                             "the hand description's [synthesis] centroid_weight)")
     args = parser.parse_args(argv)
     options = {k: v for k, v in (("edge_margin", args.edge_margin), ("table_height", args.table_height),
                                  ("d_pen", args.d_pen)) if v is not None}

@@ -10,12 +10,16 @@ every direction.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 import firmopt as fo
 import firmopt.validate as fv
-from firmopt.problems.synthesis import CENTROID_WEIGHT, HAND_CENTROID_WEIGHTS
+
+#: The RealHand L6's default weight, from its description (robots/realhand_l6/hand.toml [synthesis]).
+L6_WEIGHT = fo.robots.load("realhand_l6").centroid_weight
 
 
 def _solve(weight: float, seed: int = 3):
@@ -32,10 +36,11 @@ def _offset(grasp) -> float:
 
 
 def test_centred_l6_grasp_holds_the_six_direction_test_where_the_uncentred_one_turns():
-    assert HAND_CENTROID_WEIGHTS["realhand_l6"] > 0  # on by default for the L6, off for the others
-    assert fo.problems.GraspSynthesis("realhand_l6", "box").centroid_weight == HAND_CENTROID_WEIGHTS["realhand_l6"]
-    assert fo.problems.GraspSynthesis("allegro", "box").centroid_weight == 0.0
-    prob, centred = _solve(HAND_CENTROID_WEIGHTS["realhand_l6"])
+    assert L6_WEIGHT > 0  # on by default for the L6, off for the others
+    assert fo.problems.GraspSynthesis("realhand_l6", "box").centroid_weight == L6_WEIGHT
+    for other in ("allegro", "leap", "shadow"):
+        assert fo.problems.GraspSynthesis(other, "box").centroid_weight == 0.0
+    prob, centred = _solve(L6_WEIGHT)
     _, plain = _solve(0.0)
     half = 0.5 * float(np.min(prob.obj.extents))
     assert _offset(centred.grasp) < 0.5 * _offset(plain.grasp) and _offset(centred.grasp) < half
@@ -52,13 +57,27 @@ def test_the_centring_cost_lowers_the_offset_on_other_seeds_and_hands():
     """Independent of the cost's formula: the contacts' centroid measured on the accepted records."""
     for hand, obj in (("realhand_l6", "cylinder"), ("allegro", "box")):
         offsets = {}
-        for weight in (0.0, CENTROID_WEIGHT):
+        for weight in (0.0, L6_WEIGHT):
             prob = fo.problems.GraspSynthesis(hand, obj, prior="adverse", beta=0.9, objective="risk_min_weight",
                                               centroid_weight=weight)
             runs = [prob.solve(seed=s) for s in range(3)]
             assert all(r.status == "converged" for r in runs)
             offsets[weight] = np.median([_offset(r.grasp) for r in runs])
-        assert offsets[CENTROID_WEIGHT] < offsets[0.0], (hand, obj, offsets)
+        assert offsets[L6_WEIGHT] < offsets[0.0], (hand, obj, offsets)
+
+
+def test_a_bad_synthesis_table_names_the_file_and_key(tmp_path):
+    """``[synthesis]`` of a hand.toml: unknown keys list the allowed ones, a bad value names the key."""
+    from firmopt.robots.description import load_description
+    src = Path(fo.robots.__file__).parent / "realhand_l6"
+    text = (src / "hand.toml").read_text()
+    for table, match in (("centroid_weight = -1.0", "centroid_weight"), ("centroid_wieght = 1.0", "allowed")):
+        for f in src.iterdir():
+            if f.name != "hand.toml":
+                (tmp_path / f.name).write_bytes(f.read_bytes())
+        (tmp_path / "hand.toml").write_text(text.replace("centroid_weight = 1.0", table))
+        with pytest.raises(ValueError, match=match):
+            load_description(tmp_path / "hand.toml")
 
 
 def test_a_bad_centroid_weight_is_refused():
