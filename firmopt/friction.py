@@ -99,8 +99,13 @@ class Normal(Prior):
         t = (x - self.loc) / self.scale
         return math.exp(-0.5 * t * t) / (math.sqrt(2.0 * math.pi) * self.scale * self._z) if x >= 0.0 else 0.0
 
+    @property
+    def tail_lower(self) -> float:
+        """``max(0, mean - 9 std)``: the probability below it (< 2e-19) is neglected by :meth:`tail_mean`."""
+        return max(0.0, self.loc - 9.0 * self.scale)
+
     def _expect_below(self, g, q, breakpoints):
-        lo = max(0.0, self.loc - 9.0 * self.scale)  # P[mu below] < 2e-19: negligible
+        lo = self.tail_lower
         return integrate_split(lambda x: g(x) * self._pdf(x), lo, q, breakpoints) if q > lo else 0.0
 
     @property
@@ -376,6 +381,10 @@ class Mixture(Prior):
     @property
     def ess_inf(self) -> float:
         return float(min(p.ess_inf for _, p in self.components))
+
+    @property
+    def tail_lower(self) -> float:
+        return float(min(p.tail_lower for _, p in self.components))
 
     def describe(self) -> str:
         return " + ".join(f"{w:g} {p.describe()}" for w, p in self.components)

@@ -60,7 +60,7 @@ from .solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
 from .validation import check_choice, check_positive
 from .wrench import WRENCH_SPACES
 
-__all__ = ["RadiusResult", "signed_radius", "classify", "METHODS", "DEFAULT_TOL", "RADIUS_STATUSES", "MAX_GENERATORS",
+__all__ = ["RadiusResult", "signed_radius", "classify", "hull_facets", "METHODS", "DEFAULT_TOL", "RADIUS_STATUSES", "MAX_GENERATORS",
            "W_LIMIT"]
 
 METHODS = ("qhull", "lp")
@@ -266,18 +266,28 @@ QHULL_OPTIONS = ("Qt Q0", "Qx", "Qx Q12")
 HULL_CHECK_TOL = 1e-13
 
 
-def _facets(W: np.ndarray) -> np.ndarray | None:
-    """The hull's facet planes ``[n, offset]`` (``n'x + offset = 0``, unit outward ``n``), None if qhull fails."""
+def hull_facets(W: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The hull of the columns of ``W`` (6 x m) as ``(equations, simplices)``: facet planes
+    ``[n, offset]`` (``n'x + offset = 0``, unit outward ``n``) and, per facet, the indices of 6 of
+    its vertices (columns of ``W``; a facet with more vertices is split into simplices on the same
+    plane, which may be degenerate). Tried with :data:`QHULL_OPTIONS` in turn; None if qhull fails."""
     scale = float(np.max(np.linalg.norm(W, axis=0)))
     for options in QHULL_OPTIONS:
         try:
-            eq = ConvexHull(W.T, qhull_options=options).equations
+            hull = ConvexHull(W.T, qhull_options=options)
         except (QhullError, ValueError):
             continue
+        eq = hull.equations
         if "Q0" in options and float(np.max(eq[:, :-1] @ W + eq[:, -1:])) > HULL_CHECK_TOL * scale:
             continue  # unmerged facets that do not all support the points: merge instead
-        return eq
+        return eq, hull.simplices
     return None
+
+
+def _facets(W: np.ndarray) -> np.ndarray | None:
+    """The hull's facet planes ``[n, offset]`` (:func:`hull_facets`), None if qhull fails."""
+    found = hull_facets(W)
+    return None if found is None else found[0]
 
 
 def _cross_polytope_simplices():

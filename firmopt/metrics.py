@@ -40,6 +40,7 @@ import numpy as np
 from .friction import MAX_SAMPLES, Prior, check_beta, check_friction
 
 from .prior_specs import parse_prior
+from .eps_pieces import PiecewiseEps
 from .inscribed import DEFAULT_TOL, RadiusResult, signed_radius
 from .programs import min_weight
 from .solvers import DEFAULT_QP_SOLVER, default_lp_solver
@@ -221,7 +222,13 @@ def q_beta(
         else:
             ms = float(mu_star_value)
         kinks = [ms] if math.isfinite(ms) else []
-        return prior.tail_mean(lambda m: _checked(eps_result(B, m, **kwargs), on_uncertain, f"eps({m:g})"), b, kinks)
+        exact = lambda m: _checked(eps_result(B, m, **kwargs), on_uncertain, f"eps({m:g})")
+        if B.convention.wrench_space == "l1" and kwargs.get("method", "qhull") == "qhull":
+            # above mu_star: eps piecewise smooth between a few hulls (firmopt.eps_pieces)
+            g = PiecewiseEps(B, max(prior.tail_lower, ms), prior.var(b), exact, kwargs.get("tol", DEFAULT_TOL),
+                             prior)
+            return prior.tail_mean(g, b, [*kinks, *g.breakpoints])
+        return prior.tail_mean(exact, b, kinks)
     samples = np.sort(prior.sample(check_int(n_samples, "n_samples", low=1, high=MAX_SAMPLES), rng))
     k = int(math.ceil((1.0 - b) * samples.size))
     # eps is non-decreasing in mu: the worst k margins are those of the k lowest frictions

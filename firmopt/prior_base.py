@@ -146,6 +146,12 @@ class Prior:
         # The tail mean lies between the infimum and the quantile; clip round-off only.
         return float(min(max(value, self.ess_inf), q))
 
+    @property
+    def tail_lower(self) -> float:
+        """Lowest friction at which :meth:`tail_mean` evaluates its function (its quadrature's
+        lower end, atoms included): the essential infimum unless a subclass cuts a negligible tail."""
+        return self.ess_inf
+
     def tail_mean(self, g: Callable[[float], float], beta: float, breakpoints: Sequence[float] = ()) -> float:
         """Lower-tail CVaR of ``g(mu)`` for a **non-decreasing** function ``g``.
 
