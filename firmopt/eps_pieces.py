@@ -36,17 +36,19 @@ from .prior_base import Prior
 from .wrench import WrenchBasis
 
 __all__ = ["Node", "Piece", "PiecewiseEps", "build_pieces", "hull_node", "plane_distance",
-           "NODE_MARGIN", "NEGLIGIBLE_MASS", "MATCH_RTOL", "MAX_DEPTH", "SUPPORT_TOL"]
+           "NODE_MARGIN", "NEGLIGIBLE_SHARE", "MAX_LEFT", "MATCH_RTOL", "MAX_DEPTH", "SUPPORT_TOL"]
 
 #: Candidate planes at a hull node: every distinct facet plane within this fraction of the nearest.
 NODE_MARGIN = 0.05
 #: Two values of ``eps`` agree (a piece is smooth) when they differ by at most this, relatively
 #: (plus :data:`MATCH_ATOL` times the largest wrench norm).
 MATCH_RTOL, MATCH_ATOL = 1e-9, 1e-13
-#: A piece starting at the critical friction (no interior hull there) begins where the prior's mass
-#: below it is at most this fraction of the mass above it (up to the quantile), so interpolating
-#: ``eps`` linearly below, between its exact bounds, moves the tail mean by at most this, relatively.
-NEGLIGIBLE_MASS = 1e-8
+#: Towards the critical friction (no interior hull there) eps is interpolated linearly between exact
+#: ends where that moves the tail mean by at most this, relatively (a bound from monotonicity).
+NEGLIGIBLE_SHARE = 1e-7
+#: Hulls at most towards the critical friction (each a quarter of the way closer) before the rest is
+#: left to a hull at every evaluation.
+MAX_LEFT = 30
 #: Levels of crossing / bisection before a sub-interval is left to a hull at every evaluation.
 MAX_DEPTH = 6
 #: A plane supports the points when no point is beyond it by more than this (``a'w <= 1 + tol``).
@@ -195,19 +197,25 @@ def _agree(value: float, node: Node, scale: float) -> bool:
 
 
 def build_pieces(B: WrenchBasis, lo: float, hi: float, tol: float, prior: Prior | None = None,
-                 node: Callable[[float], Node] | None = None) -> tuple[list[Piece], int]:
+                 alpha: float = 1.0, node: Callable[[float], Node] | None = None) -> tuple[list[Piece], int]:
     """Pieces covering ``[lo, hi]`` (``lo`` at or above the critical friction) and the number of hulls
-    built. ``prior`` (the distribution integrated) lets a piece start where its mass above ``lo`` is
-    negligible (:data:`NEGLIGIBLE_MASS`) when there is no interior hull at ``lo``. ``node(mu)``
-    builds a hull node (default :func:`hull_node`; a test may wrap it)."""
+    built. With ``prior`` and ``alpha`` (the distribution integrated and its tail mass ``1 - beta``,
+    ``hi`` its quantile), a piece at a left end without an interior hull (the critical friction)
+    is linear where it moves the tail mean by at most :data:`NEGLIGIBLE_SHARE`. ``node(mu)`` builds
+    a hull node (default :func:`hull_node`; a test may wrap it)."""
     node = node or (lambda m: hull_node(B, m, tol))
     scale = float(np.max(np.linalg.norm(B.W(hi), axis=0)))
     count = 0
+    # a lower bound of alpha Q_beta: eps >= eps(n) on the tail's mass alpha - P[mu <= n] above a node n
+    floor = 0.0
 
     def at(m: float) -> Node:
-        nonlocal count
+        nonlocal count, floor
         count += 1
-        return node(m)
+        n = node(m)
+        if prior is not None and n.eps > 0.0:
+            floor = max(floor, n.eps * (alpha - float(prior.cdf(m))))
+        return n
 
     pieces: list[Piece] = []
 
@@ -229,19 +237,20 @@ def build_pieces(B: WrenchBasis, lo: float, hi: float, tol: float, prior: Prior 
                     return
         add(a, b)
 
-    def cover(a: Node, b: Node, depth: int) -> None:
-        if b.planes.shape[0] == 0 or depth > MAX_DEPTH or not b.mu > a.mu:
+    def cover(a: Node, b: Node, depth: int, left: int = 0) -> None:
+        if b.planes.shape[0] == 0 or depth > MAX_DEPTH or left > MAX_LEFT or not b.mu > a.mu:
             add(a, b, "exact")
         elif a.planes.shape[0] == 0:
-            # no interior hull at the left end (the critical friction): the prior's mass up to m is
-            # negligible, where eps is between eps(a) and eps(m) (monotone): interpolated linearly
-            m = _negligible_end(prior, a.mu, b.mu, hi)
-            if m >= b.mu:
+            # no interior hull at the left end (the critical friction), where the hull degenerates
+            # and its structure changes fast: hulls at a geometric sequence of frictions towards it,
+            # until eps <= eps(b) on a mass so small that a line between the exact ends moves the
+            # tail mean by at most NEGLIGIBLE_SHARE (eps is non-decreasing)
+            if prior is not None and b.eps * (float(prior.cdf(b.mu)) - float(prior.cdf(a.mu))) <= NEGLIGIBLE_SHARE * floor:
                 add(a, b, "linear")
                 return
-            c = at(m if m > a.mu else 0.5 * (a.mu + b.mu))
-            add(a, c, "linear" if m > a.mu else "exact")
-            cover(c, b, depth + 1)
+            c = at(a.mu + 0.25 * (b.mu - a.mu))
+            cover(c, b, 0)
+            cover(a, c, depth, left + 1)
         elif _agree(plane_distance(B, a.planes, b.mu), b, scale) and _agree(plane_distance(B, b.planes, a.mu), a, scale):
             accept(a, b, 0)
         else:
@@ -266,18 +275,6 @@ def _synthetic(B: WrenchBasis, planes: np.ndarray, mu: float, scale: float) -> N
     eps = float(d[order[0]]) if d.size else np.inf
     ties = int(np.sum(d <= eps * (1.0 + MATCH_RTOL) + MATCH_ATOL * scale))
     return Node(mu, eps, planes[order], ties)
-
-
-def _negligible_end(prior: Prior | None, lo: float, hi: float, q: float) -> float:
-    """The largest friction ``m`` in ``(lo, hi]`` (found by the quantile function) with
-    ``P[lo <= mu <= m] <= NEGLIGIBLE_MASS P[m < mu <= q]``, or ``lo`` when there is none (an atom at
-    ``lo``, or no prior)."""
-    if prior is None:
-        return lo
-    p_lo, f_q = prior.cdf(lo) - (prior.cdf(lo) - prior._tail(lo)[0]), float(prior.cdf(q))
-    m = min(float(prior.ppf(min(1.0, p_lo + NEGLIGIBLE_MASS * (f_q - p_lo) / 2.0))), hi)
-    mass = float(prior.cdf(m)) - p_lo
-    return m if m > lo and mass <= NEGLIGIBLE_MASS * (f_q - float(prior.cdf(m))) else lo
 
 
 def _kink(B: WrenchBasis, a: Node, b: Node) -> float:
@@ -341,9 +338,9 @@ class PiecewiseEps:
     """
 
     def __init__(self, B: WrenchBasis, lo: float, hi: float, exact: Callable[[float], float], tol: float,
-                 prior: Prior | None = None, node: Callable[[float], Node] | None = None):
+                 prior: Prior | None = None, alpha: float = 1.0, node: Callable[[float], Node] | None = None):
         self._B, self._exact = B, exact
-        self.pieces, self.n_hulls = build_pieces(B, lo, hi, tol, prior, node) if hi > lo else ([], 0)
+        self.pieces, self.n_hulls = build_pieces(B, lo, hi, tol, prior, alpha, node) if hi > lo else ([], 0)
         self._starts = [p.lo for p in self.pieces]
         self.breakpoints = tuple(sorted({p.lo for p in self.pieces} | {p.hi for p in self.pieces}))
         self.n_exact = 0

@@ -226,7 +226,7 @@ def q_beta(
         if B.convention.wrench_space == "l1" and kwargs.get("method", "qhull") == "qhull":
             # above mu_star: eps piecewise smooth between a few hulls (firmopt.eps_pieces)
             g = PiecewiseEps(B, max(prior.tail_lower, ms), prior.var(b), exact, kwargs.get("tol", DEFAULT_TOL),
-                             prior)
+                             prior, 1.0 - b)
             return prior.tail_mean(g, b, [*kinks, *g.breakpoints])
         return prior.tail_mean(exact, b, kinks)
     samples = np.sort(prior.sample(check_int(n_samples, "n_samples", low=1, high=MAX_SAMPLES), rng))
