@@ -3,8 +3,9 @@
 Medians: ``OMP_NUM_THREADS=1 python -m pytest tests/benchmarks/test_bench_certify.py --benchmark-enable``.
 Targets: ``eps`` within 1.5x of a bare ``scipy.spatial.ConvexHull`` on the same wrenches; a full
 certificate (eps_nom, eps_beta, l_star, l_star_beta, mu_star, beta_c: ``q_beta_method=None``)
-<= 10 ms median on one core. The certificate with the exact Q_beta (adaptive quadrature over the
-prior's tail, one hull per node) is measured for comparison. The grasp is the built-in
+<= 10 ms median on one core. The certificate with the exact Q_beta (the prior's tail quadrature on
+the piecewise-smooth eps(mu) of :mod:`firmopt.eps_pieces`, a few hulls at the piece ends; target
+<= 50 ms under both presets), and Q_beta alone. The grasp is the built-in
 ``cylinder_opposed`` (4 contacts, force-closed at mu = 0.7, certified under both presets).
 
 Per back end: the simplex-distance QP (outside the hull, the certifier's first step), the
@@ -93,8 +94,18 @@ def test_sign_only_certificate_ring(benchmark, prior):
 @pytest.mark.parametrize("prior", ["nominal", "adverse"])
 def test_full_certificate_with_exact_q_beta(benchmark, prior):
     benchmark.group = "certificate 4x8 + exact Q_beta"
-    c = benchmark.pedantic(certify, args=(GRASP, F.PRESETS[prior]), rounds=5, iterations=1)
+    c = benchmark.pedantic(certify, args=(GRASP, F.PRESETS[prior]), rounds=10, iterations=1)
     assert c.q_beta > 0
+
+
+@pytest.mark.parametrize("prior", ["nominal", "adverse"])
+def test_exact_q_beta(benchmark, prior):
+    """Q_beta alone (its mu_star given, as certify() passes it): a few hulls at the piece ends of
+    eps(mu) over the prior's tail (firmopt.eps_pieces; target <= 50 ms with the certificate)."""
+    benchmark.group = "certificate 4x8 + exact Q_beta"
+    q = benchmark.pedantic(M.q_beta, args=(BASIS, F.PRESETS[prior], 0.9), kwargs=dict(mu_star_value=0.0),
+                           rounds=10, iterations=1)
+    assert q > 0
 
 
 @pytest.mark.parametrize("grasp", ["cylinder_opposed", "random_4x8"])
