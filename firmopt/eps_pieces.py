@@ -96,19 +96,26 @@ def _vertex_matrices(B: WrenchBasis, planes: np.ndarray, mu: float) -> np.ndarra
 def plane_distance(B: WrenchBasis, planes: np.ndarray, mu: float, supporting: bool = True) -> float:
     """``s(mu) min dist(0, plane)`` over the planes through the given vertices (only those that
     support ``W(mu)``'s columns unless ``supporting`` is False; ``inf`` when none does), by a direct solve."""
-    if planes.shape[0] == 0:
-        return np.inf
-    a = _solve_ones(_vertex_matrices(B, planes, mu))
-    return _nearest_supporting(B, a, np.ones(a.shape[0]), mu, supporting)
+    d, violation = _plane_values(B, planes, mu)
+    d = d[violation <= SUPPORT_TOL] if supporting else d
+    return float(np.min(d)) if d.size else np.inf
 
 
-def _supported(B: WrenchBasis, planes: np.ndarray, mu: float) -> bool:
-    """Whether every one of the planes supports ``W(mu)``'s columns to :data:`SWITCH_TOL` (the
-    flips of the hull are located with it, so that a hull just past one still finds the old planes
-    supporting to :data:`SUPPORT_TOL`)."""
+def _plane_values(B: WrenchBasis, planes: np.ndarray, mu: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per plane: ``s(mu) dist(0, plane)`` and its largest violation ``max_k a'w_k - 1`` by
+    ``W(mu)``'s columns (``inf`` for a degenerate vertex set)."""
     a = _solve_ones(_vertex_matrices(B, planes, mu))
     with np.errstate(all="ignore"):
-        return bool(np.all(np.max(a @ (B.W_n + mu * B.W_t), axis=1) <= 1.0 + SWITCH_TOL))
+        violation = np.max(a @ (B.W_n + mu * B.W_t), axis=1, initial=-np.inf) - 1.0
+        d = B.scale(mu) / np.linalg.norm(a, axis=1)
+    bad = ~(np.isfinite(violation) & np.isfinite(d))
+    violation[bad], d[bad] = np.inf, np.inf
+    return d, violation
+
+
+def _violation(B: WrenchBasis, planes: np.ndarray, mu: float) -> float:
+    """The largest violation of the planes by ``W(mu)``'s columns (:func:`_plane_values`)."""
+    return float(np.max(_plane_values(B, planes, mu)[1], initial=-np.inf))
 
 
 def _solve_ones(X: np.ndarray) -> np.ndarray:
@@ -120,14 +127,12 @@ def _solve_ones(X: np.ndarray) -> np.ndarray:
             return np.stack([np.linalg.lstsq(x, np.ones(x.shape[0]), rcond=None)[0] for x in X])
 
 
-def _nearest_supporting(B: WrenchBasis, num: np.ndarray, det: np.ndarray, mu: float, supporting: bool = True) -> float:
-    """``s(mu) min |det| / |num|`` over the planes ``a = num / det`` with ``a'w <= 1`` for every
-    column (every plane unless ``supporting``)."""
+def _nearest_supporting(B: WrenchBasis, num: np.ndarray, det: np.ndarray, mu: float) -> float:
+    """``s(mu) min |det| / |num|`` over the planes ``a = num / det`` with ``a'w <= 1 + SUPPORT_TOL``
+    for every column (``inf`` when none)."""
     with np.errstate(all="ignore"):
-        ok = np.all(np.isfinite(num), axis=1) & (det != 0.0)
-        if supporting:
-            side = (num @ (B.W_n + mu * B.W_t)) / det[:, None]
-            ok &= np.all(np.isfinite(side), axis=1) & (np.max(side, axis=1) <= 1.0 + SUPPORT_TOL)
+        side = (num @ (B.W_n + mu * B.W_t)) / det[:, None]
+        ok = np.all(np.isfinite(side), axis=1) & (np.max(side, axis=1) <= 1.0 + SUPPORT_TOL) & (det != 0.0)
         if not np.any(ok):
             return np.inf
         d = np.abs(det[ok]) / np.linalg.norm(num[ok], axis=1)
@@ -270,7 +275,8 @@ def build_pieces(B: WrenchBasis, lo: float, hi: float, tol: float, prior: Prior 
 def _synthetic(B: WrenchBasis, planes: np.ndarray, mu: float, scale: float) -> Node:
     """A node at ``mu`` from known candidate planes (no hull): ``eps`` their nearest supporting
     distance, the planes ordered by distance (unsupported last), the ties counted."""
-    d = np.array([plane_distance(B, planes[i : i + 1], mu) for i in range(planes.shape[0])])
+    d, violation = _plane_values(B, planes, mu)
+    d = np.where(violation <= SUPPORT_TOL, d, np.inf)
     order = np.argsort(d, kind="stable")
     eps = float(d[order[0]]) if d.size else np.inf
     ties = int(np.sum(d <= eps * (1.0 + MATCH_RTOL) + MATCH_ATOL * scale))
@@ -284,27 +290,64 @@ def _kink(B: WrenchBasis, a: Node, b: Node) -> float:
     distances (Brent's method); the midpoint when none is found inside the interval."""
     lo, hi = a.mu, b.mu
     pa, pb = a.planes[: a.nearest], b.planes[: b.nearest]
-    if not _supported(B, pa, hi):
-        c = _switch(lambda m: _supported(B, pa, m), lo, hi)
-    elif not _supported(B, pb, lo):
-        c = _switch(lambda m: not _supported(B, pb, m), lo, hi)
+    pa, pb = _distinct(B, pa, lo), _distinct(B, pb, hi)
+    if _violation(B, pa, hi) > SWITCH_TOL:
+        c = _switch(B, pa, lo, hi, True)
+    elif _violation(B, pb, lo) > SWITCH_TOL:
+        c = _switch(B, pb, lo, hi, False)
     else:
         c = _crossing(B, pa, pb, lo, hi)
     margin = 1e-11 * max(1.0, hi)
     return c if lo + margin < c < hi - margin else 0.5 * (lo + hi)  # nan: the midpoint
 
 
-def _switch(pred: Callable[[float], bool], lo: float, hi: float) -> float:
-    """Bisection for the switch of a predicate true at ``lo`` and false at ``hi``: the first
-    friction found false, within ~1e-13 relative of the switch (just past a flip of the hull, so a
-    hull there has the new facets while the old planes still support the points within
-    :data:`SUPPORT_TOL`)."""
-    while hi - lo > 1e-13 * max(1.0, hi):
-        mid = 0.5 * (lo + hi)
-        if pred(mid):
-            lo = mid
+def _distinct(B: WrenchBasis, planes: np.ndarray, mu: float) -> np.ndarray:
+    """One simplex per distinct plane at ``mu`` (tied simplices of one facet span the same plane)."""
+    if planes.shape[0] < 2:
+        return planes
+    a = _solve_ones(_vertex_matrices(B, planes, mu))
+    _, first = np.unique(np.round(a / np.linalg.norm(a, axis=1, keepdims=True), 12), axis=0, return_index=True)
+    return planes[np.sort(first)]
+
+
+def _switch(B: WrenchBasis, planes: np.ndarray, lo: float, hi: float, stops: bool) -> float:
+    """Where the planes stop supporting ``W(mu)``'s columns (``stops``: all do at ``lo``, not at
+    ``hi``) or start to (the reverse), to :data:`SWITCH_TOL`: the first friction past the switch,
+    within ~1e-13 relative, so that a hull there has the new facets while the old planes still
+    support the points within :data:`SUPPORT_TOL`. Brent's method on the (smooth) violation of the
+    plane and column most violated past the switch, checked on all of them (again on the pair that
+    switches first if another does), else bisection."""
+    from scipy.optimize import brentq
+
+    past = (lambda m: _violation(B, planes, m) > SWITCH_TOL) if stops else \
+        (lambda m: _violation(B, planes, m) <= SWITCH_TOL)  # true past the switch
+    xtol = 1e-13 * max(1.0, hi)
+    for _ in range(6):
+        # the (plane, column) pair most violated past the switch decides it, if nothing crosses first
+        end = hi if stops else lo
+        side = _solve_ones(_vertex_matrices(B, planes, end)) @ (B.W_n + end * B.W_t)
+        j, k = np.unravel_index(np.argmax(side), side.shape)
+
+        def pair(m: float, j: int = j, k: int = k) -> float:
+            a = _solve_ones(_vertex_matrices(B, planes[j : j + 1], m))[0]
+            return float(a @ (B.W_n[:, k] + m * B.W_t[:, k])) - 1.0 - SWITCH_TOL
+
+        try:
+            x = float(brentq(pair, lo, hi, xtol=xtol, rtol=4.0 * np.finfo(float).eps))
+        except (ValueError, RuntimeError):
+            break
+        before, after = max(x - 3.0 * xtol, lo), min(x + xtol, hi)
+        if past(after) and not past(before):
+            return after
+        if stops and past(before):
+            hi = before  # another pair crossed first
+        elif not stops and not past(after):
+            lo = after  # another pair is still violated
         else:
-            hi = mid
+            break
+    while hi - lo > xtol:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if past(mid) else (mid, hi)
     return hi
 
 

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from solver_cases import random_sphere_grasp, sphere_ring
 
 from firmopt import eps_pieces as EP
 from firmopt import friction as F
 from firmopt import metrics as M
 from firmopt import prior_base
 from firmopt.examples import example
-from solver_cases import random_sphere_grasp, sphere_ring
 
 PRIORS = {
     "nominal": F.NOMINAL,
@@ -105,7 +105,7 @@ def test_fallback_path_is_exact():
     """Nodes that never give planes (forced): every piece is a hull at every evaluation."""
     cs = example("cylinder_opposed")
     B = M.basis_of(cs)
-    planeless = lambda m: EP.Node(m, np.nan, np.empty((0, 6), dtype=int))  # noqa: E731
+    planeless = lambda m: EP.Node(m, np.nan, np.empty((0, 6), dtype=int))
     calls = []
     g = EP.PiecewiseEps(B, 0.1, 0.14, lambda m: calls.append(m) or M.eps(B, m), 1e-10, F.ADVERSE, node=planeless)
     assert all(p.kind == "exact" for p in g.pieces)

@@ -103,7 +103,7 @@ def test_exact_q_beta(benchmark, prior):
     """Q_beta alone (its mu_star given, as certify() passes it): a few hulls at the piece ends of
     eps(mu) over the prior's tail (firmopt.eps_pieces; target <= 50 ms with the certificate)."""
     benchmark.group = "certificate 4x8 + exact Q_beta"
-    q = benchmark.pedantic(M.q_beta, args=(BASIS, F.PRESETS[prior], 0.9), kwargs=dict(mu_star_value=0.0),
+    q = benchmark.pedantic(M.q_beta, args=(BASIS, F.PRESETS[prior], 0.9), kwargs={"mu_star_value": 0.0},
                            rounds=10, iterations=1)
     assert q > 0
 
