@@ -14,6 +14,7 @@ from firmopt import eps_pieces as EP
 from firmopt import friction as F
 from firmopt import metrics as M
 from firmopt import prior_base
+from firmopt.eps_planes import Node
 from firmopt.examples import example
 
 PRIORS = {
@@ -105,7 +106,7 @@ def test_fallback_path_is_exact():
     """Nodes that never give planes (forced): every piece is a hull at every evaluation."""
     cs = example("cylinder_opposed")
     B = M.basis_of(cs)
-    planeless = lambda m: EP.Node(m, np.nan, np.empty((0, 6), dtype=int))
+    planeless = lambda m: Node(m, np.nan, np.empty((0, 6), dtype=int))
     calls = []
     g = EP.PiecewiseEps(B, 0.1, 0.14, lambda m: calls.append(m) or M.eps(B, m), 1e-10, F.ADVERSE, node=planeless)
     assert all(p.kind == "exact" for p in g.pieces)
