@@ -202,7 +202,10 @@ def q_beta(
     ``method="exact"`` uses that ``eps(., mu)`` is non-decreasing (the wrench spaces nest), so the
     worst tail of ``eps`` is ``eps`` of the worst tail of ``mu``: a 1-D integral over the prior's
     lower tail (adaptive quadrature split at ``mu_star``, atoms summed exactly; see
-    :meth:`Prior.tail_mean`). ``method="mc"`` is the paper's estimator: sort ``eps`` over
+    :meth:`Prior.tail_mean`). Above ``mu_star`` (L1 space, ``radius_method="qhull"``) the
+    integrand is the piecewise-smooth ``eps`` of :class:`firmopt.eps_pieces.PiecewiseEps` (a few
+    hulls at its kinks, which become breakpoints); below ``mu_star``, in the L-infinity space and
+    with ``radius_method="lp"`` every quadrature node is a signed radius. ``method="mc"`` is the paper's estimator: sort ``eps`` over
     ``n_samples`` friction draws and average the worst ``ceil((1-beta) n)``. Options of each
     ``eps`` evaluation (``radius_method``, ``qp_solver``, ``lp_solver``, ``tol``) pass through.
     ``mu_star_value``, the grasp's critical friction when already known, spares ``"exact"`` its LPs.
