@@ -144,23 +144,26 @@ def build_pieces(B: WrenchBasis, lo: float, hi: float, tol: float, prior: Prior 
 
     pieces: list[Piece] = []
 
-    def add(a: Node, b: Node, kind: str = "planes") -> None:
+    def add(a: Node, b: Node, kind: str = "planes", bounds: tuple[float, float] | None = None) -> None:
         planes = np.unique(np.vstack([a.planes, b.planes]), axis=0) if kind == "planes" else np.empty((0, 6), int)
-        bounds = (max(a.eps, 0.0) if np.isfinite(a.eps) else 0.0, b.eps if np.isfinite(b.eps) else np.inf)
-        pieces.append(_fit(B, a.mu, b.mu, planes, bounds, kind))
+        low, high = bounds or (a.eps, b.eps)
+        pieces.append(_fit(B, a.mu, b.mu, planes, (max(low, 0.0) if np.isfinite(low) else 0.0,
+                                                    high if np.isfinite(high) else np.inf), kind))
 
-    def accept(a: Node, b: Node, depth: int) -> None:
+    def accept(a: Node, b: Node, depth: int, bounds: tuple[float, float] | None = None) -> None:
         """One smooth piece of the candidates of ``a`` and ``b``; where their nearest planes change
-        over, a kink of the same function is a breakpoint of the quadrature (no hull needed)."""
+        over, a kink of the same function is a breakpoint of the quadrature (no hull needed; the
+        piece keeps the exact ``eps`` of its hull ends as bounds)."""
+        bounds = bounds or (a.eps, b.eps)
         if depth < MAX_DEPTH and not agree(plane_distance(B, a.planes[: a.nearest], b.mu), b, scale):
-            k = locate_kink(B, a, b)
+            k, _ = locate_kink(B, a, b)
             if a.mu < k < b.mu:
                 mid = synthetic_node(B, np.unique(np.vstack([a.planes, b.planes]), axis=0), k, scale)
                 if np.isfinite(mid.eps):
-                    accept(a, mid, depth + 1)
-                    accept(mid, b, depth + 1)
+                    accept(a, mid, depth + 1, bounds)
+                    accept(mid, b, depth + 1, bounds)
                     return
-        add(a, b)
+        add(a, b, bounds=bounds)
 
     def cover(a: Node, b: Node, depth: int, steps: int = 0) -> None:
         if b.planes.shape[0] == 0 or depth > MAX_DEPTH or steps > MAX_LEFT or not b.mu > a.mu:
@@ -179,10 +182,13 @@ def build_pieces(B: WrenchBasis, lo: float, hi: float, tol: float, prior: Prior 
         elif agree(plane_distance(B, a.planes, b.mu), b, scale) and agree(plane_distance(B, b.planes, a.mu), a, scale):
             accept(a, b, 0)
         else:
-            c = at(locate_kink(B, a, b))
-            # a kink confirmed on a side: a's planes are nearest up to it, or b's from it on
-            for end, lo_end, hi_end in ((a, a, c), (b, c, b)):
-                if c.planes.shape[0] and agree(plane_distance(B, end.planes, c.mu), c, scale):
+            k, how = locate_kink(B, a, b)
+            c = at(k)
+            # the kink confirmed by the hull on the side its kind vouches for: a's planes nearest up
+            # to a flip of theirs, b's from where theirs start, both at a crossing of distances
+            sides = {"stops": ("a",), "starts": ("b",), "crossing": ("a", "b")}.get(how, ())
+            for side, end, lo_end, hi_end in (("a", a, a, c), ("b", b, c, b)):
+                if side in sides and c.planes.shape[0] and agree(plane_distance(B, end.planes, c.mu), c, scale):
                     accept(lo_end, hi_end, 0)
                 else:
                     cover(lo_end, hi_end, depth + 1)

@@ -30,7 +30,7 @@ MATCH_RTOL, MATCH_ATOL = 1e-9, 1e-13
 #: A plane supports the points when no point is beyond it by more than this (``a'w <= 1 + tol``).
 SUPPORT_TOL = 1e-9
 #: The same, to locate where a plane stops (or starts) supporting the points.
-SWITCH_TOL = 1e-12
+SWITCH_TOL = 1e-10
 
 
 @dataclass(frozen=True)
@@ -128,22 +128,23 @@ def synthetic_node(B: WrenchBasis, planes: np.ndarray, mu: float, scale: float) 
     return Node(mu, eps, planes[order], ties)
 
 
-def locate_kink(B: WrenchBasis, a: Node, b: Node) -> float:
-    """Where the nearest planes of ``a`` give way to those of ``b`` in ``(a.mu, b.mu)``: where
-    one of ``a``'s nearest planes stops supporting the points (a flip of the hull: another vertex
-    crosses it), else where the last of ``b``'s starts to, else the crossing of the two
-    distances (Brent's method); the midpoint when none is found inside the interval."""
+def locate_kink(B: WrenchBasis, a: Node, b: Node) -> tuple[float, str]:
+    """Where the nearest planes of ``a`` give way to those of ``b`` in ``(a.mu, b.mu)``, and how:
+    ``"stops"`` where one of ``a``'s nearest planes stops supporting the points (a flip of the hull:
+    another vertex crosses it; ``a``'s side is then one family up to it), else ``"starts"`` where
+    the last of ``b``'s starts to (``b``'s side is one family from it), else ``"crossing"`` where
+    the two distances cross (Brent's method), else ``"midpoint"``."""
     lo, hi = a.mu, b.mu
     pa, pb = a.planes[: a.nearest], b.planes[: b.nearest]
     pa, pb = _distinct(B, pa, lo), _distinct(B, pb, hi)
     if violation(B, pa, hi) > SWITCH_TOL:
-        c = _switch(B, pa, lo, hi, True)
+        c, how = _switch(B, pa, lo, hi, True), "stops"
     elif violation(B, pb, lo) > SWITCH_TOL:
-        c = _switch(B, pb, lo, hi, False)
+        c, how = _switch(B, pb, lo, hi, False), "starts"
     else:
-        c = _crossing(B, pa, pb, lo, hi)
+        c, how = _crossing(B, pa, pb, lo, hi), "crossing"
     margin = 1e-11 * max(1.0, hi)
-    return c if lo + margin < c < hi - margin else 0.5 * (lo + hi)  # nan: the midpoint
+    return (c, how) if lo + margin < c < hi - margin else (0.5 * (lo + hi), "midpoint")  # c nan: midpoint
 
 
 def _distinct(B: WrenchBasis, planes: np.ndarray, mu: float) -> np.ndarray:
