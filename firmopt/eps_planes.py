@@ -90,7 +90,7 @@ def hull_node(B: WrenchBasis, mu: float, tol: float) -> Node:
     (no planes if the origin is not interior or qhull fails; ``tol`` is the sign tolerance)."""
     W = B.W(mu)
     _, first = np.unique(np.round(W, 15), axis=1, return_index=True)
-    found = hull_facets(W[:, first])
+    found = hull_facets(W[:, first]) if first.size > 6 else None  # fewer than 7 points: flat
     if found is None:
         return Node(mu, np.nan, np.empty((0, 6), dtype=int))
     eq, simplices = found

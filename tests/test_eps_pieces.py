@@ -121,3 +121,20 @@ def test_ring_with_critical_friction_inside_the_tail():
     prior = F.Uniform(0.1, 0.9)
     assert M.mu_star(cs) < prior.var(0.5)
     assert M.q_beta(cs, prior, 0.5) == pytest.approx(hull_every_node(cs, prior, 0.5), rel=1e-6)
+
+
+@pytest.mark.parametrize("n_edges, normalization", [(8, "unit_edge"), (6, "unit_normal")])
+def test_other_conventions(n_edges, normalization):
+    """Unit-edge cones scale every plane by s(mu); another number of edges, another hull."""
+    B = example("cylinder_opposed").contacts.basis(n_edges, normalization=normalization)
+    ms = M.mu_star(B)
+    for prior in (F.ADVERSE, F.Uniform(0.1, 1.5)):
+        old = prior.tail_mean(lambda m: M.eps_result(B, m).value, 0.5, [ms])
+        assert M.q_beta(B, prior, 0.5) == pytest.approx(old, rel=OLD_PATH_RTOL)
+
+
+def test_l_infinity_and_lp_keep_a_radius_at_every_node(monkeypatch):
+    """The pieces serve the L1 hull with qhull only: other spaces and methods never build them."""
+    monkeypatch.setattr(EP.PiecewiseEps, "__init__", lambda *a, **k: pytest.fail("pieces built"))
+    assert M.q_beta(example("cylinder_opposed"), F.PointMass(0.5), 0.9, wrench_space="linf") > 0
+    assert M.q_beta(example("sphere_ring_above"), F.PointMass(0.3), 0.9, radius_method="lp") < 0
