@@ -43,6 +43,7 @@ from .eps_planes import (
     hull_node,
     locate_kink,
     plane_distance,
+    solve_ones,
     synthetic_node,
     vertex_matrices,
 )
@@ -104,7 +105,7 @@ def _fit(B: WrenchBasis, lo: float, hi: float, planes: np.ndarray, bounds: tuple
     for i, m in enumerate(mus):
         X = vertex_matrices(B, planes, m)
         dets[i] = np.linalg.det(X)
-        nums[i] = dets[i][:, None] * np.linalg.solve(X, np.ones((k, 6, 1)))[..., 0]
+        nums[i] = dets[i][:, None] * solve_ones(X)
     det_coef = (_VANDER_INV @ dets).T  # (k, 7)
     num_coef = np.einsum("pi,ikc->kcp", _VANDER_INV, nums)  # (k, 6, 7)
     return Piece(lo, hi, planes, det_coef, num_coef, bounds, kind)
@@ -201,6 +202,23 @@ def build_pieces(B: WrenchBasis, lo: float, hi: float, tol: float, prior: Prior 
 class PiecewiseEps:
     """``eps(mu)`` from :func:`build_pieces` on ``[lo, hi]`` and ``exact(mu)`` elsewhere (below the
     critical friction, on fallback pieces, and wherever no candidate plane supports the points).
+
+    Parameters
+    ----------
+    B : WrenchBasis
+        The contacts' wrench basis (L1 space).
+    lo, hi : float
+        The friction interval of the pieces: ``lo`` at or above the critical friction, ``hi`` the
+        tail's quantile ``var(beta)``.
+    exact : callable
+        The exact signed radius ``eps(mu)`` (the fallback).
+    tol : float
+        The sign tolerance of the radius.
+    prior, alpha : Prior and float, optional
+        The distribution integrated and its tail mass ``1 - beta`` (they bound the linear piece
+        at the critical friction; without them that stretch is left to ``exact``).
+    node : callable, optional
+        Builds a hull node at a friction (default :func:`firmopt.eps_planes.hull_node`).
 
     Attributes
     ----------
