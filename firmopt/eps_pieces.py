@@ -122,14 +122,14 @@ def _piece_value(B: WrenchBasis, piece: Piece, mu: float) -> float:
     return min(max(value, low), high) if np.isfinite(value) else value
 
 
-def build_pieces(B: WrenchBasis, lo: float, hi: float, tol: float, prior: Prior | None = None,
-                 alpha: float = 1.0, node: Callable[[float], Node] | None = None) -> tuple[list[Piece], int]:
+def build_pieces(B: WrenchBasis, lo: float, hi: float, prior: Prior | None = None, alpha: float = 1.0,
+                 node: Callable[[float], Node] | None = None) -> tuple[list[Piece], int]:
     """Pieces covering ``[lo, hi]`` (``lo`` at or above the critical friction) and the number of hulls
     built. With ``prior`` and ``alpha`` (the distribution integrated and its tail mass ``1 - beta``,
     ``hi`` its quantile), a piece at a left end without an interior hull (the critical friction)
     is linear where it moves the tail mean by at most :data:`NEGLIGIBLE_SHARE`. ``node(mu)`` builds
     a hull node (default :func:`hull_node`; a test may wrap it)."""
-    node = node or (lambda m: hull_node(B, m, tol))
+    node = node or (lambda m: hull_node(B, m))
     scale = float(np.max(np.linalg.norm(B.W(hi), axis=0)))
     count = 0
     # a lower bound of alpha Q_beta: eps >= eps(n) on the tail's mass alpha - P[mu <= n] above a node n
@@ -213,7 +213,7 @@ class PiecewiseEps:
     exact : callable
         The exact signed radius ``eps(mu)`` (the fallback).
     tol : float
-        The sign tolerance of the radius.
+        The sign tolerance of the radius (a value within it is 0, the boundary, as for ``exact``).
     prior, alpha : Prior and float, optional
         The distribution integrated and its tail mass ``1 - beta`` (they bound the linear piece
         at the critical friction; without them that stretch is left to ``exact``).
@@ -233,8 +233,8 @@ class PiecewiseEps:
 
     def __init__(self, B: WrenchBasis, lo: float, hi: float, exact: Callable[[float], float], tol: float,
                  prior: Prior | None = None, alpha: float = 1.0, node: Callable[[float], Node] | None = None):
-        self._B, self._exact = B, exact
-        self.pieces, self.n_hulls = build_pieces(B, lo, hi, tol, prior, alpha, node) if hi > lo else ([], 0)
+        self._B, self._exact, self._tol = B, exact, tol
+        self.pieces, self.n_hulls = build_pieces(B, lo, hi, prior, alpha, node) if hi > lo else ([], 0)
         self._starts = [p.lo for p in self.pieces]
         self.breakpoints = tuple(sorted({p.lo for p in self.pieces} | {p.hi for p in self.pieces}))
         self.n_exact = 0
@@ -244,6 +244,6 @@ class PiecewiseEps:
         if i >= 0 and mu <= self.pieces[i].hi and self.pieces[i].kind != "exact":
             value = _piece_value(self._B, self.pieces[i], mu)
             if np.isfinite(value):
-                return value
+                return value if value > self._tol else 0.0  # within the sign tolerance: boundary, as eps()
         self.n_exact += 1
         return self._exact(mu)

@@ -53,8 +53,8 @@ def vertex_matrices(B: WrenchBasis, planes: np.ndarray, mu: float) -> np.ndarray
 def plane_distance(B: WrenchBasis, planes: np.ndarray, mu: float, supporting: bool = True) -> float:
     """``s(mu) min dist(0, plane)`` over the planes through the given vertices (only those that
     support ``W(mu)``'s columns unless ``supporting`` is False; ``inf`` when none does), by a direct solve."""
-    d, violation = plane_values(B, planes, mu)
-    d = d[violation <= SUPPORT_TOL] if supporting else d
+    d, viol = plane_values(B, planes, mu)
+    d = d[viol <= SUPPORT_TOL] if supporting else d
     return float(np.min(d)) if d.size else np.inf
 
 
@@ -63,11 +63,11 @@ def plane_values(B: WrenchBasis, planes: np.ndarray, mu: float) -> tuple[np.ndar
     ``W(mu)``'s columns (``inf`` for a degenerate vertex set)."""
     a = solve_ones(vertex_matrices(B, planes, mu))
     with np.errstate(all="ignore"):
-        violation = np.max(a @ (B.W_n + mu * B.W_t), axis=1, initial=-np.inf) - 1.0
+        viol = np.max(a @ (B.W_n + mu * B.W_t), axis=1, initial=-np.inf) - 1.0
         d = B.scale(mu) / np.linalg.norm(a, axis=1)
-    bad = ~(np.isfinite(violation) & np.isfinite(d))
-    violation[bad], d[bad] = np.inf, np.inf
-    return d, violation
+    bad = ~(np.isfinite(viol) & np.isfinite(d))
+    viol[bad], d[bad] = np.inf, np.inf
+    return d, viol
 
 
 def violation(B: WrenchBasis, planes: np.ndarray, mu: float) -> float:
@@ -84,10 +84,10 @@ def solve_ones(X: np.ndarray) -> np.ndarray:
             return np.stack([np.linalg.lstsq(x, np.ones(x.shape[0]), rcond=None)[0] for x in X])
 
 
-def hull_node(B: WrenchBasis, mu: float, tol: float) -> Node:
+def hull_node(B: WrenchBasis, mu: float) -> Node:
     """The hull of ``W(mu)`` with the facet simplices within :data:`NODE_MARGIN` of the nearest
     whose own vertices reproduce their facet's plane (degenerate simplices dropped), nearest first
-    (no planes if the origin is not interior or qhull fails; ``tol`` is the sign tolerance)."""
+    (no planes if the origin is not interior or qhull fails)."""
     W = B.W(mu)
     _, first = np.unique(np.round(W, 15), axis=1, return_index=True)
     found = hull_facets(W[:, first]) if first.size > 6 else None  # fewer than 7 points: flat
@@ -109,19 +109,20 @@ def hull_node(B: WrenchBasis, mu: float, tol: float) -> Node:
     _, keep = np.unique(cols, axis=0, return_index=True)
     keep = np.sort(keep)
     scale = float(np.max(np.linalg.norm(W, axis=0)))
-    ties = int(np.sum(dist[near[good]][keep] <= eps * (1.0 + MATCH_RTOL) + MATCH_ATOL * max(scale, tol)))
+    ties = int(np.sum(dist[near[good]][keep] <= eps * (1.0 + MATCH_RTOL) + MATCH_ATOL * scale))
     return Node(mu, eps, cols[keep], ties)
 
 
 def agree(value: float, node: Node, scale: float) -> bool:
+    """Whether ``value`` is the node's ``eps`` to :data:`MATCH_RTOL` (``scale``: the largest wrench norm)."""
     return abs(value - node.eps) <= MATCH_RTOL * abs(node.eps) + MATCH_ATOL * scale
 
 
 def synthetic_node(B: WrenchBasis, planes: np.ndarray, mu: float, scale: float) -> Node:
     """A node at ``mu`` from known candidate planes (no hull): ``eps`` their nearest supporting
     distance, the planes ordered by distance (unsupported last), the ties counted."""
-    d, violation = plane_values(B, planes, mu)
-    d = np.where(violation <= SUPPORT_TOL, d, np.inf)
+    d, viol = plane_values(B, planes, mu)
+    d = np.where(viol <= SUPPORT_TOL, d, np.inf)
     order = np.argsort(d, kind="stable")
     eps = float(d[order[0]]) if d.size else np.inf
     ties = int(np.sum(d <= eps * (1.0 + MATCH_RTOL) + MATCH_ATOL * scale))
