@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import example as hypothesis_example
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import optimize, stats
@@ -181,6 +182,7 @@ def test_eps_non_decreasing_in_mu(k):
 
 @settings(max_examples=15, deadline=None)
 @given(seed=st.integers(0, 10_000), n=st.integers(2, 5), mu1=st.floats(0.0, 1.5), mu2=st.floats(0.0, 1.5))
+@hypothesis_example(seed=62, n=2, mu1=1e-5, mu2=1e-5)  # found by hypothesis: the min-weight LP fails (nan)
 def test_random_grasp_properties(seed, n, mu1, mu2):
     """eps non-decreasing in mu; eps > tol exactly when force-closed (LP test); l_star < 0 when
     eps < 0; eps never exceeds any support value h(d) (paper Prop. ordering, pointwise)."""
@@ -189,9 +191,13 @@ def test_random_grasp_properties(seed, n, mu1, mu2):
     e_lo, e_hi = M.eps(cs, lo), M.eps(cs, hi)
     assert e_lo <= e_hi + 1e-12
     assert (e_hi > TOL) == M.force_closed(cs, hi)
-    if e_hi < -1e-8:
-        assert M.l_star(cs, hi) < 0
     W = cs.basis(8).W(hi)
+    if e_hi < -1e-8:
+        sv = np.linalg.svd(W, compute_uv=False)
+        # the LP may fail (nan) only where W is numerically rank-deficient: its value is then set by
+        # round-off (two contacts at mu ~ 1e-5: sigma_6 / sigma_1 ~ 1e-18, weights ~ 1e6)
+        l = M.l_star(cs, hi)
+        assert l < 0 or (math.isnan(l) and sv[-1] < 1e-12 * sv[0]), (l, sv)
     d = np.random.default_rng(seed).normal(size=(20, 6))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     assert e_hi <= np.min(np.max(d @ W, axis=1)) + 1e-12
