@@ -18,7 +18,7 @@ from . import metrics
 from .friction import Prior, check_beta
 from .prior_specs import parse_prior
 from .records import from_json_float
-from .inscribed import DEFAULT_TOL, METHODS
+from .inscribed import DEFAULT_TOL, METHODS, check_generator_count
 from .solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
 from .validation import check_choice
 from .wrench import check_mu
@@ -223,6 +223,8 @@ def certify(
     B = metrics.basis_of(contacts_or_grasp, n_edges, normalization, torque_scale, wrench_space)
     radius_kw = dict(method=method, qp_solver=qp, lp_solver=lp, tol=tol)
 
+    # before any LP: dense programs over thousands of generators would exhaust memory, not refuse
+    check_generator_count(B.W(mu_nom).shape[1])
     v_beta = prior.cvar(beta)
     if not radii:
         return _sign_only(contacts_or_grasp, B, prior, beta, mu_nom, v_beta, method, qp, lp, tol, t0)

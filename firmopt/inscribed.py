@@ -60,7 +60,7 @@ from .solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
 from .validation import check_choice, check_positive
 from .wrench import WRENCH_SPACES
 
-__all__ = ["RadiusResult", "signed_radius", "classify", "hull_facets", "METHODS", "DEFAULT_TOL", "RADIUS_STATUSES", "MAX_GENERATORS",
+__all__ = ["RadiusResult", "signed_radius", "classify", "check_generator_count", "hull_facets", "METHODS", "DEFAULT_TOL", "RADIUS_STATUSES", "MAX_GENERATORS",
            "W_LIMIT"]
 
 METHODS = ("qhull", "lp")
@@ -135,6 +135,15 @@ def classify(lower: float, upper: float, tol: float) -> str:
     return "uncertain"
 
 
+def check_generator_count(m: int) -> int:
+    """``m`` primitive wrenches, refused above :data:`MAX_GENERATORS` (a clear error before any
+    program is built: a dense LP or hull over thousands of generators would exhaust memory)."""
+    if m > MAX_GENERATORS:
+        raise ValueError(f"W has {m} primitive wrenches (contacts x cone edges); the signed radius is "
+                         f"computed for at most MAX_GENERATORS = {MAX_GENERATORS}: use fewer contacts or n_edges")
+    return m
+
+
 def signed_radius(
     W: np.ndarray,
     method: str = "qhull",
@@ -186,9 +195,7 @@ def signed_radius(
     W = np.asarray(W, dtype=float)
     if W.ndim != 2 or W.shape[0] != 6 or W.shape[1] < 1:
         raise ValueError(f"W must have shape (6, m) with m >= 1, got {W.shape}")
-    if W.shape[1] > MAX_GENERATORS:
-        raise ValueError(f"W has {W.shape[1]} primitive wrenches (contacts x cone edges); the signed radius is "
-                         f"computed for at most MAX_GENERATORS = {MAX_GENERATORS}: use fewer contacts or n_edges")
+    check_generator_count(W.shape[1])
     if not np.all(np.isfinite(W)):
         raise ValueError("W must be finite")
     if np.max(np.abs(W)) > W_LIMIT:

@@ -176,6 +176,8 @@ API_REFUSED = {
     "signed_radius many generators": (lambda: signed_radius(BIG_W), "at most MAX_GENERATORS = 320"),
     "eps of 100 contacts": (lambda: M.eps(ContactSet(*_sphere(100)), 0.5), "W has 800 primitive wrenches"),
     "certify 3000 contacts": (lambda: certify(ContactSet(*_sphere(3000)), "adverse"), "W has 24000 primitive wrenches"),
+    "certify sign-only 3000 contacts": (lambda: certify(ContactSet(*_sphere(3000)), "adverse", radii=False),
+                                        "W has 24000 primitive wrenches"),
     "certify prior": (lambda: certify(CS, "slippery"), "cannot parse prior"),
     "certify beta": (lambda: certify(CS, "adverse", beta=1.5), "beta must be"),
     "certify mu_nom": (lambda: certify(CS, "adverse", mu_nom=1e300), "mu_nom must be a finite number in [0, 10000]"),
