@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .inscribed import hull_facets
+from .hull import hull_facets
 from .wrench import WrenchBasis
 
 __all__ = ["MATCH_ATOL", "MATCH_RTOL", "NODE_MARGIN", "SUPPORT_TOL", "SWITCH_TOL", "Node", "agree", "hull_node",

@@ -14,7 +14,7 @@ detected by SVD (the polytope's width along the last singular vector is at most 
 
 ``method="qhull"`` (default)
     Facets from qhull (scipy ``ConvexHull``, no joggle; wide merges allowed on a second try, see
-    :data:`QHULL_OPTIONS`). All facet offsets ``<= 0``: the origin is
+    :data:`firmopt.hull.QHULL_OPTIONS`). All facet offsets ``<= 0``: the origin is
     inside and the radius is the smallest facet distance (0 on the boundary, within ``tol``); a
     positive offset is a certified lower bound of the outside distance (the QP gives its value).
     If qhull fails, the LP method takes over.
@@ -52,15 +52,15 @@ import itertools
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
 
+from .hull import facet_planes
 from .minkowski import inner_hull_radius
 from .programs import ray_shoot, simplex_distance
 from .solvers import DEFAULT_QP_SOLVER, check_solver, default_lp_solver
 from .validation import check_choice, check_positive
 from .wrench import WRENCH_SPACES
 
-__all__ = ["RadiusResult", "signed_radius", "classify", "check_generator_count", "hull_facets", "METHODS", "DEFAULT_TOL", "RADIUS_STATUSES", "MAX_GENERATORS",
+__all__ = ["RadiusResult", "signed_radius", "classify", "check_generator_count", "METHODS", "DEFAULT_TOL", "RADIUS_STATUSES", "MAX_GENERATORS",
            "W_LIMIT"]
 
 METHODS = ("qhull", "lp")
@@ -221,7 +221,7 @@ def signed_radius(
         return result(min(-d.distance, upper), upper, -d.distance, method_used)  # round-off may cross them
 
     hull_first = expect_interior and wrench_space == "l1" and method == "qhull" and sigma6 > tol
-    eq = _facets(Wu) if hull_first else None
+    eq = facet_planes(Wu) if hull_first else None
     if eq is not None and eq[:, -1].max() <= 0.0:  # origin inside the closed hull: no QP needed
         worst = float(eq[:, -1].max())
         return result(-worst, -worst, -worst, "qhull")
@@ -237,7 +237,7 @@ def signed_radius(
 
     if method == "qhull":
         if eq is None and not hull_first:
-            eq = _facets(Wu)
+            eq = facet_planes(Wu)
         if eq is not None:
             offsets = eq[:, -1]
             worst = float(offsets.max())
@@ -263,52 +263,12 @@ def _linf_radius(W, n_contacts, d, sigma6, result, method, lp, tol, max_lps) -> 
     if flat <= tol:
         return result(0.0, flat, 0.0, method)
     if method == "qhull":
-        found = inner_hull_radius(W, n_contacts, tol, _facets)
+        found = inner_hull_radius(W, n_contacts, tol)
         if found is not None:
             lower, upper, _ = found
             return result(max(lower, 0.0), upper, upper, "qhull")
     lower, upper, n_lps = _bnb_inradius(W, lp, tol, max_lps, blocks=n_contacts)
     return result(max(lower, 0.0), upper, upper, "lp", n_lps)
-
-
-#: qhull options tried in turn. First without pre-merging (``Q0``, triangulated: a few times faster
-#: than merging in 6-D), accepted only when every point satisfies every facet inequality to
-#: :data:`HULL_CHECK_TOL` -- a closed triangulated surface whose facets all support the points is the
-#: hull's boundary, so the check certifies the facets. Then scipy's default for 6-D, then the same
-#: allowing wide merges. Grasps with several contacts on one face (parallel normals) give many
-#: coplanar wrenches; at low friction qhull then stops on a merge it finds too wide ("QH6347 ...
-#: Allow with 'Q12'") although the merge widths are below ``DEFAULT_TOL`` (a RealHand L6 box grasp:
-#: ``tests/test_solvers.py::test_coplanar_wrenches_that_stop_a_bare_qhull_stay_on_the_qhull_path``).
-#: Retrying keeps such grasps off the LP method, which costs ray-shooting LPs by the thousand
-#: (``tests/benchmarks/test_bench_certify.py`` times both methods).
-QHULL_OPTIONS = ("Qt Q0", "Qx", "Qx Q12")
-#: Largest violation ``n'w + offset`` of a facet inequality by a point (relative to the largest
-#: point norm) for the unmerged hull to be accepted.
-HULL_CHECK_TOL = 1e-13
-
-
-def hull_facets(W: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """The hull of the columns of ``W`` (6 x m) as ``(equations, simplices)``: facet planes
-    ``[n, offset]`` (``n'x + offset = 0``, unit outward ``n``) and, per facet, the indices of 6 of
-    its vertices (columns of ``W``; a facet with more vertices is split into simplices on the same
-    plane, which may be degenerate). Tried with :data:`QHULL_OPTIONS` in turn; None if qhull fails."""
-    scale = float(np.max(np.linalg.norm(W, axis=0)))
-    for options in QHULL_OPTIONS:
-        try:
-            hull = ConvexHull(W.T, qhull_options=options)
-        except (QhullError, ValueError):
-            continue
-        eq = hull.equations
-        if "Q0" in options and float(np.max(eq[:, :-1] @ W + eq[:, -1:])) > HULL_CHECK_TOL * scale:
-            continue  # unmerged facets that do not all support the points: merge instead
-        return eq, hull.simplices
-    return None
-
-
-def _facets(W: np.ndarray) -> np.ndarray | None:
-    """The hull's facet planes ``[n, offset]`` (:func:`hull_facets`), None if qhull fails."""
-    found = hull_facets(W)
-    return None if found is None else found[0]
 
 
 def _cross_polytope_simplices():

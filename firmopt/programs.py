@@ -38,7 +38,7 @@ NEAR_ZERO = 1e-6
 PROGRAM_STATUSES = ("optimal", "infeasible", "failed")
 
 __all__ = ["DistanceResult", "MinWeightResult", "RayResult", "simplex_distance", "min_weight", "ray_shoot",
-           "support", "support_points", "PROGRAM_STATUSES"]
+           "support", "support_points", "support_values", "PROGRAM_STATUSES"]
 
 
 class _Answer:
@@ -297,7 +297,17 @@ def support(W: np.ndarray, u: np.ndarray, blocks: int | None = None) -> float:
     columns are ``n`` equal contact-major blocks and ``P = sum_i conv{0, w_i1, ..., w_ik}`` (the
     L-infinity space, a Minkowski sum), ``h(u) = sum_i max(0, max_j u'w_ij)``.
     """
-    return float(support_points(W, np.asarray(u, dtype=float)[None, :], blocks)[1][0])
+    return float(support_values(W, np.asarray(u, dtype=float)[None, :], blocks)[0])
+
+
+def support_values(W: np.ndarray, U: np.ndarray, blocks: int | None = None) -> np.ndarray:
+    """:func:`support` at every row ``u`` of ``U`` (q x 6): ``h`` of shape (q,), without the points of
+    :func:`support_points` (the products are reduced over contiguous rows of ``W' U'``)."""
+    p = W.T @ U.T  # (m, q)
+    if blocks is None:
+        return p.max(axis=0)
+    best = p.reshape(blocks, W.shape[1] // blocks, len(U)).max(axis=1)  # (blocks, q)
+    return np.maximum(best, 0.0).sum(axis=0)
 
 
 def support_points(W: np.ndarray, U: np.ndarray, blocks: int | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -26,7 +26,7 @@ from firmopt import metrics as M
 from firmopt.certificate import Certificate
 from firmopt.examples import example
 from firmopt.inscribed import signed_radius
-from firmopt.programs import ray_shoot, support, support_points
+from firmopt.programs import ray_shoot, support, support_points, support_values
 
 
 def small_grasp(seed: int, n: int = 3) -> object:
@@ -48,6 +48,10 @@ BRUTE = {
        for seed, mu, k in [(0, 0.8, 3), (4, 1.0, 4), (8, 0.6, 5), (11, 1.2, 6), (25, 0.5, 4), (51, 0.9, 6),
                            (13, 0.5, 4)]},
     "random_2_contacts": (small_grasp(4, n=2), 0.9, 6),  # two contacts: rank <= 6, usually not closed
+    # 4 and 5 contacts (625 and 1024 vertex sums): the inner hull grows over several rounds
+    "cylinder_4_contacts": (example("cylinder_opposed").contacts, 0.7, 4),
+    "random_4_contacts": (sc.random_sphere_grasp(3), 0.8, 4),
+    "cube_5_contacts": (example("cube_five").contacts, 0.6, 3),
 }
 
 
@@ -110,6 +114,8 @@ def test_support_function_is_the_vertex_sums_maximum(name):
     X, h = support_points(W, U, cs.n)
     np.testing.assert_allclose(h, np.max(U @ pts, axis=1), rtol=0, atol=1e-14)
     np.testing.assert_allclose(np.sum(U * X, axis=1), h, rtol=0, atol=1e-14)  # the points attain it
+    np.testing.assert_allclose(support_values(W, U, cs.n), h, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(support_values(W, U), np.max(U @ W, axis=1), rtol=0, atol=1e-14)
     assert support(W, U[0], cs.n) == pytest.approx(h[0], rel=1e-14)
     assert support(W, U[0]) == pytest.approx(np.max(U[0] @ W), rel=1e-14)  # L1: the hull's
 

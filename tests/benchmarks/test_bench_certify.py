@@ -12,7 +12,7 @@ Per back end: the simplex-distance QP (outside the hull, the certifier's first s
 min-weight LP (``l_star``, ``mu_star``'s root finding), and the facet-free LP method of the signed
 radius on a fixed budget of ray-shooting LPs against one qhull call: the numbers behind the
 back-end pairing (:func:`firmopt.solvers.default_lp_solver`) and qhull's retry options
-(:data:`firmopt.inscribed.QHULL_OPTIONS`).
+(:data:`firmopt.hull.QHULL_OPTIONS`).
 
 L-infinity rows (``wrench_space="linf"``, target: ``eps`` <= 50 ms median at 4 x 8): the inner hull
 on the same grasp (symmetric: many facets of the Minkowski sum touch its inscribed ball), on a
