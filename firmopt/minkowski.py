@@ -76,6 +76,7 @@ def inner_hull_radius(W: np.ndarray, blocks: int, tol: float) -> tuple[float, fl
                 continue  # the hull is rebuilt (checked) from now on
             bad = np.flatnonzero(offsets < upper - tol)
             X, _ = support_points(W, eq[bad, :-1], blocks)
-            hull.add(deepest_cuts(X, upper - offsets[bad], LINF_POINTS_PER_ROUND))
-        eq = hull.facets()  # out of rounds: the lower bound from checked facets
+            if not hull.add(deepest_cuts(X, upper - offsets[bad], LINF_POINTS_PER_ROUND)) and hull.check():
+                break  # no new point beyond checked facets (round-off at tol): the bounds stand
+        eq = hull.facets()  # out of rounds, or stalled: the lower bound from checked facets
     return None if eq is None else (max(-float(eq[:, -1].max()), 0.0), upper, rounds)
