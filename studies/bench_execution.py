@@ -173,6 +173,9 @@ def _median(values) -> float:
 def summarize(records: list[dict], mus=MUS, shake_mu: float = 0.6, by_object: bool = False) -> list[dict]:
     """One row per hand (or per hand x object with ``by_object``), see the module docstring."""
     keys = sorted({(r["hand"], r["object"] if by_object else "all") for r in records})
+    # the closings run on any certified grasp: every row gets their columns (nan where it has none),
+    # so a table whose first row has no certified grasp keeps them (write_table takes the first row's)
+    closings = [c for c in ("targets", "preshape") if any(c in r.get("trials", {}) for r in records)]
     rows = []
     for hand, obj in keys:
         recs = [r for r in records if r["hand"] == hand and (obj == "all" or r["object"] == obj)]
@@ -186,7 +189,7 @@ def summarize(records: list[dict], mus=MUS, shake_mu: float = 0.6, by_object: bo
                "median_grip": _median(r.get("grip") for r in cert),
                "resisting": _fraction(r.get("resists", True) for r in cert)}
         for closing, tag in (("targets", "new"), ("preshape", "old")):
-            if not cert or closing not in cert[0]["trials"]:
+            if closing not in closings:
                 continue
             for k, mu in enumerate(mus):
                 row[f"lift_{tag}@{mu:g}"] = _fraction(r["trials"][closing]["hand_lift"][k] for r in cert)
