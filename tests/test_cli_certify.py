@@ -69,7 +69,7 @@ def test_builtin_examples(default_run):
             for col in ("eps_nom", "eps_beta", "l_star", "mu_star", "beta_c", "v_beta"):
                 assert float(r[col]) == pytest.approx(getattr(c, col), rel=1e-3, abs=1e-12), col
             assert r["q_beta"] != "nan"  # exact Q_beta for small inputs ("auto")
-    assert "Certified at beta = 0.9 (eps_beta > 0):" in out
+    assert "Certified at beta = 0.9 (eps_beta > 0, l1 wrench space):" in out
     assert "nominal    4/6 certified (66.7%), 5/6 force-closed at mu_nom, 1 friction-sensitive" in out
     assert "adverse    3/6 certified (50.0%), 5/6 force-closed at mu_nom, 2 friction-sensitive" in out
 
@@ -148,7 +148,7 @@ def test_out_writes_markdown_and_csv(tmp_path, capsys):
     assert code == 0
     md, csv_path = stem.with_suffix(".md"), stem.with_suffix(".csv")
     assert err.strip() == f"wrote {md} and {csv_path}"
-    assert md.read_text().startswith("**firmopt certificates (beta = 0.9)**")
+    assert md.read_text().startswith("**firmopt certificates (beta = 0.9, l1 wrench space)**")
     rows = list(csv.DictReader(io.StringIO(csv_path.read_text())))
     assert list(rows[0]) == list(TABLE_COLUMNS) and len(rows) == len(grasps)
     for r, g in zip(rows, grasps):  # the CSV keeps full precision
@@ -327,8 +327,8 @@ def test_wrench_space_option_is_recorded_and_keyed(tmp_path, capsys):
     path = tmp_path / "pool.jsonl"
     save_grasps(path, [example("sphere_ring_low"), example("cylinder_opposed")])
     records = tmp_path / "certs.jsonl"
-    code, _, _ = run(capsys, path, "--records", records, "--prior", "nominal", "--wrench-space", "linf", *FAST)
-    assert code == 0
+    code, out, _ = run(capsys, path, "--records", records, "--prior", "nominal", "--wrench-space", "linf", *FAST)
+    assert code == 0 and "(eps_beta > 0, linf wrench space):" in out
     stored = [json.loads(line) for line in records.read_text().splitlines()]
     assert [r["convention"]["wrench_space"] for r in stored] == ["linf", "linf"]
     ref = certify(example("cylinder_opposed"), "nominal", wrench_space="linf", q_beta_method=None)

@@ -108,8 +108,8 @@ class _Summary:
         c.update(n=1, cert=bool(row["certified"]), fc=fc, sens=fc and not row["certified"])
         return row
 
-    def text(self, beta: float) -> str:
-        lines = [f"\nCertified at beta = {beta:g} (eps_beta > 0):"]
+    def text(self, beta: float, wrench_space: str) -> str:
+        lines = [f"\nCertified at beta = {beta:g} (eps_beta > 0, {wrench_space} wrench space):"]
         for p in self.prior_names:
             c = self.counts[p]
             n, cert = c["n"], c["cert"]
@@ -185,11 +185,11 @@ def run(args: argparse.Namespace) -> int:
                 rows = list(rows)  # few enough to print too
             if args.out is not None:
                 md, csv = write_table(args.out, rows, TABLE_COLUMNS,
-                                      title=f"firmopt certificates (beta = {args.beta:g})")
+                                      title=f"firmopt certificates (beta = {args.beta:g}, {args.wrench_space} wrench space)")
                 print(f"wrote {md} and {csv}", file=sys.stderr)
             if shown:
                 print(markdown_table(rows, TABLE_COLUMNS), end="")
             else:
                 deque(rows, maxlen=0)  # the summary counts every row (written to the table, if any)
-    print(summary.text(args.beta))
+    print(summary.text(args.beta, args.wrench_space))
     return 0
