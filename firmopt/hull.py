@@ -124,7 +124,8 @@ class GrowingHull:
         return False
 
     def close(self) -> None:
-        """Free qhull's memory (the points stay; :meth:`facets` then rebuilds from scratch)."""
+        """Free qhull's memory. The points stay: :meth:`facets` rebuilds from scratch until the next
+        :meth:`add` starts a new incremental hull (unless the mode was left for good)."""
         if self._qhull is not None:
             self._qhull.close()
             self._qhull = None
