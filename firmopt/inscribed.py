@@ -220,11 +220,15 @@ def signed_radius(
         upper = -lower_dist if lower_dist > 0.0 else inside_upper
         return result(min(-d.distance, upper), upper, -d.distance, method_used)  # round-off may cross them
 
+    def interior(eq: np.ndarray) -> RadiusResult:
+        """eps = the smallest facet distance (the origin inside the closed hull: offsets <= 0)."""
+        worst = float(eq[:, -1].max())
+        return result(-worst, -worst, -worst, "qhull")
+
     hull_first = expect_interior and wrench_space == "l1" and method == "qhull" and sigma6 > tol
     eq = facet_planes(Wu) if hull_first else None
     if eq is not None and eq[:, -1].max() <= 0.0:  # origin inside the closed hull: no QP needed
-        worst = float(eq[:, -1].max())
-        return result(-worst, -worst, -worst, "qhull")
+        return interior(eq)
     # The QP first: a separating hyperplane certifies the exterior case without any hull.
     d = simplex_distance(Wu, qp)
     if wrench_space == "linf":
@@ -236,13 +240,12 @@ def signed_radius(
         return exterior(d, method)
 
     if method == "qhull":
-        if eq is None and not hull_first:
+        if not hull_first:  # (built already, and not inside, when hull_first)
             eq = facet_planes(Wu)
         if eq is not None:
-            offsets = eq[:, -1]
-            worst = float(offsets.max())
-            if worst <= 0.0:  # origin inside the closed hull: eps = smallest facet distance
-                return result(-worst, -worst, -worst, "qhull")
+            worst = float(eq[:, -1].max())
+            if worst <= 0.0:
+                return interior(eq)
             # outside: the violated facet certifies dist >= worst; the QP gives the value
             return exterior(d, "qhull", known_lower=worst, inside_upper=-worst)
         method = "lp"  # qhull could not build the hull: fall back to the facet-free method
